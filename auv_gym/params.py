@@ -1,0 +1,146 @@
+"""Vehicle parameters: :class:`VehicleParams` and the ODIN AUV of the thesis (Table 1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+# Layout of the packed parameter row the compiled kernels read (one row per vehicle or one shared).
+P_M, P_MINV, P_J, P_JINV = 0, 9, 18, 27  # 3x3 matrices, row-major
+P_DRAG = 36  # six quadratic drag coefficients D_1..D_6 (<= 0)
+P_W, P_B = 42, 43  # weight and buoyancy (N)
+P_RCB = 44  # centre of buoyancy in the body frame (m)
+P_SIZE = 47
+
+
+def _spd_matrix(value, name: str, allow_zero: bool) -> np.ndarray:
+    """A 3-vector (diagonal) or 3x3 matrix, checked symmetric and positive (semi-)definite."""
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape == (3,):
+        a = np.diag(a)
+    if a.shape != (3, 3):
+        raise ValueError(f"{name} must be a 3-vector (diagonal) or a 3x3 matrix, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {a.tolist()}")
+    if not np.allclose(a, a.T, rtol=0, atol=1e-12 * max(1.0, np.abs(a).max())):
+        raise ValueError(f"{name} must be symmetric, got {a.tolist()}")
+    eig = np.linalg.eigvalsh(a)
+    if (eig.min() < 0) if allow_zero else (eig.min() <= 0):
+        kind = "positive semi-definite" if allow_zero else "positive definite"
+        raise ValueError(f"{name} must be {kind}; its eigenvalues are {eig.tolist()}")
+    return a
+
+
+def _as_tuple(value) -> tuple:
+    a = np.asarray(value, dtype=np.float64)
+    return tuple(a.tolist()) if a.ndim == 1 else tuple(tuple(row) for row in a.tolist())
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Rigid-body and hydrodynamic parameters of a submerged vehicle (SI units, body frame at C_G).
+
+    Attributes:
+        mass: rigid-body mass m (kg), > 0.
+        weight: W = m g (N), > 0.
+        buoyancy: B = rho g V (N), > 0.
+        r_cb: centre of buoyancy relative to the centre of gravity, body frame (m).
+        added_mass: M_f, a 3-vector (diagonal) or symmetric 3x3 matrix, positive semi-definite (kg).
+        inertia: body inertia J_b about C_G, diagonal or symmetric 3x3, positive definite (kg m^2).
+        added_inertia: J_f, diagonal or symmetric 3x3, positive semi-definite (kg m^2).
+        drag: quadratic drag coefficients (D_1..D_6), each <= 0 so that drag opposes motion
+            (0 models an inviscid fluid, as in the thesis' Chapter 4).
+
+    The generalised masses used by the dynamics are ``M = m I + M_f`` and ``J = J_b + J_f``.
+    Every field is validated on construction; invalid values raise ``ValueError`` naming the field.
+    """
+
+    mass: float
+    weight: float
+    buoyancy: float
+    r_cb: tuple = (0.0, 0.0, 0.0)
+    added_mass: tuple = (0.0, 0.0, 0.0)
+    inertia: tuple = (1.0, 1.0, 1.0)
+    added_inertia: tuple = (0.0, 0.0, 0.0)
+    drag: tuple = (0.0,) * 6
+    _packed: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        for name in ("mass", "weight", "buoyancy"):
+            value = getattr(self, name)
+            if not (np.isscalar(value) and np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        r_cb = np.asarray(self.r_cb, dtype=np.float64)
+        if r_cb.shape != (3,) or not np.all(np.isfinite(r_cb)):
+            raise ValueError(f"r_cb must be a finite 3-vector, got {self.r_cb!r}")
+        drag = np.asarray(self.drag, dtype=np.float64)
+        if drag.shape != (6,) or not np.all(np.isfinite(drag)):
+            raise ValueError(f"drag must be 6 finite coefficients (D_1..D_6), got {self.drag!r}")
+        if np.any(drag > 0):
+            raise ValueError(f"drag coefficients must be <= 0 (drag opposes motion), got {drag.tolist()}")
+        M = self.mass * np.eye(3) + _spd_matrix(self.added_mass, "added_mass", allow_zero=True)
+        J = _spd_matrix(self.inertia, "inertia", allow_zero=False) + _spd_matrix(
+            self.added_inertia, "added_inertia", allow_zero=True
+        )
+        packed = np.zeros(P_SIZE)
+        packed[P_M : P_M + 9] = M.ravel()
+        packed[P_MINV : P_MINV + 9] = np.linalg.inv(M).ravel()
+        packed[P_J : P_J + 9] = J.ravel()
+        packed[P_JINV : P_JINV + 9] = np.linalg.inv(J).ravel()
+        packed[P_DRAG : P_DRAG + 6] = drag
+        packed[P_W], packed[P_B] = self.weight, self.buoyancy
+        packed[P_RCB : P_RCB + 3] = r_cb
+        packed.flags.writeable = False
+        object.__setattr__(self, "_packed", packed)
+        # Canonical, hashable field values (arrays passed in compare badly in __eq__).
+        for name in ("r_cb", "drag", "added_mass", "inertia", "added_inertia"):
+            object.__setattr__(self, name, _as_tuple(getattr(self, name)))
+        for name in ("mass", "weight", "buoyancy"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @property
+    def M(self) -> np.ndarray:
+        """Generalised translational mass m I + M_f (3x3)."""
+        return self._packed[P_M : P_M + 9].reshape(3, 3)
+
+    @property
+    def J(self) -> np.ndarray:
+        """Generalised inertia J_b + J_f (3x3)."""
+        return self._packed[P_J : P_J + 9].reshape(3, 3)
+
+    @property
+    def D_nu(self) -> np.ndarray:
+        """Translational drag coefficients (D_1, D_2, D_3)."""
+        return self._packed[P_DRAG : P_DRAG + 3]
+
+    @property
+    def D_Omega(self) -> np.ndarray:
+        """Rotational drag coefficients (D_4, D_5, D_6)."""
+        return self._packed[P_DRAG + 3 : P_DRAG + 6]
+
+    @property
+    def r_cb_vector(self) -> np.ndarray:
+        """Centre of buoyancy as an array."""
+        return self._packed[P_RCB : P_RCB + 3]
+
+    def packed(self) -> np.ndarray:
+        """Parameters as the flat float64 row the compiled kernels read (read-only)."""
+        return self._packed
+
+    def replace(self, **changes) -> VehicleParams:
+        """A validated copy with some fields changed, e.g. ``ODIN.replace(buoyancy=ODIN.weight)``."""
+        return replace(self, **changes)
+
+
+ODIN = VehicleParams(
+    mass=123.8,
+    weight=1214.5,
+    buoyancy=1215.8,
+    r_cb=(0.0, 0.0, -0.007),
+    added_mass=(70.0, 70.0, 70.0),
+    inertia=(5.46, 5.29, 5.72),
+    added_inertia=(0.0, 0.0, 0.0),
+    drag=(-231.0, -231.0, -120.0, -37.2, -37.2, -28.57),
+)
+"""The ODIN AUV of the thesis (Table 1, Section 10.1)."""

@@ -1,0 +1,291 @@
+"""The :class:`Simulator`: the public, Gymnasium-free face of the physics."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from . import dynamics as dyn
+from .integrators import DEFAULT_INTEGRATOR, get_integrator
+from .params import ODIN, VehicleParams
+
+# Below this batch size the serial kernel wins: thread start-up costs more than it saves.
+_PARALLEL_THRESHOLD = 256
+
+Control = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple]
+"""``control(t, b, R, nu, Omega) -> (force, torque)``, batched (N, 3) arrays in, (N, 3) or (3,) out."""
+
+
+class Simulator:
+    """A batch of ``num_envs`` vehicles advanced by one of the integrators of MODEL.md.
+
+    Args:
+        params: a :class:`VehicleParams` shared by all vehicles, or a sequence of ``num_envs`` of them
+            (one per vehicle, e.g. for model mismatch).
+        integrator: registry name (see :data:`auv_gym.integrators.INTEGRATORS`), default ``"rkcg4"``.
+        dt: integration step in seconds, > 0.
+        num_envs: batch size N >= 1.
+        attitude_only: simulate the Chapter 4 plant (translation locked, no drag) instead of 6-DOF.
+
+    State is read through ``b`` (N, 3), ``R`` (N, 3, 3), ``nu`` (N, 3), ``Omega`` (N, 3) and ``t``
+    (seconds since reset). Inputs are body-frame force and torque; ``current`` sets the inertial
+    velocity of the water, on which the drag depends.
+
+    Example::
+
+        sim = Simulator(ODIN, integrator="rkcg4", dt=0.01, num_envs=1)
+        sim.reset(np.zeros((1, 3)), np.eye(3)[None], np.zeros((1, 3)), np.zeros((1, 3)))
+        sim.step(np.array([[10.0, 0, 0]]), np.zeros((1, 3)), n_steps=100)   # 1 s of 10 N surge
+    """
+
+    def __init__(
+        self,
+        params: VehicleParams | Sequence[VehicleParams] = ODIN,
+        integrator: str = DEFAULT_INTEGRATOR,
+        dt: float = 0.01,
+        num_envs: int = 1,
+        attitude_only: bool = False,
+    ):
+        if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite number > 0 (seconds), got {dt!r}")
+        self.method = get_integrator(integrator)
+        if self.method.attitude_only and not attitude_only:
+            raise ValueError(
+                f"integrator {integrator!r} integrates only the attitude-only plant; "
+                "pass attitude_only=True or choose one of rkcg4, cg3, cg4, rk4"
+            )
+        self.num_envs = int(num_envs)
+        self.dt = float(dt)
+        self.attitude_only = bool(attitude_only)
+        self._X = np.zeros((self.num_envs, dyn.STATE_SIZE))
+        self._X[:, 3:12] = np.eye(3).ravel()
+        self._U = np.zeros((self.num_envs, dyn.INPUT_SIZE))
+        self._current = np.zeros((self.num_envs, 3))
+        self.set_params(params)
+        self.t = 0.0
+        parallel = self.num_envs >= _PARALLEL_THRESHOLD
+        if self.method.kind == "cf":
+            self._advance = dyn.cf_advance_parallel if parallel else dyn.cf_advance_serial
+        else:
+            self._advance = dyn.lgvi_advance_parallel if parallel else dyn.lgvi_advance_serial
+
+    # ------------------------------------------------------------------ configuration
+
+    @property
+    def integrator(self) -> str:
+        """Name of the integrator in use."""
+        return self.method.name
+
+    def set_params(self, params: VehicleParams | Sequence[VehicleParams], index=None) -> None:
+        """Set the vehicle parameters of all vehicles, or of the vehicles selected by ``index``."""
+        if isinstance(params, VehicleParams):
+            rows = params.packed()[None]
+        else:
+            params = list(params)
+            if not all(isinstance(p, VehicleParams) for p in params):
+                raise ValueError("params must be a VehicleParams or a sequence of VehicleParams")
+            rows = np.stack([p.packed() for p in params])
+        if index is None:
+            if rows.shape[0] not in (1, self.num_envs):
+                raise ValueError(f"params: expected 1 or num_envs={self.num_envs} entries, got {rows.shape[0]}")
+            self._P = np.ascontiguousarray(rows)
+            return
+        if self._P.shape[0] == 1:
+            self._P = np.repeat(self._P, self.num_envs, axis=0)
+        self._P[index] = rows
+
+    def params_array(self) -> np.ndarray:
+        """Packed parameters, one row per vehicle (N, P) (a copy)."""
+        return np.broadcast_to(self._P, (self.num_envs, self._P.shape[1])).copy()
+
+    @property
+    def current(self) -> np.ndarray:
+        """Inertial water velocity per vehicle (N, 3), m/s."""
+        return self._current.copy()
+
+    @current.setter
+    def current(self, value) -> None:
+        self._current[:] = self._vectors(value, "current")
+        self._U[:, 6:9] = self._current
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self, b=None, R=None, nu=None, Omega=None, t: float = 0.0, index=None) -> None:
+        """Set the state (all vehicles, or those selected by ``index``); omitted parts are zero / I.
+
+        Shapes: b, nu, Omega (N, 3) or (3,); R (N, 3, 3) or (3, 3), a rotation matrix to 1e-9.
+        For ``attitude_only`` simulators, b is kept as given and nu must be zero.
+        """
+        X = self._X if index is None else self._X[index]
+        n = X.shape[0] if X.ndim == 2 else 1
+        new = np.zeros((n, dyn.STATE_SIZE))
+        new[:, 0:3] = 0.0 if b is None else self._vectors(b, "b", n)
+        Rm = np.broadcast_to(np.eye(3), (n, 3, 3)) if R is None else self._rotations(R, "R", n)
+        new[:, 3:12] = Rm.reshape(n, 9)
+        new[:, 12:15] = 0.0 if nu is None else self._vectors(nu, "nu", n)
+        new[:, 15:18] = 0.0 if Omega is None else self._vectors(Omega, "Omega", n)
+        if self.attitude_only and np.any(new[:, 12:15] != 0):
+            raise ValueError("nu must be zero for an attitude_only simulator (translation is locked)")
+        if index is None:
+            self._X[:] = new
+        else:
+            self._X[index] = new.reshape(self._X[index].shape)
+        if not np.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
+        self.t = float(t)
+
+    def get_state(self) -> np.ndarray:
+        """The packed state (N, 18): b, R (row-major), nu, Omega (a copy)."""
+        return self._X.copy()
+
+    def set_state(self, X) -> None:
+        """Restore a packed state from :meth:`get_state`."""
+        X = np.asarray(X, dtype=np.float64)
+        if X.shape != self._X.shape or not np.all(np.isfinite(X)):
+            raise ValueError(f"state must be a finite array of shape {self._X.shape}, got {X.shape}")
+        self._X[:] = X
+
+    @property
+    def b(self) -> np.ndarray:
+        """Inertial positions (N, 3), m."""
+        return self._X[:, 0:3].copy()
+
+    @property
+    def R(self) -> np.ndarray:
+        """Attitudes (N, 3, 3), body to inertial."""
+        return self._X[:, 3:12].reshape(self.num_envs, 3, 3).copy()
+
+    @property
+    def nu(self) -> np.ndarray:
+        """Body translational velocities (N, 3), m/s."""
+        return self._X[:, 12:15].copy()
+
+    @property
+    def Omega(self) -> np.ndarray:
+        """Body angular velocities (N, 3), rad/s."""
+        return self._X[:, 15:18].copy()
+
+    def state(self) -> dict:
+        """The current state as a dict of copies: b, R, nu, Omega, t."""
+        return {"b": self.b, "R": self.R, "nu": self.nu, "Omega": self.Omega, "t": self.t}
+
+    # ------------------------------------------------------------------ stepping
+
+    def step(self, force, torque, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` steps of ``dt`` with body ``force`` and ``torque`` (N, 3) held.
+
+        Raises ``ValueError`` (state unchanged) for wrong shapes or non-finite inputs.
+        """
+        if n_steps.__class__ is not int or n_steps < 1:  # cheap check on the hot path
+            if not (isinstance(n_steps, int | np.integer) and n_steps >= 1):
+                raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+        U = self._U
+        try:
+            U[:, 0:3] = force
+            U[:, 3:6] = torque
+        except (ValueError, TypeError):
+            self._check_input(force, "force")
+            self._check_input(torque, "torque")
+            raise
+        self._check_input_shape(force, "force")
+        self._check_input_shape(torque, "torque")
+        if self.method.kind == "cf":
+            m = self.method
+            ok = self._advance(self._X, U, self._P, m.T, m.lie, self.dt, int(n_steps), self.attitude_only)
+        else:
+            ok = self._advance(self._X, U, self._P, self.dt, int(n_steps), self.method.thesis_variant)
+        if not ok:
+            self._check_input(force, "force")
+            self._check_input(torque, "torque")
+        self.t += n_steps * self.dt
+
+    def step_control(self, control: Control, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` steps with a continuous-time input ``control(t, b, R, nu, Omega)``.
+
+        The control is evaluated at every integrator stage (its stage time and stage state), so a
+        continuous-time law is simulated without sampling error. For the LGVIs it is evaluated at
+        t_k and at t_{k+1} with R_{k+1} and a predicted Omega_{k+1} (``lgvi``: J^-1 F^T (Pi_k + h tau_k),
+        second-order accurate; ``lgvi-thesis``: Omega_k, as in the thesis' (8.11)).
+        """
+        if not (isinstance(n_steps, int | np.integer) and n_steps >= 1):
+            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+        if not callable(control):
+            raise ValueError(f"control must be callable as control(t, b, R, nu, Omega), got {control!r}")
+        for _ in range(int(n_steps)):
+            if self.method.kind == "cf":
+                self._cf_step_control(control)
+            else:
+                self._lgvi_step_control(control)
+            self.t += self.dt
+
+    def _eval_control(self, control, t, X) -> np.ndarray:
+        n = X.shape[0]
+        out = control(t, X[:, 0:3], X[:, 3:12].reshape(n, 3, 3), X[:, 12:15], X[:, 15:18])
+        if not (isinstance(out, tuple | list) and len(out) == 2):
+            raise ValueError("control must return a pair (force, torque)")
+        U = self._U.copy()
+        U[:, 0:3] = self._vectors(out[0], "force returned by control", n)
+        U[:, 3:6] = self._vectors(out[1], "torque returned by control", n)
+        return U
+
+    def _cf_step_control(self, control) -> None:
+        m, h, N = self.method, self.dt, self.num_envs
+        S = m.stages
+        K = np.empty((N, S, dyn.RATES_SIZE))
+        Xs = np.empty_like(self._X)
+        for i in range(S):
+            dyn.cf_stage_state(i, self._X, Xs, m.T, m.lie, h, K)
+            U = self._eval_control(control, self.t + m.c[i] * h, Xs)
+            dyn.cf_stage_rates(i, Xs, U, self._P, self.attitude_only, m.lie, K)
+        dyn.cf_stage_state(S, self._X, Xs, m.T, m.lie, h, K)
+        self._X[:] = Xs
+
+    def _lgvi_step_control(self, control) -> None:
+        h, thesis = self.dt, self.method.thesis_variant
+        U = self._eval_control(control, self.t, self._X)
+        X_new = np.empty_like(self._X)
+        Fs = np.empty((self.num_envs, 9))
+        dyn.lgvi_begin(self._X, U, self._P, h, thesis, X_new, Fs)
+        U_next = self._eval_control(control, self.t + h, X_new)
+        dyn.lgvi_end(self._X, X_new, U, U_next, self._P, h, thesis, Fs)
+        self._X[:] = X_new
+
+    # ------------------------------------------------------------------ validation helpers
+
+    def _check_input_shape(self, a, name) -> None:
+        shape = getattr(a, "shape", None)
+        if shape != (self.num_envs, 3) and shape != (3,):
+            self._check_input(a, name)
+
+    def _check_input(self, a, name) -> None:
+        self._vectors(a, name)
+
+    def _vectors(self, a, name, n=None) -> np.ndarray:
+        n = self.num_envs if n is None else n
+        try:
+            a = np.asarray(a, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a numeric array of shape ({n}, 3) or (3,)") from None
+        if a.shape not in ((n, 3), (3,)):
+            raise ValueError(f"{name} must have shape ({n}, 3) or (3,), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} must be finite (no NaN or inf), got {a.tolist()}")
+        return np.broadcast_to(a, (n, 3))
+
+    def _rotations(self, R, name, n) -> np.ndarray:
+        R = np.asarray(R, dtype=np.float64)
+        if R.shape not in ((n, 3, 3), (3, 3)):
+            raise ValueError(f"{name} must have shape ({n}, 3, 3) or (3, 3), got {R.shape}")
+        if not np.all(np.isfinite(R)):
+            raise ValueError(f"{name} must be finite (no NaN or inf)")
+        R = np.broadcast_to(R, (n, 3, 3))
+        err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max()
+        if err > 1e-9 or np.any(np.linalg.det(R) < 0):
+            raise ValueError(
+                f"{name} must be rotation matrices (R^T R = I to 1e-9, det +1); max |R^T R - I| = {err:.2e}. "
+                "Use auv_gym.so3.project to project onto SO(3)."
+            )
+        return R

@@ -13,11 +13,12 @@ Explicit methods are *commutator-free Lie group Runge-Kutta* methods given as on
 shape (S+1, 1+n, S) (see :mod:`auv_gym.integrators`): stage ``i`` has the vector states
 ``y0 + h sum_j T[i, 0, j] k_j`` and the attitude
 ``R0 exp(h hat(sum_j T[i, 1, j] w_j)) ... exp(h hat(sum_j T[i, n, j] w_j))`` with ``w_j`` the stage
-body rates (all-zero rows are skipped: exp(0) = I exactly); row ``S`` is the update. Crouch-Grossman methods (one stage rate per
-exponential), the CFree RK4 of Celledoni-Marthinsen-Owren and (with ``lie=False``, R advanced
-additively) classical RK4 are all instances, so one kernel integrates them all. The same per-stage
-functions serve the fused loop (inputs held over the step) and the stage-by-stage driver used for
-inputs that are functions of time and state.
+body rates (all-zero rows are skipped: exp(0) = I exactly); row ``S`` is the update.
+Crouch-Grossman methods (one stage rate per exponential), the CFree RK4 of
+Celledoni-Marthinsen-Owren and (with ``lie=False``, R advanced additively) classical RK4 are all
+instances, so one kernel integrates them all. The same per-stage functions serve the fused loop
+(inputs held over the step) and the stage-by-stage driver used for inputs that are functions of
+time and state.
 """
 
 from __future__ import annotations
@@ -123,7 +124,7 @@ def _stage_state(i, x0, T, lie, h, K, out):
     S = K.shape[0]
     for q in range(STATE_SIZE):
         out[q] = x0[q]
-    for j in range(S):  # vector states, and R for the additive update
+    for j in range(i if i < S else S):  # vector states, and R for the additive update
         a = h * T[i, 0, j]
         if a != 0.0:
             for q in range(3):
@@ -138,7 +139,7 @@ def _stage_state(i, x0, T, lie, h, K, out):
             v0 = 0.0
             v1 = 0.0
             v2 = 0.0
-            for j in range(S):
+            for j in range(i if i < S else S):  # only rates already computed (K rows >= i are stale)
                 a = T[i, e, j]
                 v0 += a * K[j, 9]
                 v1 += a * K[j, 10]
@@ -180,26 +181,54 @@ def all_finite(a):
     return True
 
 
-def _cf_advance(X, U, P, T, lie, h, n_steps, attitude_only):
-    """Advance every vehicle ``n_steps`` steps of size h with inputs U held. Returns False (and
-    changes nothing) if an input is not finite."""
-    if not all_finite(U):
+@njit(cache=True, error_model="numpy", inline="always")
+def _load(src, i, dst):
+    """dst[:] = src[i] (or src[0] for a shared one-row table), element-wise: no view is created."""
+    r = i if src.shape[0] > 1 else 0
+    for q in range(dst.shape[0]):
+        dst[q] = src[r, q]
+
+
+# The fused loops copy each vehicle's rows into arrays private to the thread's chunk: views of the
+# shared batch arrays would update one shared reference count from both cores on every call.
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _load_input(force, torque, current, i, u):
+    """u = (force, torque, current) of vehicle i; force and torque may be shared (one row)."""
+    _load(force, i, u[0:3])
+    _load(torque, i, u[3:6])
+    _load(current, i, u[6:9])
+
+
+def _cf_advance(X, force, torque, current, P, T, lie, h, n_steps, attitude_only):
+    """Advance every vehicle ``n_steps`` steps of size h with force, torque (N or 1, 3) held and the
+    water at velocity ``current``. Returns False (and changes nothing) if an input is not finite."""
+    if not (all_finite(force) and all_finite(torque)):
         return False
     N = X.shape[0]
     S = T.shape[2]
     n_chunks = min(N, 64)
     for c in prange(n_chunks):
-        K = np.empty((S, RATES_SIZE))
+        K = np.zeros((S, RATES_SIZE))
         xs = np.empty(STATE_SIZE)
+        x = np.empty(STATE_SIZE)
+        u = np.empty(INPUT_SIZE)
+        p = np.empty(P.shape[1])
+        table = T.copy()
         for i in range(c * N // n_chunks, (c + 1) * N // n_chunks):
-            x, u, p = X[i], _row(U, i), _row(P, i)
+            _load(X, i, x)
+            _load_input(force, torque, current, i, u)
+            _load(P, i, p)
             for _ in range(n_steps):
                 for s in range(S):
-                    _stage_state(s, x, T, lie, h, K, xs)
+                    _stage_state(s, x, table, lie, h, K, xs)
                     _stage_rates(s, xs, u, p, attitude_only, lie, K)
-                _stage_state(S, x, T, lie, h, K, xs)
+                _stage_state(S, x, table, lie, h, K, xs)
                 for q in range(STATE_SIZE):
                     x[q] = xs[q]
+            for q in range(STATE_SIZE):
+                X[i, q] = x[q]
     return True
 
 
@@ -224,7 +253,7 @@ def cf_stage_rates(i, Xs, U, P, attitude_only, lie, K):
     return True
 
 
-# --------------------------------------------------------------------------- Lie group variational integrators
+# ----------------------------------------------------------------- LGVI
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -269,9 +298,15 @@ def _cayley_entries(f0, f1, f2):
     ff = f0 * f0 + f1 * f1 + f2 * f2
     s = 2.0 / (1.0 + ff)
     return (
-        1.0 + s * (f0 * f0 - ff), s * (f0 * f1 - f2), s * (f0 * f2 + f1),
-        s * (f1 * f0 + f2), 1.0 + s * (f1 * f1 - ff), s * (f1 * f2 - f0),
-        s * (f2 * f0 - f1), s * (f2 * f1 + f0), 1.0 + s * (f2 * f2 - ff),
+        1.0 + s * (f0 * f0 - ff),
+        s * (f0 * f1 - f2),
+        s * (f0 * f2 + f1),
+        s * (f1 * f0 + f2),
+        1.0 + s * (f1 * f1 - ff),
+        s * (f1 * f2 - f0),
+        s * (f2 * f0 - f1),
+        s * (f2 * f1 + f0),
+        1.0 + s * (f2 * f2 - ff),
     )
 
 
@@ -314,8 +349,7 @@ def _lgvi_end(x, x_new, u, u_next, p, h, thesis, F):
         q1 += h * m1 + 0.5 * h * (u[4] + u_next[4])
         q2 += h * m2 + 0.5 * h * (u[5] + u_next[5])
     else:  # Pi_{k+1} = F^T (Pi_k + h/2 tau_k) + h/2 tau_{k+1}
-        q0, q1, q2 = _matTvec(F, 0, P0 + 0.5 * h * (u[3] + m0), P1 + 0.5 * h * (u[4] + m1),
-                              P2 + 0.5 * h * (u[5] + m2))
+        q0, q1, q2 = _matTvec(F, 0, P0 + 0.5 * h * (u[3] + m0), P1 + 0.5 * h * (u[4] + m1), P2 + 0.5 * h * (u[5] + m2))
         n0, n1, n2 = restoring_torque(x_new, p)
         q0 += 0.5 * h * (u_next[3] + n0)
         q1 += 0.5 * h * (u_next[4] + n1)
@@ -323,22 +357,29 @@ def _lgvi_end(x, x_new, u, u_next, p, h, thesis, F):
     x_new[15], x_new[16], x_new[17] = _matvec(p, P_JINV, q0, q1, q2)
 
 
-def _lgvi_advance(X, U, P, h, n_steps, thesis):
-    """Fused LGVI steps with the inputs U held (tau^- = tau^+). Returns False on non-finite input."""
-    if not all_finite(U):
+def _lgvi_advance(X, force, torque, current, P, h, n_steps, thesis):
+    """Fused LGVI steps with the inputs held (tau^- = tau^+). Returns False on non-finite input."""
+    if not (all_finite(force) and all_finite(torque)):
         return False
     N = X.shape[0]
     n_chunks = min(N, 64)
     for c in prange(n_chunks):
         F = np.empty(9)
         x_new = np.empty(STATE_SIZE)
+        x = np.empty(STATE_SIZE)
+        u = np.empty(INPUT_SIZE)
+        p = np.empty(P.shape[1])
         for i in range(c * N // n_chunks, (c + 1) * N // n_chunks):
-            x, u, p = X[i], _row(U, i), _row(P, i)
+            _load(X, i, x)
+            _load_input(force, torque, current, i, u)
+            _load(P, i, p)
             for _ in range(n_steps):
                 _lgvi_begin(x, u, p, h, thesis, x_new, F)
                 _lgvi_end(x, x_new, u, u, p, h, thesis, F)
                 for q in range(STATE_SIZE):
                     x[q] = x_new[q]
+            for q in range(STATE_SIZE):
+                X[i, q] = x[q]
     return True
 
 

@@ -92,17 +92,23 @@ def _rkcg4():
     ]
     T, c = _table(_RK4_A, exps)
     return Integrator(
-        "rkcg4", 4,
+        "rkcg4",
+        4,
         "commutator-free Lie group RK4 (Celledoni-Marthinsen-Owren 2003); classical RK4 on vectors",
-        T=T, c=c,
+        T=T,
+        c=c,
     )
 
 
 def _rk4():
     T, c = _table(_RK4_A, [[]] * 5)
     return Integrator(
-        "rk4", 4, "classical RK4 on the nine entries of R, no projection (drifts off SO(3))",
-        lie=False, T=T, c=c,
+        "rk4",
+        4,
+        "classical RK4 on the nine entries of R, no projection (drifts off SO(3))",
+        lie=False,
+        T=T,
+        c=c,
     )
 
 
@@ -111,7 +117,10 @@ INTEGRATORS: dict[str, Integrator] = {
     for m in (
         _rkcg4(),
         crouch_grossman(
-            "cg3", [[3 / 4], [119 / 216, 17 / 108]], [13 / 51, -2 / 3, 24 / 17], 3,
+            "cg3",
+            [[3 / 4], [119 / 216, 17 / 108]],
+            [13 / 51, -2 / 3, 24 / 17],
+            3,
             "Crouch-Grossman 1993, 3 stages",
         ),
         crouch_grossman(
@@ -122,18 +131,24 @@ INTEGRATORS: dict[str, Integrator] = {
                 [0.9214417194464946, 0.4997857776773573, -1.0969984448371582],
                 [0.3552358559023322, 0.2390958372307326, 1.3918565724203246, -1.1092979392113465],
             ],
-            [0.1370831520630755, -0.0183698531564020, 0.7397813985370780, -0.1907142565505889,
-             0.3322195591068374],
+            [0.1370831520630755, -0.0183698531564020, 0.7397813985370780, -0.1907142565505889, 0.3322195591068374],
             4,
             "Crouch-Grossman order 4, 5 stages (Jackiewicz-Marthinsen-Owren 2000, Example 1)",
         ),
         Integrator(
-            "lgvi", 2, "Lie group variational integrator (Lee-Leok-McClamroch), attitude-only plant",
-            kind="lgvi", attitude_only=True,
+            "lgvi",
+            2,
+            "Lie group variational integrator (Lee-Leok-McClamroch), attitude-only plant",
+            kind="lgvi",
+            attitude_only=True,
         ),
         Integrator(
-            "lgvi-thesis", 1, "the thesis' LGVI update (8.9)-(8.11), first order, attitude-only plant",
-            kind="lgvi", attitude_only=True, thesis_variant=True,
+            "lgvi-thesis",
+            1,
+            "the thesis' LGVI update (8.9)-(8.11), first order, attitude-only plant",
+            kind="lgvi",
+            attitude_only=True,
+            thesis_variant=True,
         ),
         _rk4(),
     )

@@ -4,14 +4,18 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import numba
 import numpy as np
 
 from . import dynamics as dyn
 from .integrators import DEFAULT_INTEGRATOR, get_integrator
 from .params import ODIN, VehicleParams
 
-# Below this batch size the serial kernel wins: thread start-up costs more than it saves.
-_PARALLEL_THRESHOLD = 256
+# Below this batch size the serial kernel wins: thread start-up costs more than it saves. On two
+# (virtual) cores the second thread gained nothing measurable (scripts/bench_simulator.py measures
+# both), so the threaded kernel is the default only from four threads up.
+PARALLEL_THRESHOLD = 1024
+PARALLEL_MIN_THREADS = 4
 
 Control = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple]
 """``control(t, b, R, nu, Omega) -> (force, torque)``, batched (N, 3) arrays in, (N, 3) or (3,) out."""
@@ -27,6 +31,9 @@ class Simulator:
         dt: integration step in seconds, > 0.
         num_envs: batch size N >= 1.
         attitude_only: simulate the Chapter 4 plant (translation locked, no drag) instead of 6-DOF.
+        parallel: use the multi-threaded kernel; default (None): when num_envs >= 1024 and numba has
+            at least 4 threads. Results are
+            identical either way.
 
     State is read through ``b`` (N, 3), ``R`` (N, 3, 3), ``nu`` (N, 3), ``Omega`` (N, 3) and ``t``
     (seconds since reset). Inputs are body-frame force and torque; ``current`` sets the inertial
@@ -46,6 +53,7 @@ class Simulator:
         dt: float = 0.01,
         num_envs: int = 1,
         attitude_only: bool = False,
+        parallel: bool | None = None,
     ):
         if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -62,15 +70,26 @@ class Simulator:
         self.attitude_only = bool(attitude_only)
         self._X = np.zeros((self.num_envs, dyn.STATE_SIZE))
         self._X[:, 3:12] = np.eye(3).ravel()
-        self._U = np.zeros((self.num_envs, dyn.INPUT_SIZE))
         self._current = np.zeros((self.num_envs, 3))
         self.set_params(params)
         self.t = 0.0
-        parallel = self.num_envs >= _PARALLEL_THRESHOLD
+        if parallel is None:
+            parallel = self.num_envs >= PARALLEL_THRESHOLD and numba.get_num_threads() >= PARALLEL_MIN_THREADS
+        self._input_shape = (self.num_envs, 3)
         if self.method.kind == "cf":
             self._advance = dyn.cf_advance_parallel if parallel else dyn.cf_advance_serial
         else:
             self._advance = dyn.lgvi_advance_parallel if parallel else dyn.lgvi_advance_serial
+
+    @property
+    def _kernel_args(self) -> tuple:
+        """Arguments of the fused kernel between (X, U) and n_steps."""
+        m = self.method
+        return (self._P, m.T, m.lie, self.dt) if m.kind == "cf" else (self._P, self.dt)
+
+    @property
+    def _kernel_flag(self) -> bool:
+        return self.attitude_only if self.method.kind == "cf" else self.method.thesis_variant
 
     # ------------------------------------------------------------------ configuration
 
@@ -109,7 +128,6 @@ class Simulator:
     @current.setter
     def current(self, value) -> None:
         self._current[:] = self._vectors(value, "current")
-        self._U[:, 6:9] = self._current
 
     # ------------------------------------------------------------------ state
 
@@ -179,27 +197,19 @@ class Simulator:
 
         Raises ``ValueError`` (state unchanged) for wrong shapes or non-finite inputs.
         """
-        if n_steps.__class__ is not int or n_steps < 1:  # cheap check on the hot path
+        # Hot path (a control loop calls this every step): exact-type checks first, the full
+        # validation only when they fail. Finiteness is checked inside the kernel.
+        if n_steps.__class__ is not int or n_steps < 1:
             if not (isinstance(n_steps, int | np.integer) and n_steps >= 1):
                 raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
-        U = self._U
-        try:
-            U[:, 0:3] = force
-            U[:, 3:6] = torque
-        except (ValueError, TypeError):
-            self._check_input(force, "force")
-            self._check_input(torque, "torque")
-            raise
-        self._check_input_shape(force, "force")
-        self._check_input_shape(torque, "torque")
-        if self.method.kind == "cf":
-            m = self.method
-            ok = self._advance(self._X, U, self._P, m.T, m.lie, self.dt, int(n_steps), self.attitude_only)
-        else:
-            ok = self._advance(self._X, U, self._P, self.dt, int(n_steps), self.method.thesis_variant)
-        if not ok:
-            self._check_input(force, "force")
-            self._check_input(torque, "torque")
+            n_steps = int(n_steps)
+        if force.__class__ is not np.ndarray or force.shape != self._input_shape or force.dtype != np.float64:
+            force = self._kernel_input(force, "force")
+        if torque.__class__ is not np.ndarray or torque.shape != self._input_shape or torque.dtype != np.float64:
+            torque = self._kernel_input(torque, "torque")
+        if not self._advance(self._X, force, torque, self._current, *self._kernel_args, n_steps, self._kernel_flag):
+            self._vectors(force, "force")  # raises, naming the non-finite input
+            self._vectors(torque, "torque")
         self.t += n_steps * self.dt
 
     def step_control(self, control: Control, n_steps: int = 1) -> None:
@@ -226,7 +236,8 @@ class Simulator:
         out = control(t, X[:, 0:3], X[:, 3:12].reshape(n, 3, 3), X[:, 12:15], X[:, 15:18])
         if not (isinstance(out, tuple | list) and len(out) == 2):
             raise ValueError("control must return a pair (force, torque)")
-        U = self._U.copy()
+        U = np.empty((n, dyn.INPUT_SIZE))
+        U[:, 6:9] = self._current
         U[:, 0:3] = self._vectors(out[0], "force returned by control", n)
         U[:, 3:6] = self._vectors(out[1], "torque returned by control", n)
         return U
@@ -255,13 +266,12 @@ class Simulator:
 
     # ------------------------------------------------------------------ validation helpers
 
-    def _check_input_shape(self, a, name) -> None:
-        shape = getattr(a, "shape", None)
-        if shape != (self.num_envs, 3) and shape != (3,):
-            self._check_input(a, name)
-
-    def _check_input(self, a, name) -> None:
-        self._vectors(a, name)
+    def _kernel_input(self, a, name) -> np.ndarray:
+        """A validated (N, 3) or shared (1, 3) float64 array for the fused kernel."""
+        if a.__class__ is np.ndarray and a.shape == (3,) and a.dtype == np.float64:
+            return a.reshape(1, 3)  # one input for every vehicle (finiteness: checked in the kernel)
+        a = self._vectors(a, name)
+        return np.ascontiguousarray(a[:1] if a.strides[0] == 0 else a)
 
     def _vectors(self, a, name, n=None) -> np.ndarray:
         n = self.num_envs if n is None else n

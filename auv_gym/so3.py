@@ -1,12 +1,13 @@
 """SO(3) helpers: hat, vee, exp, log and projection onto SO(3).
 
-The scalar kernels (``exp_entries``, ``right_multiply_exp``, ``log3``) are compiled with numba and are the single
-implementation used by the integrators; the public functions below wrap them for arrays of any
-leading shape ``(..., 3)`` or ``(..., 3, 3)``.
+The scalar kernels (``exp_entries``, ``right_multiply_exp``, ``log3``) are compiled with numba and
+are the single implementation used by the integrators; the public functions below wrap them for
+arrays of any leading shape ``(..., 3)`` or ``(..., 3, 3)``.
 
-Robust branches (see MODEL.md): ``exp`` switches to its Taylor series below an angle of 1e-4, where
-``sin(t)/t`` loses digits; ``log`` reads the angle with ``atan2`` (never ``arccos``, which is
-ill-conditioned near 0 and pi) and, beyond 120 degrees, reads the axis from the symmetric part
+Robust branches (see MODEL.md): ``exp`` switches to its Taylor series for small angles, where
+``sin(t)/t`` loses digits (MODEL.md's switch is 1e-4; a longer series allows 0.05, see
+exp_entries); ``log`` reads the angle with ``atan2`` (never ``arccos``, which is ill-conditioned
+near 0 and pi) and, beyond 120 degrees, reads the axis from the symmetric part
 ``(R + R^T)/2 - cos(t) I = (1 - cos t) n n^T``, which stays accurate up to and including pi.
 """
 
@@ -18,25 +19,37 @@ import numpy as np
 from numba import njit
 
 _SMALL_ANGLE = 1e-4
+_SERIES_ANGLE2 = 0.05**2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def exp_entries(w0, w1, w2):
-    """The nine entries (row-major) of exp(hat(w)): Rodrigues, Taylor series below 1e-4 rad."""
+    """The nine entries (row-major) of exp(hat(w)): Rodrigues, Taylor series below 0.05 rad.
+
+    The series of A = sin(t)/t and B = (1 - cos t)/t^2 to t^8 leaves a truncation error below
+    t^10/11! < 3e-21 for t < 0.05, far under round-off, and avoids sin/cos in the common case of
+    small steps (h |Omega| < 0.05): the integrators' hottest call.
+    """
     t2 = w0 * w0 + w1 * w1 + w2 * w2
-    t = math.sqrt(t2)
-    if t < _SMALL_ANGLE:
-        a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
-        b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
+    if t2 < _SERIES_ANGLE2:
+        a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)))
+        b = 0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))))
     else:
+        t = math.sqrt(t2)
         s = math.sin(0.5 * t)
         a = 2.0 * s * math.cos(0.5 * t) / t  # sin(t)/t with one half-angle pair
         b = 2.0 * s * s / t2
     # hat(w)^2 = w w^T - |w|^2 I
     return (
-        1.0 + b * (w0 * w0 - t2), -a * w2 + b * w0 * w1, a * w1 + b * w0 * w2,
-        a * w2 + b * w0 * w1, 1.0 + b * (w1 * w1 - t2), -a * w0 + b * w1 * w2,
-        -a * w1 + b * w0 * w2, a * w0 + b * w1 * w2, 1.0 + b * (w2 * w2 - t2),
+        1.0 + b * (w0 * w0 - t2),
+        -a * w2 + b * w0 * w1,
+        a * w1 + b * w0 * w2,
+        a * w2 + b * w0 * w1,
+        1.0 + b * (w1 * w1 - t2),
+        -a * w0 + b * w1 * w2,
+        -a * w1 + b * w0 * w2,
+        a * w0 + b * w1 * w2,
+        1.0 + b * (w2 * w2 - t2),
     )
 
 

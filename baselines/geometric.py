@@ -1,0 +1,187 @@
+"""The almost-global geometric tracking laws of the thesis, as functions of (state, reference).
+
+``geometric_control`` is the SE(3) law (5.7)-(5.8) and, with ``attitude_only=True``, the SO(3) law
+(4.8). Everything is in physical units (N, Nm) and batched over a leading axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from auv_gym import so3
+from auv_gym.missions import tracking_errors
+
+
+def _spd(value, name) -> np.ndarray:
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape == (3,):
+        a = np.diag(a)
+    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a finite 3-vector (diagonal) or 3x3 matrix, got {value!r}")
+    if not np.allclose(a, a.T, rtol=0, atol=1e-12 * max(1.0, np.abs(a).max())):
+        raise ValueError(f"{name} must be symmetric, got {a.tolist()}")
+    eig = np.linalg.eigvalsh(a)
+    if eig.min() <= 0:
+        raise ValueError(f"{name} must be positive definite; its eigenvalues are {eig.tolist()}")
+    return a
+
+
+@dataclass(frozen=True)
+class GeometricGains:
+    """Gains of the geometric controller.
+
+    Attributes:
+        L_nu: translational damping (3x3 or diagonal), positive definite; unused by the SO(3) law.
+        L_Omega: angular damping, positive definite.
+        N: position stiffness, positive definite; unused by the SO(3) law.
+        K: (k1, k2, k3) of K = diag(k1, k2, k3), with 0 < k1 < k2 < k3 so that
+            Phi(tr(K - KQ)) is a Morse function with its only minimum at Q = I.
+        phi_slope: Phi(x) = phi_slope * x (the thesis uses 7), > 0.
+    """
+
+    L_Omega: tuple
+    K: tuple
+    L_nu: tuple = (1.0, 1.0, 1.0)
+    N: tuple = (1.0, 1.0, 1.0)
+    phi_slope: float = 7.0
+
+    def __post_init__(self):
+        for name in ("L_nu", "L_Omega", "N"):
+            object.__setattr__(self, name, _spd(getattr(self, name), name))
+        K = np.asarray(self.K, dtype=np.float64)
+        if K.shape == (3, 3):
+            if np.any(K != np.diag(np.diag(K))):
+                raise ValueError(f"K must be diagonal, got {K.tolist()}")
+            K = np.diag(K)
+        if K.shape != (3,) or not np.all(np.isfinite(K)):
+            raise ValueError(f"K must be 3 numbers (k1, k2, k3), got {self.K!r}")
+        if not (0 < K[0] < K[1] < K[2]):
+            raise ValueError(f"K must satisfy 0 < k1 < k2 < k3 (Phi(tr(K - KQ)) must be a Morse function), got {K}")
+        object.__setattr__(self, "K", K)
+        if not (np.isscalar(self.phi_slope) and np.isfinite(self.phi_slope) and self.phi_slope > 0):
+            raise ValueError(f"phi_slope must be a finite number > 0, got {self.phi_slope!r}")
+
+    @classmethod
+    def thesis(cls, mission: str) -> GeometricGains:
+        """The thesis' gains for ``attitude`` (9.1.1), ``heave`` (Mission 1), ``surge``/``survey`` (2, 3)."""
+        try:
+            return THESIS_GAINS[mission]
+        except KeyError:
+            raise ValueError(f"no thesis gains for {mission!r}; choose one of {sorted(THESIS_GAINS)}") from None
+
+    def to_dict(self) -> dict:
+        """Plain-list form (for JSON/YAML)."""
+        return {
+            "L_nu": self.L_nu.tolist(),
+            "L_Omega": self.L_Omega.tolist(),
+            "N": self.N.tolist(),
+            "K": self.K.tolist(),
+            "phi_slope": float(self.phi_slope),
+        }
+
+
+_MISSIONS_2_3 = dict(
+    L_nu=0.5 * np.array([10.0, 10, 10]),
+    L_Omega=5 * np.array([4.4, 5.5, 6.6]),
+    N=0.5 * np.array([12.0, 12, 12]),
+    K=1.2 * np.array([1.0, 2, 3]),
+)
+THESIS_GAINS = {
+    "attitude": GeometricGains(L_Omega=(3.3, 1.4, 2.1), K=2.1 * np.array([1.0, 2, 3])),
+    "heave": GeometricGains(
+        L_nu=4 * np.array([20.0, 30, 40]),
+        L_Omega=5 * np.array([4.4, 5.5, 6.6]),
+        N=8 * np.array([22.0, 26, 50]),
+        K=1.2 * np.array([1.0, 2, 3]),
+    ),
+    "surge": GeometricGains(**_MISSIONS_2_3),
+    "survey": GeometricGains(**_MISSIONS_2_3),
+}
+
+
+def _mv(A, x):
+    """A @ x over a leading batch axis of x."""
+    return x @ A.T
+
+
+def _bmv(A, x):
+    """Batched A[n] @ x[n]."""
+    return np.einsum("...ij,...j->...i", A, x)
+
+
+def attitude_potential_gradient(Q, K) -> np.ndarray:
+    """S(Q) = sum_i k_i e_i x (Q^T e_i) (batched)."""
+    QT = np.swapaxes(Q, -1, -2)
+    S = np.zeros(Q.shape[:-1])
+    for i in range(3):
+        e = np.eye(3)[i]
+        S += K[i] * np.cross(e, QT[..., :, i])
+    return S
+
+
+def geometric_control(state: dict, ref: dict, params, gains: GeometricGains, attitude_only: bool = False):
+    """Force and torque (body frame, N and Nm) of the geometric tracking law.
+
+    Args:
+        state: dict b, R, nu, Omega (batched, leading axis).
+        ref: reference dict b, R, nu, Omega, dnu, dOmega at the same time (batched alike).
+        params: the nominal :class:`~auv_gym.VehicleParams` the law is designed on.
+        gains: :class:`GeometricGains`.
+        attitude_only: the SO(3) law (4.8) for the attitude-only plant (force returned as zero).
+
+    SE(3), (5.7)-(5.8), with nu_t = nu_r + Omega_r x x and nu_t' = nu_r' + Omega_r' x x + Omega_r x (Q v):
+
+        phi = -L_nu v + M Q^T nu_t' + (Q^T Omega_r) x (M nu) - D_nu(nu) nu - (W - B) R^T e3 - Q^T N x
+        tau = -L_Omega omega + J Q^T Omega_r' + (Q^T Omega_r) x (J Q^T Omega_r) + (Q^T nu_t) x (M Q^T nu_t)
+              - D_Omega(Omega) Omega + B r_CB x (R^T e3) + Phi'(tr(K - KQ)) S(Q)
+    """
+    err = tracking_errors(state, ref)
+    Q, x, v, omega, nu_t = err["Q"], err["x"], err["v"], err["omega"], err["nu_t"]
+    QT = np.swapaxes(Q, -1, -2)
+    M, J = params.M, params.J
+    nu, Om = state["nu"], state["Omega"]
+    g = state["R"][..., 2, :]  # R^T e3
+    QtOr = _bmv(QT, ref["Omega"])
+    torque = (
+        -_mv(gains.L_Omega, omega)
+        + _mv(J, _bmv(QT, ref["dOmega"]))
+        + np.cross(QtOr, _mv(J, QtOr))
+        + np.cross(params.r_cb_vector, params.buoyancy * g)
+        + gains.phi_slope * attitude_potential_gradient(Q, gains.K)
+    )
+    if attitude_only:
+        return np.zeros_like(torque), torque
+    Qt_nu_t = _bmv(QT, nu_t)
+    torque += np.cross(Qt_nu_t, _mv(M, Qt_nu_t)) - params.D_Omega * np.abs(Om) * Om
+    dnu_t = ref["dnu"] + np.cross(ref["dOmega"], x) + np.cross(ref["Omega"], _bmv(Q, v))
+    force = (
+        -_mv(gains.L_nu, v)
+        + _mv(M, _bmv(QT, dnu_t))
+        + np.cross(QtOr, _mv(M, nu))
+        - params.D_nu * np.abs(nu) * nu
+        - (params.weight - params.buoyancy) * g
+        - _bmv(QT, _mv(gains.N, x))
+    )
+    return force, torque
+
+
+def lyapunov(state: dict, ref: dict, params, gains: GeometricGains, attitude_only: bool = False) -> np.ndarray:
+    """V = 1/2 v^T M v + 1/2 x^T N x + 1/2 omega^T J omega + Phi(tr(K - KQ)) (Theorem 6.2), batched.
+
+    For the attitude-only plant the translational terms are absent.
+    """
+    err = tracking_errors(state, ref)
+    Q, x, v, omega = err["Q"], err["x"], err["v"], err["omega"]
+    KQ_trace = np.einsum("i,...ii->...", gains.K, Q)
+    V = 0.5 * np.einsum("...i,...i->...", omega, _mv(params.J, omega)) + gains.phi_slope * (gains.K.sum() - KQ_trace)
+    if not attitude_only:
+        V = V + 0.5 * np.einsum("...i,...i->...", v, _mv(params.M, v))
+        V = V + 0.5 * np.einsum("...i,...i->...", x, _mv(gains.N, x))
+    return V
+
+
+def attitude_error(state: dict, ref: dict) -> np.ndarray:
+    """|log(R_r^T R)| in radians (batched)."""
+    return so3.angle(np.swapaxes(ref["R"], -1, -2) @ state["R"])

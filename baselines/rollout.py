@@ -1,0 +1,167 @@
+"""Closed-loop runs of a mission under a control law, outside Gymnasium (thesis reproduction).
+
+A *law* is ``law(t, state, ref) -> (force, torque)`` with batched dicts ``state`` (b, R, nu, Omega)
+and ``ref`` (b, R, nu, Omega, dnu, dOmega). It is applied either as a digital controller (computed at
+the start of each control interval and held: zero-order hold) or, with ``continuous=True``, as a
+continuous-time input evaluated at every integrator stage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from auv_gym import Simulator
+from auv_gym.missions import InitialErrors, Mission, get_mission, state_from_errors, tracking_errors
+from auv_gym.references import open_loop_control
+
+from .geometric import GeometricGains, attitude_error, geometric_control, lyapunov
+
+
+def feedback_law(mission: Mission, gains: GeometricGains | None = None, params=None):
+    """The geometric law with the mission's thesis gains (or ``gains``) on the nominal model."""
+    mission = get_mission(mission)
+    gains = GeometricGains.thesis(mission.gains) if gains is None else gains
+    params = mission.params if params is None else params
+
+    def law(t, state, ref):
+        return geometric_control(state, ref, params, gains, mission.attitude_only)
+
+    return law
+
+
+def open_loop_law(mission: Mission, params=None):
+    """Feed-forward inverse dynamics along the reference (ignores the state)."""
+    mission = get_mission(mission)
+    params = mission.params if params is None else params
+
+    def law(t, state, ref):
+        return open_loop_control(ref, params, mission.attitude_only)
+
+    return law
+
+
+@dataclass
+class Rollout:
+    """A recorded run: times (K+1,), states (K+1, N, ...), applied inputs (K, N, 3), references."""
+
+    mission: Mission
+    t: np.ndarray
+    b: np.ndarray
+    R: np.ndarray
+    nu: np.ndarray
+    Omega: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+
+    def state(self, k=slice(None)) -> dict:
+        return {"b": self.b[k], "R": self.R[k], "nu": self.nu[k], "Omega": self.Omega[k]}
+
+    def reference(self) -> dict:
+        """The reference at every recorded time, shaped (K+1, N, ...) like the states."""
+        ref = self.mission.reference(self.t)
+        n = self.b.shape[1]
+        return {k: np.repeat(v[:, None], n, axis=1) for k, v in ref.items()}
+
+    def errors(self) -> dict:
+        """Tracking errors (K+1, N, ...) plus ``attitude`` (|log Q|, rad) and ``position`` (|x|, m)."""
+        err = tracking_errors(self.state(), self.reference())
+        err["attitude"] = attitude_error(self.state(), self.reference())
+        err["position"] = np.linalg.norm(err["x"], axis=-1)
+        return err
+
+    def lyapunov(self, gains: GeometricGains | None = None) -> np.ndarray:
+        gains = GeometricGains.thesis(self.mission.gains) if gains is None else gains
+        return lyapunov(self.state(), self.reference(), self.mission.params, gains, self.mission.attitude_only)
+
+
+def initial_state(mission: Mission, errors: InitialErrors | dict | str = "thesis") -> dict:
+    """The state at t = 0 with the given tracking errors (``"thesis"``: the mission's own).
+
+    ``errors`` may be an :class:`InitialErrors` or a dict of (possibly batched) x, Q, v, omega.
+    """
+    if isinstance(errors, str):
+        if errors != "thesis":
+            raise ValueError(f"errors must be 'thesis', an InitialErrors or a dict, got {errors!r}")
+        errors = mission.thesis_errors
+    if isinstance(errors, InitialErrors):
+        errors = {"x": errors.x, "Q": errors.Q, "v": errors.v, "omega": errors.omega}
+    Q = np.asarray(errors.get("Q", np.eye(3)), dtype=np.float64)
+    n = Q.shape[0] if Q.ndim == 3 else 1
+    ref = mission.reference(np.zeros(n))
+    parts = {k: np.broadcast_to(np.asarray(errors.get(k, np.zeros(3)), dtype=np.float64), (n, 3)) for k in "xv"}
+    omega = np.broadcast_to(np.asarray(errors.get("omega", np.zeros(3)), dtype=np.float64), (n, 3))
+    if mission.attitude_only:
+        parts = {k: np.zeros((n, 3)) for k in "xv"}
+    state = state_from_errors(ref, parts["x"], np.broadcast_to(Q, (n, 3, 3)), parts["v"], omega)
+    if mission.attitude_only:
+        state["nu"] = np.zeros((n, 3))
+    return state
+
+
+def run_mission(
+    mission: Mission | str,
+    law,
+    *,
+    errors="thesis",
+    integrator: str = "rkcg4",
+    control_dt: float = 0.01,
+    sim_dt: float = 0.01,
+    duration: float | None = None,
+    continuous: bool = False,
+    params=None,
+) -> Rollout:
+    """Simulate ``mission`` under ``law`` from the given initial errors; returns a :class:`Rollout`.
+
+    Args:
+        law: ``law(t, state, ref) -> (force, torque)`` (see :func:`feedback_law`, :func:`open_loop_law`).
+        errors: initial tracking errors (``"thesis"``, :class:`InitialErrors` or a batched dict).
+        control_dt: control interval (s), a multiple of ``sim_dt``; ignored when ``continuous``.
+        continuous: apply the law as a continuous-time input, evaluated at every integrator stage.
+        params: the simulated vehicle (default: the mission's, i.e. the model the laws assume).
+    """
+    mission = get_mission(mission)
+    n_sub = round(control_dt / sim_dt)
+    if n_sub < 1 or abs(n_sub * sim_dt - control_dt) > 1e-9 * control_dt:
+        raise ValueError(f"control_dt ({control_dt}) must be a positive multiple of sim_dt ({sim_dt})")
+    duration = mission.duration if duration is None else duration
+    n_ctrl = int(round(duration / control_dt))
+    x0 = initial_state(mission, errors)
+    N = x0["b"].shape[0]
+    sim = Simulator(
+        mission.params if params is None else params,
+        integrator=integrator,
+        dt=sim_dt,
+        num_envs=N,
+        attitude_only=mission.attitude_only,
+    )
+    sim.reset(**x0)
+    t = np.arange(n_ctrl + 1) * control_dt
+    X = np.empty((n_ctrl + 1, N, 18))
+    force = np.empty((n_ctrl, N, 3))
+    torque = np.empty((n_ctrl, N, 3))
+    X[0] = sim.get_state()
+
+    def control(tk, b, R, nu, Om):
+        ref = mission.reference(np.full(b.shape[0], tk))
+        return law(tk, {"b": b, "R": R, "nu": nu, "Omega": Om}, ref)
+
+    for k in range(n_ctrl):
+        s = sim.get_state()
+        force[k], torque[k] = control(t[k], s[:, 0:3], s[:, 3:12].reshape(N, 3, 3), s[:, 12:15], s[:, 15:18])
+        if continuous:
+            sim.step_control(control, n_steps=n_sub)
+        else:
+            sim.step(force[k], torque[k], n_steps=n_sub)
+        X[k + 1] = sim.get_state()
+    return Rollout(
+        mission,
+        t,
+        X[..., 0:3],
+        X[..., 3:12].reshape(n_ctrl + 1, N, 3, 3),
+        X[..., 12:15],
+        X[..., 15:18],
+        force,
+        torque,
+    )

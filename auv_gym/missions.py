@@ -105,7 +105,7 @@ def state_from_errors(ref: dict, x, Q, v, omega) -> dict:
     x, Q, v, omega = (np.asarray(a, dtype=np.float64) for a in (x, Q, v, omega))
     Rr = ref["R"]
     QT = np.swapaxes(Q, -1, -2)
-    nu_t = ref["nu"] + np.cross(ref["Omega"], x)
+    nu_t = ref["nu"] + so3.cross(ref["Omega"], x)
     return {
         "b": ref["b"] + np.einsum("...ij,...j->...i", Rr, x),
         "R": Rr @ Q,
@@ -123,7 +123,7 @@ def tracking_errors(state: dict, ref: dict) -> dict:
     x = np.einsum("...ij,...j->...i", RrT, state["b"] - ref["b"])
     Q = RrT @ state["R"]
     QT = np.swapaxes(Q, -1, -2)
-    nu_t = ref["nu"] + np.cross(ref["Omega"], x)
+    nu_t = ref["nu"] + so3.cross(ref["Omega"], x)
     return {
         "x": x,
         "Q": Q,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .so3 import exp as so3_exp
+from . import so3
 from .so3 import right_multiply_exp
 
 REF_SIZE = 24
@@ -216,7 +216,7 @@ class SegmentPath(Reference):
             else:
                 w = seg.angle * np.asarray(seg.axis)
                 row[2], row[15:18] = _ROTATION, w
-                R = R @ so3_exp(w)
+                R = R @ so3.exp(w)
             t0 += seg.duration
         self.segments = tuple(segments)
         self.duration = t0
@@ -270,25 +270,29 @@ class EulerLinearAttitude(Reference):
 def open_loop_control(ref: dict, params, attitude_only: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Feed-forward force and torque: the nominal model's inverse dynamics along the reference.
 
-    phi_ol = M nu_r' - (M nu_r) x Omega_r - D_nu(nu_r) nu_r - (W - B) R_r^T e3
-    tau_ol = J Omega_r' - (J Omega_r) x Omega_r - (M nu_r) x nu_r - D_Omega(Omega_r) Omega_r
-             + r_CB x (B R_r^T e3)
-
     ``ref`` is a reference dict (batched or not); returns (force, torque) of the same batch shape.
-    ``attitude_only``: the Chapter 4 plant, without drag.
+    ``attitude_only``: the Chapter 4 plant, without drag. See :func:`inverse_dynamics`.
+    """
+    g_r = ref["R"][..., 2, :]  # R_r^T e3
+    return inverse_dynamics(ref["nu"], ref["Omega"], ref["dnu"], ref["dOmega"], g_r, params, attitude_only)
+
+
+def inverse_dynamics(nu, Om, dnu, dOm, g, params, attitude_only=False):
+    """Force and torque that make the nominal model follow (nu, Omega, nu', Omega') with gravity
+    direction g = R^T e3 (all body frame, batched):
+
+        phi = M nu' - (M nu) x Omega - D_nu(nu) nu - (W - B) g
+        tau = J Omega' - (J Omega) x Omega - (M nu) x nu - D_Omega(Omega) Omega + r_CB x (B g)
     """
     M, J = params.M, params.J
     D_nu, D_Omega = (0.0, 0.0) if attitude_only else (params.D_nu, params.D_Omega)
-    nu, Om = ref["nu"], ref["Omega"]
-    g = ref["R"][..., 2, :]  # R_r^T e3
     Mnu = nu @ M.T
-    JOm = Om @ J.T
-    force = ref["dnu"] @ M.T - np.cross(Mnu, Om) - D_nu * np.abs(nu) * nu - (params.weight - params.buoyancy) * g
+    force = dnu @ M.T - so3.cross(Mnu, Om) - D_nu * np.abs(nu) * nu - (params.weight - params.buoyancy) * g
     torque = (
-        ref["dOmega"] @ J.T
-        - np.cross(JOm, Om)
-        - np.cross(Mnu, nu)
+        dOm @ J.T
+        - so3.cross(Om @ J.T, Om)
+        - so3.cross(Mnu, nu)
         - D_Omega * np.abs(Om) * Om
-        + np.cross(params.r_cb_vector, params.buoyancy * g)
+        + so3.cross(params.r_cb_vector, params.buoyancy * g)
     )
     return force, torque

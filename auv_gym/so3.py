@@ -147,6 +147,14 @@ def hat(w) -> np.ndarray:
     return out
 
 
+def cross(a, b) -> np.ndarray:
+    """Cross product over the last axis, broadcasting (several times faster than np.cross on small
+    batches, which matters in per-step control laws)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def vee(A) -> np.ndarray:
     """Inverse of :func:`hat` applied to the skew part of ``A`` (shape (..., 3, 3))."""
     A = _as_matrices(A, "A")

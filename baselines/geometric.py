@@ -112,13 +112,15 @@ def _bmv(A, x):
 
 
 def attitude_potential_gradient(Q, K) -> np.ndarray:
-    """S(Q) = sum_i k_i e_i x (Q^T e_i) (batched)."""
-    QT = np.swapaxes(Q, -1, -2)
-    S = np.zeros(Q.shape[:-1])
-    for i in range(3):
-        e = np.eye(3)[i]
-        S += K[i] * np.cross(e, QT[..., :, i])
-    return S
+    """S(Q) = sum_i k_i e_i x (Q^T e_i) (batched), expanded: Q^T e_i is row i of Q."""
+    return np.stack(
+        [
+            K[1] * Q[..., 1, 2] - K[2] * Q[..., 2, 1],
+            K[2] * Q[..., 2, 0] - K[0] * Q[..., 0, 2],
+            K[0] * Q[..., 0, 1] - K[1] * Q[..., 1, 0],
+        ],
+        axis=-1,
+    )
 
 
 def geometric_control(state: dict, ref: dict, params, gains: GeometricGains, attitude_only: bool = False):
@@ -131,35 +133,52 @@ def geometric_control(state: dict, ref: dict, params, gains: GeometricGains, att
         gains: :class:`GeometricGains`.
         attitude_only: the SO(3) law (4.8) for the attitude-only plant (force returned as zero).
 
+    See :func:`geometric_control_from_errors` for the law itself.
+    """
+    err = tracking_errors(state, ref)
+    return geometric_control_from_errors(
+        err["x"], err["Q"], err["v"], err["omega"], state["R"][..., 2, :],
+        ref["nu"], ref["Omega"], ref["dnu"], ref["dOmega"], params, gains, attitude_only,
+    )  # fmt: skip
+
+
+def geometric_control_from_errors(x, Q, v, omega, g, nu_r, Omega_r, dnu_r, dOmega_r, params, gains, attitude_only):
+    """The geometric law on tracking errors and reference rates, all batched arrays.
+
+    x, Q, v, omega: tracking errors (Section 5.1); g = R^T e3 (gravity direction in the body frame);
+    nu_r, Omega_r, dnu_r, dOmega_r: reference body velocities and their rates. This is everything the
+    law needs, which is why the environments' observations hold exactly these.
+
     SE(3), (5.7)-(5.8), with nu_t = nu_r + Omega_r x x and nu_t' = nu_r' + Omega_r' x x + Omega_r x (Q v):
 
         phi = -L_nu v + M Q^T nu_t' + (Q^T Omega_r) x (M nu) - D_nu(nu) nu - (W - B) R^T e3 - Q^T N x
         tau = -L_Omega omega + J Q^T Omega_r' + (Q^T Omega_r) x (J Q^T Omega_r) + (Q^T nu_t) x (M Q^T nu_t)
               - D_Omega(Omega) Omega + B r_CB x (R^T e3) + Phi'(tr(K - KQ)) S(Q)
+
+    with nu = v + Q^T nu_t and Omega = omega + Q^T Omega_r. SO(3), (4.8): the tau line without the nu
+    terms and drag.
     """
-    err = tracking_errors(state, ref)
-    Q, x, v, omega, nu_t = err["Q"], err["x"], err["v"], err["omega"], err["nu_t"]
     QT = np.swapaxes(Q, -1, -2)
     M, J = params.M, params.J
-    nu, Om = state["nu"], state["Omega"]
-    g = state["R"][..., 2, :]  # R^T e3
-    QtOr = _bmv(QT, ref["Omega"])
+    QtOr = _bmv(QT, Omega_r)
     torque = (
         -_mv(gains.L_Omega, omega)
-        + _mv(J, _bmv(QT, ref["dOmega"]))
-        + np.cross(QtOr, _mv(J, QtOr))
-        + np.cross(params.r_cb_vector, params.buoyancy * g)
+        + _mv(J, _bmv(QT, dOmega_r))
+        + so3.cross(QtOr, _mv(J, QtOr))
+        + so3.cross(params.r_cb_vector, params.buoyancy * g)
         + gains.phi_slope * attitude_potential_gradient(Q, gains.K)
     )
     if attitude_only:
         return np.zeros_like(torque), torque
+    nu_t = nu_r + so3.cross(Omega_r, x)
     Qt_nu_t = _bmv(QT, nu_t)
-    torque += np.cross(Qt_nu_t, _mv(M, Qt_nu_t)) - params.D_Omega * np.abs(Om) * Om
-    dnu_t = ref["dnu"] + np.cross(ref["dOmega"], x) + np.cross(ref["Omega"], _bmv(Q, v))
+    nu, Om = v + Qt_nu_t, omega + QtOr
+    torque += so3.cross(Qt_nu_t, _mv(M, Qt_nu_t)) - params.D_Omega * np.abs(Om) * Om
+    dnu_t = dnu_r + so3.cross(dOmega_r, x) + so3.cross(Omega_r, _bmv(Q, v))
     force = (
         -_mv(gains.L_nu, v)
         + _mv(M, _bmv(QT, dnu_t))
-        + np.cross(QtOr, _mv(M, nu))
+        + so3.cross(QtOr, _mv(M, nu))
         - params.D_nu * np.abs(nu) * nu
         - (params.weight - params.buoyancy) * g
         - _bmv(QT, _mv(gains.N, x))

@@ -44,7 +44,8 @@ def open_loop_law(mission: Mission, params=None):
 
 @dataclass
 class Rollout:
-    """A recorded run: times (K+1,), states (K+1, N, ...), applied inputs (K, N, 3), references."""
+    """A recorded run: times (K+1,), states (K+1, N, ...), and the inputs (K, N, 3) applied from each
+    recorded time (with ``record_every = 1``: every control interval, in order)."""
 
     mission: Mission
     t: np.ndarray
@@ -111,6 +112,7 @@ def run_mission(
     duration: float | None = None,
     continuous: bool = False,
     params=None,
+    record_every: int = 1,
 ) -> Rollout:
     """Simulate ``mission`` under ``law`` from the given initial errors; returns a :class:`Rollout`.
 
@@ -120,6 +122,7 @@ def run_mission(
         control_dt: control interval (s), a multiple of ``sim_dt``; ignored when ``continuous``.
         continuous: apply the law as a continuous-time input, evaluated at every integrator stage.
         params: the simulated vehicle (default: the mission's, i.e. the model the laws assume).
+        record_every: keep every k-th control step (and the last) in the rollout, for long batched runs.
     """
     mission = get_mission(mission)
     n_sub = round(control_dt / sim_dt)
@@ -137,31 +140,38 @@ def run_mission(
         attitude_only=mission.attitude_only,
     )
     sim.reset(**x0)
-    t = np.arange(n_ctrl + 1) * control_dt
-    X = np.empty((n_ctrl + 1, N, 18))
-    force = np.empty((n_ctrl, N, 3))
-    torque = np.empty((n_ctrl, N, 3))
-    X[0] = sim.get_state()
+    if not (isinstance(record_every, int) and record_every >= 1):
+        raise ValueError(f"record_every must be an integer >= 1, got {record_every!r}")
 
     def control(tk, b, R, nu, Om):
         ref = mission.reference(np.full(b.shape[0], tk))
         return law(tk, {"b": b, "R": R, "nu": nu, "Omega": Om}, ref)
 
+    kept = [k for k in range(n_ctrl + 1) if k % record_every == 0 or k == n_ctrl]
+    X = np.empty((len(kept), N, 18))
+    inputs = np.zeros((max(len(kept) - 1, 1), N, 6))
+    X[0] = sim.get_state()
+    slot = 1
     for k in range(n_ctrl):
         s = sim.get_state()
-        force[k], torque[k] = control(t[k], s[:, 0:3], s[:, 3:12].reshape(N, 3, 3), s[:, 12:15], s[:, 15:18])
+        force, torque = control(k * control_dt, s[:, 0:3], s[:, 3:12].reshape(N, 3, 3), s[:, 12:15], s[:, 15:18])
+        if slot - 1 < inputs.shape[0] and k == kept[slot - 1]:
+            inputs[slot - 1] = np.concatenate(np.broadcast_arrays(force, torque), axis=-1)
         if continuous:
             sim.step_control(control, n_steps=n_sub)
         else:
-            sim.step(force[k], torque[k], n_steps=n_sub)
-        X[k + 1] = sim.get_state()
+            sim.step(force, torque, n_steps=n_sub)
+        if k + 1 == kept[slot]:
+            X[slot] = sim.get_state()
+            slot += 1
+    K = len(kept)
     return Rollout(
         mission,
-        t,
+        np.array(kept) * control_dt,
         X[..., 0:3],
-        X[..., 3:12].reshape(n_ctrl + 1, N, 3, 3),
+        X[..., 3:12].reshape(K, N, 3, 3),
         X[..., 12:15],
         X[..., 15:18],
-        force,
-        torque,
+        inputs[..., 0:3],
+        inputs[..., 3:6],
     )

@@ -1,0 +1,381 @@
+"""The batched core shared by the single env, the native vector env and the SB3 VecEnv.
+
+One :class:`TrackingCore` holds N vehicles on one mission: the :class:`~auv_gym.Simulator`, each
+vehicle's clock, random generator and episode counters, and the compiled observation/reward
+kernel. The three front ends only translate its arrays into their APIs, so they produce the same
+trajectories by construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .. import so3
+from ..missions import Mission, get_mission, state_from_errors
+from ..references import REF_SIZE, unpack
+from ..simulator import Simulator
+from ..so3 import log3
+
+FORCE_LIMIT = 150.0  # N per body axis (MODEL.md)
+TORQUE_LIMIT = 60.0  # Nm per body axis
+
+# Divergence bounds: beyond these an episode terminates (the controllers never get near them).
+MAX_POSITION_ERROR = 5.0  # m
+MAX_ANGULAR_VELOCITY_ERROR = 10.0  # rad/s
+
+# Observation fields, in order: (name, size, meaning). Both layouts hold exactly what the geometric
+# law needs (see baselines.geometric.geometric_control_from_errors).
+SE3_FIELDS = (
+    ("x", 3, "position error R_r^T (b - b_r), m"),
+    ("Q", 9, "attitude error R_r^T R, row-major"),
+    ("v", 3, "translational velocity error nu - Q^T (nu_r + Omega_r x x), m/s"),
+    ("omega", 3, "angular velocity error Omega - Q^T Omega_r, rad/s"),
+    ("g", 3, "gravity direction in the body frame R^T e3"),
+    ("nu_r", 3, "reference body velocity, m/s"),
+    ("Omega_r", 3, "reference body angular velocity, rad/s"),
+    ("dnu_r", 3, "reference body acceleration, m/s^2"),
+    ("dOmega_r", 3, "reference angular acceleration, rad/s^2"),
+    ("phase", 1, "t / mission duration"),
+)
+SO3_FIELDS = tuple(f for f in SE3_FIELDS if f[0] not in ("x", "v", "nu_r", "dnu_r"))
+
+
+def field_slices(fields) -> dict:
+    """Name -> slice into the observation vector."""
+    out, i = {}, 0
+    for name, size, _ in fields:
+        out[name] = slice(i, i + size)
+        i += size
+    return out
+
+
+# Reward: r = -sum_k w_k tanh(e_k / s_k) - w_u |a|^2 / dim(a), so every step's reward lies in [-1, 0]
+# (the weights add up to 1) whatever the mission.
+SE3_REWARD = {"position": (0.4, 0.1), "attitude": (0.25, 0.2), "velocity": (0.1, 0.1), "angular_velocity": (0.1, 0.2)}
+SO3_REWARD = {"attitude": (0.6, 0.2), "angular_velocity": (0.25, 0.2)}
+SE3_EFFORT_WEIGHT, SO3_EFFORT_WEIGHT = 0.15, 0.15
+
+
+@njit(cache=True, error_model="numpy")
+def _observe(X, REF, phase, attitude_only, obs, err):
+    """Observation rows (float32) and error norms (|x|, |log Q|, |v|, |omega|) of every vehicle."""
+    Q = np.empty((3, 3))
+    w = np.empty(3)
+    v = np.empty(3)
+    om = np.empty(3)
+    for n in range(X.shape[0]):
+        x, r, o = X[n], REF[n], obs[n]
+        for i in range(3):
+            for j in range(3):  # Q = R_r^T R
+                Q[i, j] = r[3 + i] * x[3 + j] + r[6 + i] * x[6 + j] + r[9 + i] * x[9 + j]
+        d0, d1, d2 = x[0] - r[0], x[1] - r[1], x[2] - r[2]
+        e0 = r[3] * d0 + r[6] * d1 + r[9] * d2  # R_r^T (b - b_r)
+        e1 = r[4] * d0 + r[7] * d1 + r[10] * d2
+        e2 = r[5] * d0 + r[8] * d1 + r[11] * d2
+        if attitude_only:
+            e0 = e1 = e2 = 0.0
+        # nu_t = nu_r + Omega_r x x, then v = nu - Q^T nu_t, omega = Omega - Q^T Omega_r
+        t0 = r[12] + r[16] * e2 - r[17] * e1
+        t1 = r[13] + r[17] * e0 - r[15] * e2
+        t2 = r[14] + r[15] * e1 - r[16] * e0
+        for j in range(3):
+            v[j] = x[12 + j] - (Q[0, j] * t0 + Q[1, j] * t1 + Q[2, j] * t2)
+            om[j] = x[15 + j] - (Q[0, j] * r[15] + Q[1, j] * r[16] + Q[2, j] * r[17])
+        k = 0
+        if not attitude_only:
+            o[0], o[1], o[2] = e0, e1, e2
+            k = 3
+        for i in range(3):
+            for j in range(3):
+                o[k + 3 * i + j] = Q[i, j]
+        k += 9
+        if not attitude_only:
+            for j in range(3):
+                o[k + j] = v[j]
+            k += 3
+        for j in range(3):
+            o[k + j] = om[j]
+            o[k + 3 + j] = x[9 + j]  # g = R^T e3: the third row of R
+        k += 6
+        for j in range(3):
+            if not attitude_only:
+                o[k + j] = r[12 + j]
+                o[k + 6 + j] = r[18 + j]
+            o[k + 3 * (0 if attitude_only else 1) + j] = r[15 + j]
+            o[k + 3 * (1 if attitude_only else 3) + j] = r[21 + j]
+        k += 6 if attitude_only else 12
+        o[k] = phase[n]
+        log3(Q, w)
+        err[n, 0] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        err[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        err[n, 2] = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        err[n, 3] = math.sqrt(om[0] * om[0] + om[1] * om[1] + om[2] * om[2])
+
+
+@njit(cache=True, error_model="numpy")
+def _actions_to_inputs(a, scale, attitude_only, force, torque):
+    """Clip actions to [-1, 1], scale to N / Nm into force and torque. False (nothing written) if an
+    action is not finite."""
+    for n in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[n, j]):
+                return False
+    for n in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            u = min(max(a[n, j], -1.0), 1.0) * scale[j]
+            if attitude_only:
+                torque[n, j] = u
+            elif j < 3:
+                force[n, j] = u
+            else:
+                torque[n, j - 3] = u
+    return True
+
+
+# Termination reason codes of _rewards_and_terminations.
+REASONS = ("", "non-finite state", f"position error over {MAX_POSITION_ERROR} m",
+           f"angular velocity error over {MAX_ANGULAR_VELOCITY_ERROR} rad/s")  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _rewards_and_terminations(X, err, a, weights, scales, effort_weight, reward, reason):
+    """reward = -sum_k w_k tanh(e_k / s_k) - w_u mean(clip(a)^2); reason: 0 (running) or a code."""
+    for n in range(X.shape[0]):
+        r = 0.0
+        for k in range(4):
+            r += weights[k] * math.tanh(err[n, k] / scales[k])
+        effort = 0.0
+        for j in range(a.shape[1]):
+            c = min(max(a[n, j], -1.0), 1.0)
+            effort += c * c
+        reward[n] = -(r + effort_weight * effort / a.shape[1])
+        code = 0
+        for q in range(X.shape[1]):
+            if not math.isfinite(X[n, q]):
+                code = 1
+        if code == 0 and not (err[n, 0] <= MAX_POSITION_ERROR):
+            code = 2
+        if code == 0 and not (err[n, 3] <= MAX_ANGULAR_VELOCITY_ERROR):
+            code = 3
+        reason[n] = code
+
+
+class InitialErrorSampler:
+    """The default ``"random"`` initial-error distribution (drawn with each env's own generator).
+
+    - attitude error: rotation about a uniformly random axis by an angle uniform in [0, 75 deg]
+      (the thesis' Q(0) is a 60.4 deg rotation);
+    - position error (SE(3) missions): uniform in a ball of radius 0.15 m;
+    - velocity error: each component uniform in [-0.05, 0.05] m/s (thesis: up to 0.045);
+    - angular velocity error: each component uniform in [-0.3, 0.3] rad/s (thesis: up to 0.252), or
+      [-0.03, 0.03] rad/s for the attitude mission (thesis: up to 0.0252).
+    """
+
+    max_angle = np.radians(75.0)
+    position_radius = 0.15
+    velocity = 0.05
+
+    def __init__(self, attitude_only: bool):
+        self.attitude_only = attitude_only
+        self.angular_velocity = 0.03 if attitude_only else 0.3
+
+    def __call__(self, rng: np.random.Generator) -> dict:
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        Q = so3.exp(axis * rng.uniform(0.0, self.max_angle))
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        x = direction * self.position_radius * rng.uniform() ** (1 / 3)
+        v = rng.uniform(-self.velocity, self.velocity, size=3)
+        omega = rng.uniform(-self.angular_velocity, self.angular_velocity, size=3)
+        if self.attitude_only:
+            x, v = np.zeros(3), np.zeros(3)
+        return {"x": x, "Q": Q, "v": v, "omega": omega}
+
+
+def _check_positive(value, name):
+    if not (np.isscalar(value) and np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number of seconds > 0, got {value!r}")
+    return float(value)
+
+
+class TrackingCore:
+    """N vehicles tracking one mission's reference, advanced together.
+
+    Args:
+        mission: a :class:`~auv_gym.missions.Mission` or its name.
+        num_envs: N.
+        control_dt: control interval (s); the action is held over it. Must be a multiple of sim_dt.
+        sim_dt: integration step (s).
+        integrator: integrator name (default ``rkcg4``).
+        duration: episode length in seconds (default: the mission's).
+    """
+
+    def __init__(self, mission, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None):
+        self.mission: Mission = get_mission(mission)
+        self.control_dt = _check_positive(control_dt, "control_dt")
+        self.sim_dt = _check_positive(sim_dt, "sim_dt")
+        n_sub = round(self.control_dt / self.sim_dt)
+        if n_sub < 1 or abs(n_sub * self.sim_dt - self.control_dt) > 1e-9 * self.control_dt:
+            raise ValueError(f"control_dt ({control_dt}) must be a whole multiple of sim_dt ({sim_dt})")
+        self.n_sub = int(n_sub)
+        self.duration = self.mission.duration if duration is None else _check_positive(duration, "duration")
+        self.max_steps = int(round(self.duration / self.control_dt))
+        self.attitude_only = self.mission.attitude_only
+        self.num_envs = int(num_envs)
+        self.sim = Simulator(
+            self.mission.params, integrator=integrator, dt=self.sim_dt, num_envs=self.num_envs,
+            attitude_only=self.attitude_only,
+        )  # fmt: skip
+        self.fields = SO3_FIELDS if self.attitude_only else SE3_FIELDS
+        self.obs_dim = sum(f[1] for f in self.fields)
+        self.action_dim = 3 if self.attitude_only else 6
+        limits = [TORQUE_LIMIT] * 3 if self.attitude_only else [FORCE_LIMIT] * 3 + [TORQUE_LIMIT] * 3
+        self.action_scale = np.array(limits)
+        self.sampler = InitialErrorSampler(self.attitude_only)
+        self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        self.rngs = [np.random.default_rng() for _ in range(self.num_envs)]
+        self.obs = np.zeros((self.num_envs, self.obs_dim), dtype=np.float32)
+        self.err = np.zeros((self.num_envs, 4))
+        self.force = np.zeros((self.num_envs, 3))
+        self.torque = np.zeros((self.num_envs, 3))
+        self._action_shape = (self.num_envs, self.action_dim)
+        self._ref = np.empty((self.num_envs, REF_SIZE))
+        reward = SO3_REWARD if self.attitude_only else SE3_REWARD
+        self._reward_weights = np.array([reward.get(k, (0.0, 1.0))[0] for k in SE3_REWARD])
+        self._reward_scales = np.array([reward.get(k, (0.0, 1.0))[1] for k in SE3_REWARD])
+        self._effort_weight = SO3_EFFORT_WEIGHT if self.attitude_only else SE3_EFFORT_WEIGHT
+
+    # ------------------------------------------------------------------ time and reference
+
+    @property
+    def control(self) -> np.ndarray:
+        """The applied force and torque (N, 6), N and Nm."""
+        return np.concatenate([self.force, self.torque], axis=1)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Each vehicle's time since its episode started (s)."""
+        return self.steps * self.control_dt
+
+    def reference_rows(self, t) -> np.ndarray:
+        return self.mission.reference.packed(t)
+
+    # ------------------------------------------------------------------ reset
+
+    def seed(self, index: int, seed) -> None:
+        self.rngs[index] = np.random.default_rng(seed)
+
+    def reset_one(self, index: int, initial_error="random") -> None:
+        """Start a new episode for vehicle ``index`` with the given initial errors."""
+        if isinstance(initial_error, str):
+            if initial_error == "random":
+                errors = self.sampler(self.rngs[index])
+            elif initial_error == "thesis":
+                th = self.mission.thesis_errors
+                errors = {"x": th.x, "Q": th.Q, "v": th.v, "omega": th.omega}
+            else:
+                raise ValueError(
+                    f"initial_error must be 'random', 'thesis' or a dict of x, Q, v, omega; got {initial_error!r}"
+                )
+        elif isinstance(initial_error, dict):
+            errors = self._explicit_errors(initial_error)
+        else:
+            raise ValueError(f"initial_error must be 'random', 'thesis' or a dict, got {type(initial_error).__name__}")
+        ref = unpack(self.reference_rows(0.0), squeeze=True)
+        x = np.zeros(3) if self.attitude_only else np.asarray(errors["x"], dtype=np.float64)
+        v = np.zeros(3) if self.attitude_only else np.asarray(errors["v"], dtype=np.float64)
+        state = state_from_errors(ref, x, errors["Q"], v, errors["omega"])
+        if self.attitude_only:
+            state["nu"] = np.zeros(3)
+        self.sim.reset(state["b"], state["R"], state["nu"], state["Omega"], index=index)
+        self.steps[index] = 0
+        self.force[index] = 0.0
+        self.torque[index] = 0.0
+        self.observe(np.array([index]))
+
+    def _explicit_errors(self, given: dict) -> dict:
+        allowed = {"x", "Q", "v", "omega"}
+        unknown = set(given) - allowed
+        if unknown:
+            raise ValueError(f"initial_error dict: unknown keys {sorted(unknown)}; allowed {sorted(allowed)}")
+        out = {"x": np.zeros(3), "Q": np.eye(3), "v": np.zeros(3), "omega": np.zeros(3)}
+        for key, value in given.items():
+            a = np.asarray(value, dtype=np.float64)
+            shape = (3, 3) if key == "Q" else (3,)
+            if a.shape != shape or not np.all(np.isfinite(a)):
+                raise ValueError(f"initial_error[{key!r}] must be a finite array of shape {shape}, got {value!r}")
+            out[key] = a
+        if so3.orthogonality_error(out["Q"]) > 1e-9 or np.linalg.det(out["Q"]) < 0:
+            raise ValueError("initial_error['Q'] must be a rotation matrix (use auv_gym.so3.project)")
+        if self.attitude_only and (np.any(out["x"] != 0) or np.any(out["v"] != 0)):
+            raise ValueError("initial_error: x and v must be zero for the attitude mission (translation is locked)")
+        return out
+
+    # ------------------------------------------------------------------ step
+
+    def check_actions(self, actions) -> np.ndarray:
+        """Actions as a float64 (N, dim) array; raises ValueError for a wrong shape or type.
+        (Finiteness is checked by :meth:`step`, before anything changes.)"""
+        a = actions
+        if a.__class__ is not np.ndarray or a.shape != self._action_shape:
+            try:
+                a = np.asarray(actions, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"action must be a numeric array of shape {self._action_shape}") from None
+            if a.shape != self._action_shape and not (self.num_envs == 1 and a.shape == self._action_shape[1:]):
+                shape = self._action_shape[1:] if self.num_envs == 1 else self._action_shape
+                raise ValueError(f"action must have shape {shape}, got {a.shape}")
+            a = a.reshape(self._action_shape)
+        return a.astype(np.float64, copy=False)
+
+    def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Apply actions (clipped to [-1, 1], scaled to N / Nm) for control_dt, observe.
+
+        Returns (rewards, termination reason codes (0: running, see REASONS), truncated). Raises
+        ValueError, with nothing changed, for a non-finite or misshapen action.
+        """
+        a = self.check_actions(actions)
+        if not _actions_to_inputs(a, self.action_scale, self.attitude_only, self.force, self.torque):
+            raise ValueError(f"action must be finite (no NaN or inf), got {np.asarray(actions).tolist()}")
+        self.sim.step(self.force, self.torque, n_steps=self.n_sub)
+        self.steps += 1
+        self.observe()
+        rewards = np.empty(self.num_envs)
+        reasons = np.empty(self.num_envs, dtype=np.int64)
+        _rewards_and_terminations(self.sim._X, self.err, a, self._reward_weights, self._reward_scales,
+                                  self._effort_weight, rewards, reasons)  # fmt: skip
+        return rewards, reasons, self.steps >= self.max_steps
+
+    def observe(self, index=None) -> None:
+        """Recompute observations and error norms (all vehicles, or those in ``index``)."""
+        if index is None:
+            t = self.steps * self.control_dt
+            self.mission.reference.evaluate_packed(t, self._ref)
+            _observe(self.sim._X, self._ref, t / self.duration, self.attitude_only, self.obs, self.err)
+            return
+        t = self.steps[index] * self.control_dt
+        ref = self.mission.reference.packed(t)
+        obs = np.empty((len(index), self.obs_dim), dtype=np.float32)
+        err = np.empty((len(index), 4))
+        _observe(self.sim._X[index], ref, t / self.duration, self.attitude_only, obs, err)
+        self.obs[index], self.err[index], self._ref[index] = obs, err, ref
+
+    # ------------------------------------------------------------------ views
+
+    def state(self, index: int) -> dict:
+        x = self.sim._X[index]
+        return {"b": x[0:3].copy(), "R": x[3:12].reshape(3, 3).copy(), "nu": x[12:15].copy(), "Omega": x[15:18].copy()}
+
+    def info(self, index: int) -> dict:
+        return {
+            "t": float(self.steps[index] * self.control_dt),
+            "position_error": float(self.err[index, 0]),
+            "attitude_error": float(self.err[index, 1]),
+            "velocity_error": float(self.err[index, 2]),
+            "angular_velocity_error": float(self.err[index, 3]),
+            "control": np.concatenate([self.force[index], self.torque[index]]),
+        }

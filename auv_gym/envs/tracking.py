@@ -1,0 +1,212 @@
+"""Single-vehicle Gymnasium environments, one per mission."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..references import unpack
+from .core import REASONS, TrackingCore, field_slices
+
+_COMMON_DOC = """
+    ## Action Space
+    ``Box(-1, 1, ({action_dim},), float32)``: {action_text} Each component is scaled by the actuator
+    limit of its axis (150 N for forces, 60 Nm for torques); actions outside [-1, 1] are clipped to the
+    action space. The action is held for ``control_dt`` (zero-order hold) while the physics advances in
+    steps of ``sim_dt``.
+
+    ## Observation Space
+    ``Box(-inf, inf, ({obs_dim},), float32)``, all in SI units, body or reference frame as stated:
+
+{obs_table}
+    Together these are exactly what the geometric controller needs, so
+    ``baselines.GeometricController.for_env(env)`` acts on the observation alone.
+
+    ## Rewards
+    Dense, in [-1, 0] at every step whatever the mission:
+    ``r = -sum_k w_k tanh(e_k / s_k) - {effort_weight} * mean(clip(a, -1, 1)^2)`` with {reward_text}.
+    tanh is linear near zero (precise tracking keeps paying) and saturates for large errors (a diverging
+    episode cannot dominate a batch of returns); the effort term penalises actuator use.
+
+    ## Starting State
+    The reference starts at rest at b = 0, R = I. ``reset(options={{"initial_error": ...}})`` chooses the
+    initial tracking errors: ``"random"`` (default; see ``auv_gym.envs.core.InitialErrorSampler``:
+    attitude error up to 75 deg about a random axis{random_text}), ``"thesis"`` (exactly the thesis'
+    initial state), or a dict with any of ``x`` (3,), ``Q`` (3, 3), ``v`` (3,), ``omega`` (3,).
+    Random draws use the env's ``np_random``: the same seed gives the same episode.
+
+    ## Episode End
+    - Truncation: after the mission's duration ({duration:g} s, i.e. duration / control_dt steps).
+    - Termination: the vehicle diverged: non-finite state, position error over 5 m or angular
+      velocity error over 10 rad/s; ``info["termination_reason"]`` says which.
+
+    ## Arguments
+    ``gym.make("{env_id}", control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
+    render_mode=None)``: control interval (s, a multiple of sim_dt), integration step (s), integrator
+    name (``rkcg4``, ``cg3``, ``cg4``, ``rk4``{lgvi_text}), episode length (s, default the mission's),
+    ``"rgb_array"`` or ``"human"``. ``info`` holds ``t`` (s), ``position_error`` (m),
+    ``attitude_error`` (rad), ``velocity_error``, ``angular_velocity_error`` and ``control``
+    (the applied (6,) force and torque, N and Nm). ``env.unwrapped.state`` is the vehicle's state and
+    ``env.unwrapped.reference(t)`` the reference at time t.
+
+    ## Version History
+    - v0: initial release.
+"""
+
+
+class AUVTrackingEnv(gym.Env):
+    """Trajectory tracking of the ODIN AUV on one mission (see the mission-specific subclasses)."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    mission_name = "heave"
+
+    def __init__(
+        self,
+        control_dt: float = 0.05,
+        sim_dt: float = 0.01,
+        integrator: str = "rkcg4",
+        duration: float | None = None,
+        render_mode: str | None = None,
+    ):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.core = TrackingCore(self.mission_name, 1, control_dt, sim_dt, integrator, duration)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
+        self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (self.core.obs_dim,), np.float32)
+        self.obs_slices = field_slices(self.core.fields)
+        self._renderer = None
+        self._needs_reset = True
+
+    @property
+    def mission(self):
+        """The :class:`~auv_gym.missions.Mission` tracked."""
+        return self.core.mission
+
+    @property
+    def state(self) -> dict:
+        """The vehicle's state now: b, R, nu, Omega (copies)."""
+        return self.core.state(0)
+
+    def reference(self, t: float) -> dict:
+        """The reference at time t: b, R, nu, Omega, dnu, dOmega."""
+        return unpack(self.core.reference_rows(t), squeeze=True)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = {} if options is None else dict(options)
+        initial_error = options.pop("initial_error", "random")
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; allowed: ['initial_error']")
+        self.core.rngs[0] = self.np_random
+        self.core.reset_one(0, initial_error)
+        self._needs_reset = False
+        if self._renderer is not None:
+            self._renderer.clear()
+        if self.render_mode == "human":
+            self.render()
+        return self.core.obs[0].copy(), self.core.info(0)
+
+    def step(self, action):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (and after an episode ends)")
+        core = self.core
+        rewards, reasons, truncated = core.step(action)  # raises before anything changes
+        terminated = bool(reasons[0])
+        info = core.info(0)
+        if terminated:
+            info["termination_reason"] = REASONS[reasons[0]]
+        self._needs_reset = terminated or bool(truncated[0])
+        if self.render_mode == "human":
+            self.render()
+        return core.obs[0].copy(), float(rewards[0]), terminated, bool(truncated[0]), info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to gym.make")
+            return None
+        if self._renderer is None:
+            from .render import TrackingRenderer
+
+            self._renderer = TrackingRenderer(self, human=self.render_mode == "human")
+        return self._renderer.render()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _document(cls, env_id, description, action_text, reward_text, random_text, lgvi_text=""):
+    from .core import SE3_EFFORT_WEIGHT, SE3_FIELDS, SO3_EFFORT_WEIGHT, SO3_FIELDS
+
+    attitude = cls.mission_name == "attitude"
+    fields = SO3_FIELDS if attitude else SE3_FIELDS
+    rows, i = [], 0
+    for name, size, meaning in fields:
+        rows.append(
+            f"    | {i}-{i + size - 1} | {name} | {meaning} |" if size > 1 else f"    | {i} | {name} | {meaning} |"
+        )
+        i += size
+    table = "    | index | field | meaning |\n    |---|---|---|\n" + "\n".join(rows) + "\n"
+    from ..missions import MISSIONS
+
+    cls.__doc__ = f"""{description}
+{_COMMON_DOC.format(
+        action_dim=3 if attitude else 6, action_text=action_text, obs_dim=i, obs_table=table,
+        effort_weight=SO3_EFFORT_WEIGHT if attitude else SE3_EFFORT_WEIGHT, reward_text=reward_text,
+        random_text=random_text, duration=MISSIONS[cls.mission_name].duration, env_id=env_id, lgvi_text=lgvi_text,
+    )}"""  # fmt: skip
+    return cls
+
+
+_SE3_ACTION = "(phi_1, phi_2, phi_3, tau_1, tau_2, tau_3), body-frame force and torque."
+_SE3_REWARD = "e = (|x|, |log Q|, |v|, |omega|), w = (0.4, 0.25, 0.1, 0.1), s = (0.1 m, 0.2 rad, 0.1 m/s, 0.2 rad/s)"
+_SE3_RANDOM = ", position error up to 0.15 m, velocity errors up to 0.05 m/s and 0.3 rad/s per axis"
+
+
+class AUVHeaveEnv(AUVTrackingEnv):
+    mission_name = "heave"
+
+
+class AUVSurgeEnv(AUVTrackingEnv):
+    mission_name = "surge"
+
+
+class AUVSurveyEnv(AUVTrackingEnv):
+    mission_name = "survey"
+
+
+class AUVAttitudeEnv(AUVTrackingEnv):
+    mission_name = "attitude"
+
+
+_document(
+    AUVHeaveEnv, "AUVHeave-v0",
+    "## Description\n    Mission 1 of the thesis: ODIN (a 0.64 m spherical AUV) dives 2.5 m straight down in 8 s\n"
+    "    along a quintic rest-to-rest profile, starting with attitude, position and velocity errors.",
+    _SE3_ACTION, _SE3_REWARD, _SE3_RANDOM,
+)  # fmt: skip
+_document(
+    AUVSurgeEnv, "AUVSurge-v0",
+    "## Description\n    Mission 2 of the thesis: ODIN surges 5 m along the inertial e1 axis in 30 s, rest to rest,\n"
+    "    starting with attitude, position and velocity errors.",
+    _SE3_ACTION, _SE3_REWARD, _SE3_RANDOM,
+)  # fmt: skip
+_document(
+    AUVSurveyEnv, "AUVSurvey-v0",
+    "## Description\n    Mission 3 of the thesis, an L-shaped seabed survey: pitch to -20 deg (0-5 s), surge 5 m\n"
+    "    at"
+    " that pitch and constant depth (5-35 s), then sway 2 m (35-47 s); ODIN is 0.82 N buoyant.",
+    _SE3_ACTION, _SE3_REWARD, _SE3_RANDOM,
+)  # fmt: skip
+_document(
+    AUVAttitudeEnv, "AUVAttitude-v0",
+    "## Description\n    The attitude mission of the thesis' Section 9.1: ODIN, translation locked and in an ideal\n"
+    "    fluid (no drag), tracks an attitude whose Euler angles drift linearly for 600 s.",
+    "(tau_1, tau_2, tau_3), body-frame torque.",
+    "e = (|log Q|, |omega|), w = (0.6, 0.25), s = (0.2 rad, 0.2 rad/s)",
+    ", angular velocity errors up to 0.03 rad/s per axis", ", ``lgvi``, ``lgvi-thesis``",
+)  # fmt: skip

@@ -1,0 +1,107 @@
+"""Baseline policies acting on environment observations, with the stable-baselines3 ``predict`` API.
+
+Each policy reads the observation alone (see the env docstrings for its fields), works on a single
+observation or a batch, and returns normalised actions in [-1, 1] (forces and torques divided by the
+actuator limits, saturated), so it plugs into ``stable_baselines3.common.evaluation.evaluate_policy``.
+Give them the raw observations: an env wrapped in ``VecNormalize`` must be evaluated unnormalised.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from auv_gym.envs.core import SE3_FIELDS, SO3_FIELDS, field_slices
+from auv_gym.missions import get_mission
+from auv_gym.references import inverse_dynamics
+
+from .geometric import GeometricGains, geometric_control_from_errors
+
+
+def env_core(env):
+    """The :class:`~auv_gym.envs.core.TrackingCore` behind a single env, vector env or SB3 VecEnv
+    (through wrappers such as ``VecNormalize``)."""
+    seen = env
+    for _ in range(10):
+        for candidate in (getattr(seen, "core", None), getattr(getattr(seen, "unwrapped", None), "core", None)):
+            if candidate is not None:
+                return candidate
+        seen = getattr(seen, "venv", None) or getattr(seen, "env", None)
+        if seen is None:
+            break
+    raise ValueError(f"{env!r} is not an auv-gym environment (no TrackingCore found)")
+
+
+class ObservationPolicy:
+    """Base: parses observations into named fields and maps forces/torques to normalised actions."""
+
+    def __init__(self, mission, action_scale=None, params=None):
+        self.mission = get_mission(mission)
+        self.attitude_only = self.mission.attitude_only
+        self.fields = field_slices(SO3_FIELDS if self.attitude_only else SE3_FIELDS)
+        self.obs_dim = max(s.stop for s in self.fields.values())
+        self.params = self.mission.params if params is None else params
+        if action_scale is None:
+            from auv_gym.envs.core import FORCE_LIMIT, TORQUE_LIMIT
+
+            action_scale = [TORQUE_LIMIT] * 3 if self.attitude_only else [FORCE_LIMIT] * 3 + [TORQUE_LIMIT] * 3
+        self.action_scale = np.asarray(action_scale, dtype=np.float64)
+
+    @classmethod
+    def for_env(cls, env, **kwargs):
+        """The policy for the mission, actuator limits and observation layout of ``env``."""
+        core = env_core(env)
+        return cls(core.mission, action_scale=core.action_scale, **kwargs)
+
+    def parse(self, obs: np.ndarray) -> dict:
+        out = {name: obs[:, s] for name, s in self.fields.items()}
+        out["Q"] = out["Q"].reshape(-1, 3, 3)
+        if self.attitude_only:
+            zeros = np.zeros((obs.shape[0], 3))
+            out.update(x=zeros, v=zeros, nu_r=zeros, dnu_r=zeros)
+        return out
+
+    def forces(self, fields: dict) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """Normalised actions for one observation (dim,) or a batch (N, dim); SB3's signature."""
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs = obs[None] if single else obs
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            raise ValueError(f"observation must have shape ({self.obs_dim},) or (N, {self.obs_dim}), got {obs.shape}")
+        force, torque = self.forces(self.parse(obs))
+        u = torque if self.attitude_only else np.concatenate([force, torque], axis=1)
+        action = np.clip(u / self.action_scale, -1.0, 1.0).astype(np.float32)
+        return (action[0] if single else action), state
+
+
+class GeometricController(ObservationPolicy):
+    """The thesis' geometric tracking law (5.7)-(5.8), or (4.8) on the attitude mission.
+
+    Args:
+        mission: mission (or name) whose nominal model and thesis gains are used.
+        gains: :class:`GeometricGains` (default: the thesis' for the mission).
+        action_scale: actuator limits per action component (default: the env's).
+        params: the nominal model the law assumes (default: the mission's).
+    """
+
+    def __init__(self, mission, gains: GeometricGains | None = None, action_scale=None, params=None):
+        super().__init__(mission, action_scale, params)
+        self.gains = GeometricGains.thesis(self.mission.gains) if gains is None else gains
+
+    def forces(self, f):
+        return geometric_control_from_errors(
+            f["x"], f["Q"], f["v"], f["omega"], f["g"], f["nu_r"], f["Omega_r"], f["dnu_r"], f["dOmega_r"],
+            self.params, self.gains, self.attitude_only,
+        )  # fmt: skip
+
+
+class OpenLoopController(ObservationPolicy):
+    """Feed-forward inverse dynamics along the reference only (the thesis' open-loop control)."""
+
+    def forces(self, f):
+        g_r = np.einsum("nij,nj->ni", f["Q"], f["g"])  # R_r^T e3 = Q R^T e3
+        return inverse_dynamics(
+            f["nu_r"], f["Omega_r"], f["dnu_r"], f["dOmega_r"], g_r, self.params, self.attitude_only
+        )

@@ -26,19 +26,21 @@ TORQUE_LIMIT = 60.0  # Nm per body axis
 MAX_POSITION_ERROR = 5.0  # m
 MAX_ANGULAR_VELOCITY_ERROR = 10.0  # rad/s
 
-# Observation fields, in order: (name, size, meaning). Both layouts hold exactly what the geometric
-# law needs (see baselines.geometric.geometric_control_from_errors).
+# Observation fields, in order: (name, size, bound, meaning). Both layouts hold exactly what the
+# geometric law needs (see baselines.geometric.geometric_control_from_errors). The bounds of the
+# observation space are loose physical limits: episodes terminate well inside them (position error
+# 5 m, angular velocity error 10 rad/s) and ODIN's drag caps its speed near 0.8 m/s at full thrust.
 SE3_FIELDS = (
-    ("x", 3, "position error R_r^T (b - b_r), m"),
-    ("Q", 9, "attitude error R_r^T R, row-major"),
-    ("v", 3, "translational velocity error nu - Q^T (nu_r + Omega_r x x), m/s"),
-    ("omega", 3, "angular velocity error Omega - Q^T Omega_r, rad/s"),
-    ("g", 3, "gravity direction in the body frame R^T e3"),
-    ("nu_r", 3, "reference body velocity, m/s"),
-    ("Omega_r", 3, "reference body angular velocity, rad/s"),
-    ("dnu_r", 3, "reference body acceleration, m/s^2"),
-    ("dOmega_r", 3, "reference angular acceleration, rad/s^2"),
-    ("phase", 1, "t / mission duration"),
+    ("x", 3, 10.0, "position error R_r^T (b - b_r), m"),
+    ("Q", 9, 1.0, "attitude error R_r^T R, row-major"),
+    ("v", 3, 10.0, "translational velocity error nu - Q^T (nu_r + Omega_r x x), m/s"),
+    ("omega", 3, 20.0, "angular velocity error Omega - Q^T Omega_r, rad/s"),
+    ("g", 3, 1.0, "gravity direction in the body frame R^T e3"),
+    ("nu_r", 3, 10.0, "reference body velocity, m/s"),
+    ("Omega_r", 3, 10.0, "reference body angular velocity, rad/s"),
+    ("dnu_r", 3, 10.0, "reference body acceleration, m/s^2"),
+    ("dOmega_r", 3, 10.0, "reference angular acceleration, rad/s^2"),
+    ("phase", 1, 1.0, "t / episode duration, in [0, 1]"),
 )
 SO3_FIELDS = tuple(f for f in SE3_FIELDS if f[0] not in ("x", "v", "nu_r", "dnu_r"))
 
@@ -46,10 +48,18 @@ SO3_FIELDS = tuple(f for f in SE3_FIELDS if f[0] not in ("x", "v", "nu_r", "dnu_
 def field_slices(fields) -> dict:
     """Name -> slice into the observation vector."""
     out, i = {}, 0
-    for name, size, _ in fields:
+    for name, size, *_ in fields:
         out[name] = slice(i, i + size)
         i += size
     return out
+
+
+def observation_bounds(fields) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) float32 arrays of the observation space."""
+    high = np.concatenate([np.full(size, bound) for _, size, bound, _ in fields]).astype(np.float32)
+    low = -high
+    low[-1] = 0.0  # phase
+    return low, high
 
 
 # Reward: r = -sum_k w_k tanh(e_k / s_k) - w_u |a|^2 / dim(a), so every step's reward lies in [-1, 0]
@@ -232,6 +242,7 @@ class TrackingCore:
         )  # fmt: skip
         self.fields = SO3_FIELDS if self.attitude_only else SE3_FIELDS
         self.obs_dim = sum(f[1] for f in self.fields)
+        self.obs_low, self.obs_high = observation_bounds(self.fields)
         self.action_dim = 3 if self.attitude_only else 6
         limits = [TORQUE_LIMIT] * 3 if self.attitude_only else [FORCE_LIMIT] * 3 + [TORQUE_LIMIT] * 3
         self.action_scale = np.array(limits)
@@ -369,6 +380,16 @@ class TrackingCore:
     def state(self, index: int) -> dict:
         x = self.sim._X[index]
         return {"b": x[0:3].copy(), "R": x[3:12].reshape(3, 3).copy(), "nu": x[12:15].copy(), "Omega": x[15:18].copy()}
+
+    def infos(self) -> list[dict]:
+        """:meth:`info` of every vehicle (built column-wise: SB3 asks for one dict per env each step)."""
+        keys = ("position_error", "attitude_error", "velocity_error", "angular_velocity_error")
+        columns = [(self.steps * self.control_dt).tolist()] + [self.err[:, k].tolist() for k in range(4)]
+        control = self.control
+        return [
+            {"t": t, **dict(zip(keys, errors, strict=True)), "control": control[i]}
+            for i, (t, *errors) in enumerate(zip(*columns, strict=True))
+        ]
 
     def info(self, index: int) -> dict:
         return {

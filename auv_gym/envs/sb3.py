@@ -54,7 +54,7 @@ class AUVSB3VecEnv(VecEnv):
         terminated = reasons > 0
         truncated = truncated & ~terminated
         dones = terminated | truncated
-        infos = [core.info(i) for i in range(self.num_envs)]
+        infos = core.infos()
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = core.obs[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(truncated[i])

@@ -17,7 +17,8 @@ _COMMON_DOC = """
     steps of ``sim_dt``.
 
     ## Observation Space
-    ``Box(-inf, inf, ({obs_dim},), float32)``, all in SI units, body or reference frame as stated:
+    ``Box(-bound, bound, ({obs_dim},), float32)``, SI units, body or reference frame as stated. The
+    bounds are loose physical limits: episodes terminate well inside them.
 
 {obs_table}
     Together these are exactly what the geometric controller needs, so
@@ -75,7 +76,7 @@ class AUVTrackingEnv(gym.Env):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (self.core.obs_dim,), np.float32)
+        self.observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)
         self.obs_slices = field_slices(self.core.fields)
         self._renderer = None
         self._needs_reset = True
@@ -145,12 +146,11 @@ def _document(cls, env_id, description, action_text, reward_text, random_text, l
     attitude = cls.mission_name == "attitude"
     fields = SO3_FIELDS if attitude else SE3_FIELDS
     rows, i = [], 0
-    for name, size, meaning in fields:
-        rows.append(
-            f"    | {i}-{i + size - 1} | {name} | {meaning} |" if size > 1 else f"    | {i} | {name} | {meaning} |"
-        )
+    for name, size, bound, meaning in fields:
+        index = f"{i}-{i + size - 1}" if size > 1 else f"{i}"
+        rows.append(f"    | {index} | {name} | {meaning} | {bound:g} |")
         i += size
-    table = "    | index | field | meaning |\n    |---|---|---|\n" + "\n".join(rows) + "\n"
+    table = "    | index | field | meaning | bound |\n    |---|---|---|---|\n" + "\n".join(rows) + "\n"
     from ..missions import MISSIONS
 
     cls.__doc__ = f"""{description}

@@ -58,7 +58,7 @@ class AUVVectorEnv(VectorEnv):
         self.core = TrackingCore(get_mission(mission), num_envs, control_dt, sim_dt, integrator, duration)
         self.num_envs = int(num_envs)
         self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
-        self.single_observation_space = spaces.Box(-np.inf, np.inf, (self.core.obs_dim,), np.float32)
+        self.single_observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.render_mode = None

@@ -1,0 +1,83 @@
+"""Benchmark of the environments against Gymnasium's own (a minute or two on a 2-core machine).
+
+Prints a markdown table: single env.step against Pendulum-v1, the native vector env against
+SyncVectorEnv of single envs, and the SB3 VecEnv.
+"""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import auv_gym  # noqa: F401
+from auv_gym.envs.sb3 import AUVSB3VecEnv
+
+
+def best_of(fn, repeats=3):
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return min(out)
+
+
+def single_step_time(env_id, steps=20_000):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, np.float32)
+
+    def loop():
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+
+    return best_of(loop) / steps
+
+
+def vector_throughput(venv, steps):
+    venv.reset(seed=0)
+    actions = np.zeros(venv.action_space.shape, np.float32)
+    venv.step(actions)
+
+    def loop():
+        for _ in range(steps):
+            venv.step(actions)
+
+    return venv.num_envs * steps / best_of(loop)
+
+
+def sb3_throughput(n, steps):
+    venv = AUVSB3VecEnv("AUVHeave-v0", n)
+    venv.reset()
+    actions = np.zeros((n, 6), np.float32)
+
+    def loop():
+        for _ in range(steps):
+            venv.step(actions)
+
+    return n * steps / best_of(loop)
+
+
+def main():
+    auv, pendulum = single_step_time("AUVHeave-v0"), single_step_time("Pendulum-v1")
+    print("| measurement | value | target |\n|---|---|---|")
+    print(f"| AUVHeave-v0 env.step (gym.make, 5 substeps of rkcg4) | {auv * 1e6:.1f} us | |")
+    print(f"| Pendulum-v1 env.step (gym.make) | {pendulum * 1e6:.1f} us | |")
+    print(f"| ratio AUVHeave / Pendulum | {auv / pendulum:.2f}x | <= 2x |")
+    for n, steps in ((1024, 60), (4096, 20)):
+        native = vector_throughput(gym.make_vec("AUVHeave-v0", num_envs=n), steps)
+        sync = vector_throughput(gym.make_vec("AUVHeave-v0", num_envs=n, vectorization_mode="sync"), max(2, steps // 20))
+        target = ">= 50x" if n == 1024 else ""
+        print(f"| native vector env, N = {n} | {native:,.0f} env-steps/s | |")
+        print(f"| SyncVectorEnv of {n} single envs | {sync:,.0f} env-steps/s | |")
+        print(f"| speed-up, N = {n} | {native / sync:.0f}x | {target} |")
+    for n in (16, 256):
+        print(f"| SB3 VecEnv, N = {n} | {sb3_throughput(n, 4096 // n * 10):,.0f} env-steps/s | |")
+
+
+if __name__ == "__main__":
+    main()

@@ -222,9 +222,17 @@ class TrackingCore:
         sim_dt: integration step (s).
         integrator: integrator name (default ``rkcg4``).
         duration: episode length in seconds (default: the mission's).
+        action_mode: ``"direct"`` (actions are the normalised force/torque) or ``"residual"`` (actions
+            are added, times ``residual_scale``, to the geometric controller's normalised output, and the
+            sum is saturated to [-1, 1]).
+        residual_scale: weight of the agent's action in residual mode, in (0, 2].
+        residual_gains: the geometric law's gains in residual mode: ``"tuned"`` (this package's tuned
+            gains for the mission, see ``baselines.tuning``), ``"thesis"``, a ``GeometricGains``, or None
+            (default): tuned where the package ships them (the SE(3) missions), else the thesis'.
     """
 
-    def __init__(self, mission, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None):
+    def __init__(self, mission, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
+                 action_mode="direct", residual_scale=0.2, residual_gains=None):  # fmt: skip
         self.mission: Mission = get_mission(mission)
         self.control_dt = _check_positive(control_dt, "control_dt")
         self.sim_dt = _check_positive(sim_dt, "sim_dt")
@@ -251,6 +259,21 @@ class TrackingCore:
         self.rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self.obs = np.zeros((self.num_envs, self.obs_dim), dtype=np.float32)
         self.err = np.zeros((self.num_envs, 4))
+        if action_mode not in ("direct", "residual"):
+            raise ValueError(f"action_mode must be 'direct' or 'residual', got {action_mode!r}")
+        if not (np.isscalar(residual_scale) and 0 < residual_scale <= 2):
+            raise ValueError(f"residual_scale must be a number in (0, 2], got {residual_scale!r}")
+        self.action_mode, self.residual_scale = action_mode, float(residual_scale)
+        self.residual_gains = None
+        if action_mode == "residual":
+            from ..control import GeometricGains, has_tuned_gains, load_gains
+
+            if residual_gains is None:
+                residual_gains = "tuned" if has_tuned_gains(self.mission.gains) else "thesis"
+            self.residual_gains = (
+                residual_gains if isinstance(residual_gains, GeometricGains)
+                else load_gains(self.mission.gains, residual_gains)
+            )  # fmt: skip
         self.force = np.zeros((self.num_envs, 3))
         self.torque = np.zeros((self.num_envs, 3))
         self._action_shape = (self.num_envs, self.action_dim)
@@ -350,6 +373,10 @@ class TrackingCore:
         ValueError, with nothing changed, for a non-finite or misshapen action.
         """
         a = self.check_actions(actions)
+        if self.action_mode == "residual":
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"action must be finite (no NaN or inf), got {np.asarray(actions).tolist()}")
+            a = np.clip(self.geometric_actions() + self.residual_scale * np.clip(a, -1.0, 1.0), -1.0, 1.0)
         if not _actions_to_inputs(a, self.action_scale, self.attitude_only, self.force, self.torque):
             raise ValueError(f"action must be finite (no NaN or inf), got {np.asarray(actions).tolist()}")
         self.sim.step(self.force, self.torque, n_steps=self.n_sub)
@@ -360,6 +387,17 @@ class TrackingCore:
         _rewards_and_terminations(self.sim._X, self.err, a, self._reward_weights, self._reward_scales,
                                   self._effort_weight, rewards, reasons)  # fmt: skip
         return rewards, reasons, self.steps >= self.max_steps
+
+    def geometric_actions(self) -> np.ndarray:
+        """The geometric law's normalised, saturated output at the current state (residual mode)."""
+        from ..control import geometric_control
+
+        X = self.sim._X
+        state = {"b": X[:, 0:3], "R": X[:, 3:12].reshape(-1, 3, 3), "nu": X[:, 12:15], "Omega": X[:, 15:18]}
+        force, torque = geometric_control(state, unpack(self._ref), self.mission.params, self.residual_gains,
+                                          self.attitude_only)  # fmt: skip
+        u = torque if self.attitude_only else np.concatenate([force, torque], axis=1)
+        return np.clip(u / self.action_scale, -1.0, 1.0)
 
     def observe(self, index=None) -> None:
         """Recompute observations and error norms (all vehicles, or those in ``index``)."""

@@ -69,10 +69,14 @@ class AUVTrackingEnv(gym.Env):
         integrator: str = "rkcg4",
         duration: float | None = None,
         render_mode: str | None = None,
+        action_mode: str = "direct",
+        residual_scale: float = 0.2,
+        residual_gains=None,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.core = TrackingCore(self.mission_name, 1, control_dt, sim_dt, integrator, duration)
+        self.core = TrackingCore(self.mission_name, 1, control_dt, sim_dt, integrator, duration, action_mode,
+                                 residual_scale, residual_gains)  # fmt: skip
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)

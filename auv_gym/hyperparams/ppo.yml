@@ -1,0 +1,25 @@
+# Default PPO hyperparameters per env, in the rl-zoo3 format (also read by `auv-gym train`):
+#   python -m rl_zoo3.train --algo ppo --env AUVHeave-v0 --gym-packages auv_gym --conf-file auv_gym/hyperparams/ppo.yml
+# Chosen for short, smooth-control episodes: a large batch per update (n_envs * n_steps), gamma close
+# to 1 (episodes last 160-940 steps), small initial log-std (actions are forces; wild exploration
+# saturates thrusters), observation and reward normalisation.
+AUVHeave-v0: &se3
+  n_envs: 16
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  normalize: true
+  n_steps: 256
+  batch_size: 512
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_epochs: 10
+  ent_coef: 0.0
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+AUVSurge-v0:
+  <<: *se3
+AUVSurvey-v0:
+  <<: *se3
+AUVAttitude-v0:
+  <<: *se3

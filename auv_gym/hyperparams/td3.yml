@@ -1,0 +1,22 @@
+# Default TD3 hyperparameters per env (rl-zoo3 format).
+AUVHeave-v0: &se3
+  n_envs: 4
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  normalize: true
+  learning_rate: !!float 1e-3
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.99
+  learning_starts: 2000
+  train_freq: 4
+  gradient_steps: 4
+  noise_type: 'normal'
+  noise_std: 0.1
+  policy_kwargs: "dict(net_arch=[128, 128])"
+AUVSurge-v0:
+  <<: *se3
+AUVSurvey-v0:
+  <<: *se3
+AUVAttitude-v0:
+  <<: *se3

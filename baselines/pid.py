@@ -1,0 +1,92 @@
+"""A PID baseline on the same observations: what a user would try first.
+
+Body-frame PID, isotropic gains, no model knowledge:
+
+    force  = -kp_f e_b - kd_f v     - ki_f integral(e_b),   e_b = Q^T x (position error, body frame)
+    torque = -kp_t zeta - kd_t omega - ki_t integral(zeta), zeta = log(Q) (rotation vector of Q)
+
+The integrals are the policy's recurrent ``state`` (reset on ``episode_start``), with conditional
+anti-windup: each integral is clamped so that its term alone never exceeds the actuator limit. Gains
+are not hand-picked: ``baselines.tuning`` tunes them by the same procedure as the geometric gains.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from auv_gym import so3
+
+from .policies import ObservationPolicy
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """Isotropic PID gains (force: N/m, N s/m, N/(m s); torque: Nm/rad, Nm s/rad, Nm/(rad s)), all >= 0."""
+
+    kp_force: float = 100.0
+    kd_force: float = 100.0
+    ki_force: float = 10.0
+    kp_torque: float = 20.0
+    kd_torque: float = 20.0
+    ki_torque: float = 1.0
+
+    def __post_init__(self):
+        for key, value in asdict(self).items():
+            if not (np.isscalar(value) and np.isfinite(value) and value >= 0):
+                raise ValueError(f"{key} must be a finite number >= 0, got {value!r}")
+
+
+class PIDController(ObservationPolicy):
+    """Body-frame PID on the observation (see module docstring).
+
+    Args:
+        mission: mission (or name).
+        gains: :class:`PIDGains` (default: this package's tuned gains for the mission, if shipped).
+        control_dt: the env's control interval (s), for the integrals.
+    """
+
+    def __init__(self, mission, gains: PIDGains | None = None, action_scale=None, params=None, control_dt=0.05):
+        super().__init__(mission, action_scale, params)
+        if gains is None:
+            from auv_gym.control import tuned_table
+
+            tuned = tuned_table().get("pid", {}).get(self.mission.name)
+            gains = PIDGains(**tuned["gains"]) if tuned else PIDGains()
+        self.gains = gains
+        self.control_dt = float(control_dt)
+
+    @classmethod
+    def for_env(cls, env, **kwargs):
+        from .policies import env_core
+
+        core = env_core(env)
+        return cls(core.mission, action_scale=core.action_scale, control_dt=core.control_dt, **kwargs)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        obs = obs[None] if single else obs
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            raise ValueError(f"observation must have shape ({self.obs_dim},) or (N, {self.obs_dim}), got {obs.shape}")
+        f = self.parse(obs)
+        n = obs.shape[0]
+        integral = np.zeros((n, 6)) if state is None else np.array(state, dtype=np.float64).reshape(n, 6)
+        if episode_start is not None:
+            integral[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+        e_b = np.einsum("nji,nj->ni", f["Q"], f["x"])  # Q^T x
+        zeta = so3.log(f["Q"])
+        g = self.gains
+        integral[:, :3] += e_b * self.control_dt
+        integral[:, 3:] += zeta * self.control_dt
+        limit = np.concatenate([np.full(3, 150.0), np.full(3, 60.0)])
+        ki = np.array([g.ki_force] * 3 + [g.ki_torque] * 3)
+        bound = np.where(ki > 0, limit / np.maximum(ki, 1e-300), 0.0)
+        integral = np.clip(integral, -bound, bound)  # anti-windup
+        force = -g.kp_force * e_b - g.kd_force * f["v"] - g.ki_force * integral[:, :3]
+        torque = -g.kp_torque * zeta - g.kd_torque * f["omega"] - g.ki_torque * integral[:, 3:]
+        u = torque if self.attitude_only else np.concatenate([force, torque], axis=1)
+        action = np.clip(u / self.action_scale, -1.0, 1.0).astype(np.float32)
+        new_state = integral[0] if single else integral
+        return (action[0] if single else action), new_state

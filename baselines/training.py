@@ -1,0 +1,188 @@
+"""Training RL agents (stable-baselines3) on the batched envs, and loading them back as policies.
+
+A training run writes into its output folder: ``model.zip`` and ``vecnormalize.pkl`` (final),
+``best_model.zip`` and ``best_vecnormalize.pkl`` (best periodic evaluation), ``checkpoints/``,
+``evaluations.npz`` and ``config.json`` (env, options, hyperparameters, seed, timing, provenance).
+Every file is written through a temporary name and a rename.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from auv_gym.envs.vector import ENV_IDS, MISSION_OF_ID
+from auv_gym.io import provenance, write_json_atomic
+
+ALGOS = ("ppo", "sac", "td3")
+HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "auv_gym" / "hyperparams"
+_ENV_OPTION_KEYS = ("action_mode", "residual_scale", "control_dt", "sim_dt", "integrator", "duration")
+
+
+def _algo_class(algo: str):
+    import stable_baselines3 as sb3
+
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = None) -> dict:
+    """The rl-zoo3-format entry for ``env_id`` in ``auv_gym/hyperparams/{algo}.yml`` (or ``path``)."""
+    from importlib import resources
+
+    if path is None:
+        text = resources.files("auv_gym").joinpath("hyperparams", f"{algo}.yml").read_text()
+    else:
+        text = Path(path).read_text()
+    table = yaml.safe_load(text) or {}
+    if env_id not in table:
+        raise ValueError(f"no {algo} hyperparameters for {env_id!r} in {path or f'{algo}.yml'}")
+    return dict(table[env_id])
+
+
+def _model_kwargs(hp: dict, action_dim: int) -> dict:
+    """Constructor keyword arguments from an rl-zoo3 entry (policy_kwargs string, noise keys)."""
+    kwargs = {k: v for k, v in hp.items() if k not in ("n_envs", "n_timesteps", "policy", "normalize")}
+    if isinstance(kwargs.get("policy_kwargs"), str):
+        kwargs["policy_kwargs"] = eval(kwargs["policy_kwargs"], {"dict": dict})  # rl-zoo3's own convention
+    noise_type, noise_std = kwargs.pop("noise_type", None), kwargs.pop("noise_std", None)
+    if noise_type == "normal":
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(action_dim), noise_std * np.ones(action_dim))
+    return kwargs
+
+
+def _save_atomic(obj, path: Path) -> None:
+    """Save an SB3 model or VecNormalize to ``path`` via a temporary file and a rename."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    obj.save(str(tmp))
+    written = tmp if tmp.exists() else tmp.with_name(tmp.name + ".zip")  # SB3 appends .zip if missing
+    os.replace(written, path)
+
+
+def train(algo: str, env: str, timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
+          out_dir: str | os.PathLike = "runs/train", env_options: dict | None = None, hyperparams: str | None = None,
+          tensorboard: bool = False, progress_bar: bool = True, eval_episodes: int = 5, n_evals: int = 10) -> dict:  # fmt: skip
+    """Train ``algo`` on ``env`` and write the run folder; returns its config dict."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from auv_gym.envs.sb3 import AUVSB3VecEnv
+
+    env_id = env if env in MISSION_OF_ID else ENV_IDS.get(env, env)
+    if env_id not in MISSION_OF_ID:
+        raise ValueError(f"unknown environment {env!r}; choose one of {sorted(MISSION_OF_ID)}")
+    cls = _algo_class(algo)
+    hp = load_hyperparams(algo, env_id, hyperparams)
+    timesteps = int(hp.get("n_timesteps", 1e5)) if timesteps is None else int(timesteps)
+    if timesteps <= 0:
+        raise ValueError(f"timesteps must be > 0, got {timesteps}")
+    n_envs = int(hp.get("n_envs", 8)) if n_envs is None else int(n_envs)
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    env_options = dict(env_options or {})
+    unknown = set(env_options) - set(_ENV_OPTION_KEYS)
+    if unknown:
+        raise ValueError(f"unknown env options {sorted(unknown)}; allowed {list(_ENV_OPTION_KEYS)}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    venv = AUVSB3VecEnv(env_id, n_envs, **env_options)
+    venv.seed(seed)
+    venv = VecMonitor(venv)
+    gamma = hp.get("gamma", 0.99)
+    normalize = bool(hp.get("normalize", True))
+    if normalize:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=gamma)
+    eval_env = VecMonitor(AUVSB3VecEnv(env_id, min(eval_episodes, 5), **env_options))
+    eval_env.seed(seed + 10_000)
+    if normalize:
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma)
+
+    class SaveNormalization(BaseCallback):
+        def _on_step(self) -> bool:
+            if normalize:
+                _save_atomic(venv, out / "best_vecnormalize.pkl")
+            return True
+
+    eval_freq = max(timesteps // (n_evals * n_envs), 1)
+    callbacks = CallbackList([
+        EvalCallback(eval_env, callback_on_new_best=SaveNormalization(), best_model_save_path=str(out),
+                     log_path=str(out), eval_freq=eval_freq, n_eval_episodes=eval_episodes, deterministic=True,
+                     verbose=0),
+        CheckpointCallback(save_freq=max(timesteps // (4 * n_envs), 1), save_path=str(out / "checkpoints"),
+                           save_vecnormalize=normalize),
+    ])  # fmt: skip
+    kwargs = _model_kwargs(hp, venv.action_space.shape[0])
+    model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
+                tensorboard_log=str(out / "tensorboard") if tensorboard else None, **kwargs)  # fmt: skip
+    start = time.time()
+    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=progress_bar)
+    wall = time.time() - start
+    _save_atomic(model, out / "model.zip")
+    if normalize:
+        _save_atomic(venv, out / "vecnormalize.pkl")
+    config = {
+        "algo": algo,
+        "env": env_id,
+        "env_options": env_options,
+        "timesteps": timesteps,
+        "n_envs": n_envs,
+        "seed": seed,
+        "normalize": normalize,
+        "hyperparams": {k: (str(v) if k == "policy_kwargs" else v) for k, v in hp.items()},
+        "wall_time_s": wall,
+        "steps_per_s": timesteps / wall,
+        "provenance": provenance(seeds=[seed]),
+    }
+    write_json_atomic(out / "config.json", config)
+    return config
+
+
+class TrainedPolicy:
+    """A saved SB3 model with its observation normalisation, with the ``predict`` API on raw obs."""
+
+    def __init__(self, path: str | os.PathLike):
+        path = Path(path)
+        folder = path if path.is_dir() else path.parent
+        model_file = path if path.is_file() else folder / "model.zip"
+        config_file = folder / "config.json"
+        if not model_file.exists():
+            raise ValueError(f"no model at {model_file}")
+        if not config_file.exists():
+            raise ValueError(f"no config.json beside {model_file} (not an auv-gym training run)")
+        try:
+            self.config = json.loads(config_file.read_text())
+            cls = _algo_class(self.config["algo"])
+            self.model = cls.load(str(model_file), device="cpu")
+        except Exception as exc:  # corrupt zip, pickle or JSON: one clear message
+            raise ValueError(f"cannot load model {model_file}: {type(exc).__name__}: {exc}") from None
+        norm_name = "best_vecnormalize.pkl" if model_file.name.startswith("best") else "vecnormalize.pkl"
+        self.obs_rms, self.clip_obs, self.epsilon = None, 10.0, 1e-8
+        if self.config.get("normalize", False):
+            import pickle
+
+            try:
+                with open(folder / norm_name, "rb") as f:
+                    vecnorm = pickle.load(f)
+            except Exception as exc:
+                raise ValueError(f"cannot load normalisation {folder / norm_name}: {exc}") from None
+            self.obs_rms, self.clip_obs, self.epsilon = vecnorm.obs_rms, vecnorm.clip_obs, vecnorm.epsilon
+        self.env = self.config["env"]
+        self.env_options = self.config.get("env_options", {})
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        if self.obs_rms is None:
+            return obs
+        z = (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
+        return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self.model.predict(self.normalize(np.asarray(observation)), state, episode_start, deterministic)

@@ -1,0 +1,114 @@
+"""One documented tuning procedure for the model-based baselines (geometric and PID gains).
+
+Procedure (the same for both): the cross-entropy method in log-gain space. The objective is the mean
+episode return of the env (the reward RL agents maximise, effort term included) over the *training*
+seeds ``TRAIN_SEEDS`` only; the evaluation seeds (``baselines.evaluation.DEFAULT_EVAL_SEEDS``) are
+never seen. Each iteration draws ``population`` log-gain vectors from a Gaussian (mean = current
+best estimate, starting at the thesis' gains for the geometric law and at the PIDGains defaults for
+PID, std ``sigma0`` shrinking by the elites' spread), scores them, and refits the Gaussian to the
+best ``elite`` of them. The best candidate ever scored is returned. Constraints are built into the
+parameterisation: positive gains by the log, and 0 < k1 < k2 < k3 by k2 = k1 (1 + exp r1), k3 = k2 (1 + exp r2).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from auv_gym.control import GeometricGains
+from auv_gym.envs.vector import ENV_IDS
+from auv_gym.missions import get_mission
+
+from .evaluation import run_episodes
+from .pid import PIDController, PIDGains
+from .policies import GeometricController
+
+TRAIN_SEEDS = tuple(range(8))
+
+
+def geometric_to_vector(g: GeometricGains) -> np.ndarray:
+    k = g.K
+    return np.log(np.concatenate([
+        np.diag(g.L_nu), np.diag(g.L_Omega), np.diag(g.N), [k[0] * g.phi_slope, k[1] / k[0] - 1, k[2] / k[1] - 1],
+    ]))  # fmt: skip
+
+
+def vector_to_geometric(z: np.ndarray) -> GeometricGains:
+    e = np.exp(z)
+    k1 = e[9]
+    k2 = k1 * (1 + e[10])
+    k3 = k2 * (1 + e[11])
+    # phi_slope is folded into K (only their product enters the law), so it stays at 1 here.
+    return GeometricGains(L_nu=e[0:3], L_Omega=e[3:6], N=e[6:9], K=(k1, k2, k3), phi_slope=1.0)
+
+
+def pid_to_vector(g: PIDGains) -> np.ndarray:
+    return np.log(np.array([g.kp_force, g.kd_force, g.ki_force, g.kp_torque, g.kd_torque, g.ki_torque]))
+
+
+def vector_to_pid(z: np.ndarray) -> PIDGains:
+    return PIDGains(*np.exp(z).tolist())
+
+
+def mean_return(policy, env_id, seeds, env_kwargs=None) -> float:
+    return float(run_episodes(policy, env_id, seeds, env_kwargs)["return"].mean())
+
+
+def cross_entropy(objective, z0, sigma0=0.5, population=16, elite=4, iterations=8, seed=0, progress=None):
+    """Maximise ``objective(z)`` by the cross-entropy method; returns (best z, best value, history)."""
+    rng = np.random.default_rng(seed)
+    mean, std = np.array(z0, dtype=float), np.full(len(z0), float(sigma0))
+    best_z, best = mean.copy(), objective(mean)
+    history = [best]
+    for it in range(iterations):
+        Z = mean + std * rng.normal(size=(population, len(z0)))
+        scores = np.array([objective(z) for z in Z])
+        order = np.argsort(scores)[::-1]
+        if scores[order[0]] > best:
+            best, best_z = float(scores[order[0]]), Z[order[0]].copy()
+        top = Z[order[:elite]]
+        mean, std = top.mean(axis=0), np.maximum(top.std(axis=0), 0.05)
+        history.append(best)
+        if progress:
+            progress(f"  iteration {it + 1}/{iterations}: best mean return {best:.2f}")
+    return best_z, best, history
+
+
+def tune_mission(mission_name: str, controller: str, iterations=8, population=16, progress=print) -> dict:
+    """Tune ``controller`` ("geometric" or "pid") for a mission on TRAIN_SEEDS; returns a result dict."""
+    mission = get_mission(mission_name)
+    env_id = ENV_IDS[mission.name]
+    start = time.time()
+    if controller == "geometric":
+        baseline = GeometricGains.thesis(mission.gains)
+        z0 = geometric_to_vector(baseline)
+        make = lambda z: GeometricController(mission, gains=vector_to_geometric(z))  # noqa: E731
+        decode = vector_to_geometric
+    elif controller == "pid":
+        baseline = PIDGains()
+        z0 = pid_to_vector(baseline)
+        make = lambda z: PIDController(mission, gains=vector_to_pid(z))  # noqa: E731
+        decode = vector_to_pid
+    else:
+        raise ValueError(f"controller must be 'geometric' or 'pid', got {controller!r}")
+
+    def objective(z):
+        try:
+            return mean_return(make(z), env_id, TRAIN_SEEDS)
+        except ValueError:  # a gain vector outside the valid set (e.g. overflow): worst score
+            return -np.inf
+
+    progress(f"tuning {controller} gains on {env_id} ({len(TRAIN_SEEDS)} training seeds)")
+    z, best, history = cross_entropy(objective, z0, population=population, iterations=iterations, progress=progress)
+    gains = decode(z)
+    to_dict = gains.to_dict() if controller == "geometric" else {k: float(v) for k, v in vars(gains).items()}
+    return {
+        "gains": to_dict,
+        "train_mean_return": best,
+        "start_mean_return": history[0],
+        "history": history,
+        "train_seeds": list(TRAIN_SEEDS),
+        "evaluations": 1 + iterations * population,
+        "seconds": time.time() - start,
+    }

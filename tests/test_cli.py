@@ -1,0 +1,112 @@
+"""The auv-gym command line: a smoke train, evaluation, comparison, and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from auv_gym.cli import main
+from baselines.evaluation import aggregate, cvar, run_episodes
+from baselines.policies import GeometricController
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "ppo"
+    rc = main(["train", "--algo", "ppo", "--env", "AUVHeave-v0", "--timesteps", "2048", "--n-envs", "4",
+               "--out", str(out), "--no-progress"])  # fmt: skip
+    assert rc == 0
+    return out
+
+
+def test_train_writes_the_run_folder(trained):
+    for name in ("model.zip", "vecnormalize.pkl", "config.json", "best_model.zip", "evaluations.npz"):
+        assert (trained / name).exists(), name
+    config = json.loads((trained / "config.json").read_text())
+    assert config["timesteps"] == 2048 and config["env"] == "AUVHeave-v0"
+    assert {"command", "versions", "machine", "seeds"} <= set(config["provenance"])
+
+
+def test_evaluate_is_deterministic(trained, tmp_path, capsys):
+    files = [tmp_path / "a.json", tmp_path / "b.json"]
+    for f in files:
+        assert main(["evaluate", "--policy", f"ppo:{trained}", "--env", "AUVHeave-v0", "--episodes", "3",
+                     "--json", str(f)]) == 0  # fmt: skip
+    a, b = (json.loads(f.read_text()) for f in files)
+    assert a["episodes"] == b["episodes"] and a["seeds"] == [1000, 1001, 1002]
+    assert "return" in capsys.readouterr().out
+
+
+def test_compare_writes_table_and_figures(trained, tmp_path):
+    rc = main(["compare", "--env", "AUVHeave-v0", "--policies", f"geometric,open-loop,pid,ppo:{trained}",
+               "--episodes", "2", "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 0
+    table = (tmp_path / "AUVHeave-v0_table.md").read_text()
+    assert all(name in table for name in ("| geometric |", "| open-loop |", "| pid |", "| ppo |"))
+    assert len(list(tmp_path.glob("*.png"))) == 3
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["evaluate", "--policy", "nonsense", "--env", "AUVHeave-v0"], "unknown policy 'nonsense'"),
+        (["evaluate", "--policy", "geometric", "--env", "AUVMoon-v0"], "unknown environment 'AUVMoon-v0'"),
+        (["evaluate", "--policy", "geometric", "--env", "AUVHeave-v0", "--episodes", "0"], "--episodes"),
+    ],
+)
+def test_errors_are_one_line(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and err.startswith("auv-gym: error:")
+
+
+def test_missing_and_corrupt_models(tmp_path, capsys):
+    assert main(["evaluate", "--policy", f"ppo:{tmp_path / 'none'}", "--env", "AUVHeave-v0"]) == 2
+    assert "unknown policy" in capsys.readouterr().err
+    (tmp_path / "model.zip").write_bytes(b"not a zip")
+    (tmp_path / "config.json").write_text(json.dumps({"algo": "ppo", "env": "AUVHeave-v0"}))
+    assert main(["evaluate", "--policy", f"ppo:{tmp_path}", "--env", "AUVHeave-v0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "cannot load model" in err and len(err.splitlines()) == 1
+
+
+def test_non_positive_timesteps_exit_non_zero():
+    for value in ("0", "-5"):
+        with pytest.raises(SystemExit) as exc:
+            main(["train", "--env", "AUVHeave-v0", "--timesteps", value])
+        assert exc.value.code != 0
+
+
+def test_console_script_help():
+    result = subprocess.run([sys.executable, "-m", "auv_gym.cli", "--help"], capture_output=True, text=True)
+    assert result.returncode == 0 and "train" in result.stdout and "compare" in result.stdout
+
+
+def test_metrics_and_aggregates():
+    """The geometric law from thesis-sized random errors on the heave mission: metrics are finite,
+    success is judged on the final errors, and the same seeds give the same numbers."""
+    policy = GeometricController("heave")
+    a = run_episodes(policy, "AUVHeave-v0", [5, 6, 7])
+    b = run_episodes(policy, "AUVHeave-v0", [5, 6, 7])
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert np.all(a["success"] == 1) and np.all(a["terminated"] == 0)
+    assert np.all(a["rms_position_error"] > a["final_position_error"])
+    summary = aggregate(a)
+    assert summary["success_rate"] == 1.0 and summary["episodes"] == 3
+    assert cvar([1, 2, 3, 4, 100]) == 100 and cvar(list(range(20)), worst="low") == 0.5
+
+
+def test_residual_mode_with_zero_action_is_the_geometric_law():
+    """Residual PPO starts from the geometric controller: a zero residual reproduces it exactly."""
+
+    class Zero:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros((obs.shape[0], 6), np.float32), state
+
+    from auv_gym.control import GeometricGains
+
+    residual = run_episodes(Zero(), "AUVHeave-v0", [1, 2], {"action_mode": "residual", "residual_gains": "thesis"})
+    direct = run_episodes(GeometricController("heave", gains=GeometricGains.thesis("heave")), "AUVHeave-v0", [1, 2])
+    assert np.allclose(residual["rms_position_error"], direct["rms_position_error"], rtol=1e-4)

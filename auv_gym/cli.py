@@ -98,7 +98,7 @@ def cmd_quickstart(args) -> None:
 
 
 def _disturbance_options(args) -> dict:
-    return {}
+    return {} if args.disturbances in (None, "none") else {"disturbances": args.disturbances}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -131,6 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--out", default="runs/compare")
         p.add_argument("--episodes", type=int, default=20)
         p.add_argument("--seed", type=int, default=1000, help="first evaluation seed (seeds SEED..SEED+EPISODES-1)")
+        p.add_argument("--disturbances", default=None,
+                       help="nominal (default), ocean or ocean-train: see auv_gym/disturbances.py")  # fmt: skip
         p.set_defaults(func=func)
 
     p = sub.add_parser("tune", help="tune the geometric and PID gains (scripts/tune_baselines.py)")

@@ -80,8 +80,16 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
     }
     position_ok = out["final_position_error"] < SUCCESS_POSITION if not core.attitude_only else True
     out["success"] = (position_ok & (out["final_attitude_error"] < SUCCESS_ATTITUDE) & ~terminated).astype(float)
-    if record:
-        out["series"] = {k: np.array(v) for k, v in series.items()}
+    if record:  # padded with NaN to the full episode length, so runs of different lengths stack
+        out["series"] = {}
+        for key, values in series.items():
+            a = np.array(values, dtype=float)
+            if key == "t":
+                a = np.broadcast_to((np.arange(core.max_steps) + 1.0)[:, None] * dt, (core.max_steps, n)).copy()
+            else:
+                pad = np.full((core.max_steps - a.shape[0],) + a.shape[1:], np.nan)
+                a = np.concatenate([a, pad]) if pad.size else a
+            out["series"][key] = a
     return out
 
 

@@ -105,7 +105,7 @@ def test_sb3_vec_env_api_and_ppo_smoke():
         if dones.any():
             finished = infos
     assert all("terminal_observation" in i and i["TimeLimit.truncated"] for i in finished)
-    assert np.all((rewards <= 0) & (rewards >= -1))
+    assert np.all((rewards >= 0) & (rewards <= 1))
     model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=2, seed=0, device="cpu")
     model.learn(total_timesteps=2048)
     action, _ = model.predict(obs, deterministic=True)
@@ -154,7 +154,7 @@ def test_evaluate_policy_accepts_the_baselines():
     venv = VecMonitor(AUVSB3VecEnv("AUVHeave-v0", 2))
     venv.seed(0)
     mean, std = evaluate_policy(GeometricController.for_env(venv), venv, n_eval_episodes=2)
-    assert -160 < mean < 0  # 160 steps, reward in [-1, 0]
+    assert 0 < mean < 160  # 160 steps, reward in [0, 1]
 
 
 def test_open_loop_policy_matches_feed_forward():
@@ -231,7 +231,7 @@ def test_reward_range_and_info_keys():
     env.reset(seed=1)
     for _ in range(50):
         _, reward, _, _, info = env.step(env.action_space.sample())
-        assert -1 <= reward <= 0
+        assert 0 <= reward <= 1
     assert set(info) >= {"t", "position_error", "attitude_error", "control"}
     assert info["control"].shape == (6,)
     assert env.unwrapped.reference(3.0)["b"].shape == (3,)

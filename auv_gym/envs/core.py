@@ -16,6 +16,8 @@ from numba import njit
 from .. import so3
 from ..missions import Mission, get_mission, state_from_errors
 from ..references import REF_SIZE, unpack
+from ..disturbances import DisturbanceState
+from ..disturbances import resolve as resolve_disturbances
 from ..simulator import Simulator
 from ..so3 import log3
 
@@ -62,8 +64,9 @@ def observation_bounds(fields) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-# Reward: r = -sum_k w_k tanh(e_k / s_k) - w_u |a|^2 / dim(a), so every step's reward lies in [-1, 0]
-# (the weights add up to 1) whatever the mission.
+# Reward: r = 1 - sum_k w_k tanh(e_k / s_k) - w_u |a|^2 / dim(a), so every step's reward lies in [0, 1]
+# (the weights add up to 1) whatever the mission. Positive: ending an episode early (diverging) only
+# forfeits reward, so an agent never gains by terminating (with rewards in [-1, 0] it would).
 SE3_REWARD = {"position": (0.4, 0.1), "attitude": (0.25, 0.2), "velocity": (0.1, 0.1), "angular_velocity": (0.1, 0.2)}
 SO3_REWARD = {"attitude": (0.6, 0.2), "angular_velocity": (0.25, 0.2)}
 SE3_EFFORT_WEIGHT, SO3_EFFORT_WEIGHT = 0.15, 0.15
@@ -152,7 +155,7 @@ REASONS = ("", "non-finite state", f"position error over {MAX_POSITION_ERROR} m"
 
 @njit(cache=True, error_model="numpy")
 def _rewards_and_terminations(X, err, a, weights, scales, effort_weight, reward, reason):
-    """reward = -sum_k w_k tanh(e_k / s_k) - w_u mean(clip(a)^2); reason: 0 (running) or a code."""
+    """reward = 1 - sum_k w_k tanh(e_k / s_k) - w_u mean(clip(a)^2); reason: 0 (running) or a code."""
     for n in range(X.shape[0]):
         r = 0.0
         for k in range(4):
@@ -161,7 +164,7 @@ def _rewards_and_terminations(X, err, a, weights, scales, effort_weight, reward,
         for j in range(a.shape[1]):
             c = min(max(a[n, j], -1.0), 1.0)
             effort += c * c
-        reward[n] = -(r + effort_weight * effort / a.shape[1])
+        reward[n] = 1.0 - (r + effort_weight * effort / a.shape[1])
         code = 0
         for q in range(X.shape[1]):
             if not math.isfinite(X[n, q]):
@@ -226,13 +229,15 @@ class TrackingCore:
             are added, times ``residual_scale``, to the geometric controller's normalised output, and the
             sum is saturated to [-1, 1]).
         residual_scale: weight of the agent's action in residual mode, in (0, 2].
+        disturbances: None (the thesis' world), a preset name (``"nominal"``, ``"ocean"``,
+            ``"ocean-train"``), a dict of parts or an ``auv_gym.disturbances.Disturbances``.
         residual_gains: the geometric law's gains in residual mode: ``"tuned"`` (this package's tuned
             gains for the mission, see ``baselines.tuning``), ``"thesis"``, a ``GeometricGains``, or None
             (default): tuned where the package ships them (the SE(3) missions), else the thesis'.
     """
 
     def __init__(self, mission, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
-                 action_mode="direct", residual_scale=0.2, residual_gains=None):  # fmt: skip
+                 action_mode="direct", residual_scale=0.2, residual_gains=None, disturbances=None):  # fmt: skip
         self.mission: Mission = get_mission(mission)
         self.control_dt = _check_positive(control_dt, "control_dt")
         self.sim_dt = _check_positive(sim_dt, "sim_dt")
@@ -250,6 +255,7 @@ class TrackingCore:
         )  # fmt: skip
         self.fields = SO3_FIELDS if self.attitude_only else SE3_FIELDS
         self.obs_dim = sum(f[1] for f in self.fields)
+        self.slices = field_slices(self.fields)
         self.obs_low, self.obs_high = observation_bounds(self.fields)
         self.action_dim = 3 if self.attitude_only else 6
         limits = [TORQUE_LIMIT] * 3 if self.attitude_only else [FORCE_LIMIT] * 3 + [TORQUE_LIMIT] * 3
@@ -276,6 +282,11 @@ class TrackingCore:
             )  # fmt: skip
         self.force = np.zeros((self.num_envs, 3))
         self.torque = np.zeros((self.num_envs, 3))
+        self.disturbances = resolve_disturbances(disturbances)
+        self.dist = None
+        if self.disturbances is not None:
+            self.dist = DisturbanceState(self.disturbances, self.num_envs, self.mission.params, self.action_scale)
+        self.reset_reports = [{} for _ in range(self.num_envs)]
         self._action_shape = (self.num_envs, self.action_dim)
         self._ref = np.empty((self.num_envs, REF_SIZE))
         reward = SO3_REWARD if self.attitude_only else SE3_REWARD
@@ -326,6 +337,14 @@ class TrackingCore:
         if self.attitude_only:
             state["nu"] = np.zeros(3)
         self.sim.reset(state["b"], state["R"], state["nu"], state["Omega"], index=index)
+        if self.dist is not None:  # drawn after the initial errors: those match the undisturbed env's
+            self.reset_reports[index] = self.dist.reset(index, self.rngs[index])
+            if self.disturbances.mismatch is not None:
+                self.sim.set_params(self.dist.params[index], index=index)
+            if self.disturbances.current is not None:
+                current = self.sim.current
+                current[index] = self.dist.current[index]
+                self.sim.current = current
         self.steps[index] = 0
         self.force[index] = 0.0
         self.torque[index] = 0.0
@@ -379,7 +398,10 @@ class TrackingCore:
             a = np.clip(self.geometric_actions() + self.residual_scale * np.clip(a, -1.0, 1.0), -1.0, 1.0)
         if not _actions_to_inputs(a, self.action_scale, self.attitude_only, self.force, self.torque):
             raise ValueError(f"action must be finite (no NaN or inf), got {np.asarray(actions).tolist()}")
-        self.sim.step(self.force, self.torque, n_steps=self.n_sub)
+        if self.dist is None:
+            self.sim.step(self.force, self.torque, n_steps=self.n_sub)
+        else:
+            self._disturbed_step()
         self.steps += 1
         self.observe()
         rewards = np.empty(self.num_envs)
@@ -387,6 +409,16 @@ class TrackingCore:
         _rewards_and_terminations(self.sim._X, self.err, a, self._reward_weights, self._reward_scales,
                                   self._effort_weight, rewards, reasons)  # fmt: skip
         return rewards, reasons, self.steps >= self.max_steps
+
+    def _disturbed_step(self) -> None:
+        """Thruster lag/saturation, external force/torque and current over one control interval."""
+        dist = self.dist
+        applied = dist.actuate(np.concatenate([self.force, self.torque], axis=1), self.control_dt)
+        self.force[:], self.torque[:] = applied[:, :3], applied[:, 3:]
+        if self.disturbances.current is not None:
+            self.sim.current = dist.current
+        self.sim.step(self.force + dist.force, self.torque + dist.torque, n_steps=self.n_sub)
+        dist.advance(self.rngs, (self.steps + 1) * self.control_dt, self.control_dt)
 
     def geometric_actions(self) -> np.ndarray:
         """The geometric law's normalised, saturated output at the current state (residual mode)."""
@@ -405,12 +437,16 @@ class TrackingCore:
             t = self.steps * self.control_dt
             self.mission.reference.evaluate_packed(t, self._ref)
             _observe(self.sim._X, self._ref, t / self.duration, self.attitude_only, self.obs, self.err)
+            if self.dist is not None and self.disturbances.sensor_noise is not None:
+                self.obs[:] = self.dist.noisy_observation(self.obs, self.slices, self.rngs)
             return
         t = self.steps[index] * self.control_dt
         ref = self.mission.reference.packed(t)
         obs = np.empty((len(index), self.obs_dim), dtype=np.float32)
         err = np.empty((len(index), 4))
         _observe(self.sim._X[index], ref, t / self.duration, self.attitude_only, obs, err)
+        if self.dist is not None and self.disturbances.sensor_noise is not None:
+            obs = self.dist.noisy_observation(obs, self.slices, [self.rngs[i] for i in index])
         self.obs[index], self.err[index], self._ref[index] = obs, err, ref
 
     # ------------------------------------------------------------------ views

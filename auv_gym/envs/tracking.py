@@ -25,10 +25,12 @@ _COMMON_DOC = """
     ``baselines.GeometricController.for_env(env)`` acts on the observation alone.
 
     ## Rewards
-    Dense, in [-1, 0] at every step whatever the mission:
-    ``r = -sum_k w_k tanh(e_k / s_k) - {effort_weight} * mean(clip(a, -1, 1)^2)`` with {reward_text}.
-    tanh is linear near zero (precise tracking keeps paying) and saturates for large errors (a diverging
-    episode cannot dominate a batch of returns); the effort term penalises actuator use.
+    Dense, in [0, 1] at every step whatever the mission:
+    ``r = 1 - sum_k w_k tanh(e_k / s_k) - {effort_weight} * mean(clip(a, -1, 1)^2)`` with {reward_text}
+    (the weights add up to 1). tanh is linear near zero (precise tracking keeps paying) and saturates for
+    large errors (a diverging episode cannot dominate a batch of returns); the effort term penalises
+    actuator use. Rewards are positive so that terminating early never pays: a return is at most the
+    episode's number of steps.
 
     ## Starting State
     The reference starts at rest at b = 0, R = I. ``reset(options={{"initial_error": ...}})`` chooses the
@@ -72,11 +74,12 @@ class AUVTrackingEnv(gym.Env):
         action_mode: str = "direct",
         residual_scale: float = 0.2,
         residual_gains=None,
+        disturbances=None,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.core = TrackingCore(self.mission_name, 1, control_dt, sim_dt, integrator, duration, action_mode,
-                                 residual_scale, residual_gains)  # fmt: skip
+                                 residual_scale, residual_gains, disturbances)  # fmt: skip
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
@@ -108,11 +111,14 @@ class AUVTrackingEnv(gym.Env):
         self.core.rngs[0] = self.np_random
         self.core.reset_one(0, initial_error)
         self._needs_reset = False
+        info = self.core.info(0)
+        if self.core.dist is not None:
+            info["disturbance"] = self.core.reset_reports[0]
         if self._renderer is not None:
             self._renderer.clear()
         if self.render_mode == "human":
             self.render()
-        return self.core.obs[0].copy(), self.core.info(0)
+        return self.core.obs[0].copy(), info
 
     def step(self, action):
         if self._needs_reset:

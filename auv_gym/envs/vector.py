@@ -50,14 +50,14 @@ class AUVVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
                  render_mode=None, mission: str | None = None, action_mode="direct", residual_scale=0.2,
-                 residual_gains=None):  # fmt: skip
+                 residual_gains=None, disturbances=None):  # fmt: skip
         if render_mode is not None:
             raise ValueError("the vector env does not render; render a single env (gym.make) instead")
         if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         mission = self.mission_name if mission is None else mission_for(mission)
         self.core = TrackingCore(get_mission(mission), num_envs, control_dt, sim_dt, integrator, duration,
-                                 action_mode, residual_scale, residual_gains)  # fmt: skip
+                                 action_mode, residual_scale, residual_gains, disturbances)  # fmt: skip
         self.num_envs = int(num_envs)
         self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
         self.single_observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)

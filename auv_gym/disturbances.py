@@ -152,7 +152,9 @@ class Actuators:
         if self.limits is not None:
             lim = np.asarray(self.limits, dtype=float)
             if lim.shape != (6,) or not np.all(np.isfinite(lim)) or np.any(lim <= 0):
-                raise ValueError(f"Actuators.limits must be 6 finite numbers > 0 (N, N, N, Nm, Nm, Nm), got {self.limits!r}")
+                raise ValueError(
+                    f"Actuators.limits must be 6 finite numbers > 0 (N, N, N, Nm, Nm, Nm), got {self.limits!r}"
+                )
 
 
 @dataclass(frozen=True)

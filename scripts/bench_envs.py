@@ -70,7 +70,9 @@ def main():
     print(f"| ratio AUVHeave / Pendulum | {auv / pendulum:.2f}x | <= 2x |")
     for n, steps in ((1024, 60), (4096, 20)):
         native = vector_throughput(gym.make_vec("AUVHeave-v0", num_envs=n), steps)
-        sync = vector_throughput(gym.make_vec("AUVHeave-v0", num_envs=n, vectorization_mode="sync"), max(2, steps // 20))
+        sync = vector_throughput(
+            gym.make_vec("AUVHeave-v0", num_envs=n, vectorization_mode="sync"), max(2, steps // 20)
+        )
         target = ">= 50x" if n == 1024 else ""
         print(f"| native vector env, N = {n} | {native:,.0f} env-steps/s | |")
         print(f"| SyncVectorEnv of {n} single envs | {sync:,.0f} env-steps/s | |")

@@ -41,8 +41,14 @@ def main():
                     config = train("ppo", env_id, args.timesteps, seed, None, run, options, progress_bar=False)
                     print(f"{run}: {config['timesteps']} steps in {config['wall_time_s']:.0f} s", flush=True)
         else:
-            specs = ["open-loop", "pid", "geometric", "geometric-tuned",
-                     f"PPO=ppo:{out / env_id}/ppo_direct_s*", f"residual PPO=ppo:{out / env_id}/ppo_residual_s*"]
+            specs = [
+                "open-loop",
+                "pid",
+                "geometric",
+                "geometric-tuned",
+                f"PPO=ppo:{out / env_id}/ppo_direct_s*",
+                f"residual PPO=ppo:{out / env_id}/ppo_residual_s*",
+            ]
             result = compare(env_id, specs, list(range(1000, 1000 + args.episodes)), out / "compare")
             print(result["table"], flush=True)
 

@@ -14,10 +14,10 @@ import numpy as np
 from numba import njit
 
 from .. import so3
-from ..missions import Mission, get_mission, state_from_errors
-from ..references import REF_SIZE, unpack
 from ..disturbances import DisturbanceState
 from ..disturbances import resolve as resolve_disturbances
+from ..missions import Mission, get_mission, state_from_errors
+from ..references import REF_SIZE, unpack
 from ..simulator import Simulator
 from ..so3 import log3
 

@@ -90,7 +90,10 @@ def markdown_table(results: list[dict]) -> str:
     rows = []
     for r in results:
         s = r["summary"]
-        f = lambda k, scale=1.0, fmt=".3f": f"{s[k]['mean'] * scale:{fmt}} ± {s[k]['std'] * scale:{fmt}}"  # noqa: E731
+
+        def f(k, scale=1.0, fmt=".3f", s=s):
+            return f"{s[k]['mean'] * scale:{fmt}} ± {s[k]['std'] * scale:{fmt}}"
+
         rows.append(
             f"| {r['label']} | {f('return', fmt='.1f')} | {f('rms_position_error')} | {f('final_position_error')} | "
             f"{f('rms_attitude_error')} | {f('final_attitude_error')} | {f('control_energy', 1e-3, '.1f')} | "

@@ -67,9 +67,20 @@ def _save_atomic(obj, path: Path) -> None:
     os.replace(written, path)
 
 
-def train(algo: str, env: str, timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
-          out_dir: str | os.PathLike = "runs/train", env_options: dict | None = None, hyperparams: str | None = None,
-          tensorboard: bool = False, progress_bar: bool = True, eval_episodes: int = 5, n_evals: int = 10) -> dict:  # fmt: skip
+def train(
+    algo: str,
+    env: str,
+    timesteps: int | None = None,
+    seed: int = 0,
+    n_envs: int | None = None,
+    out_dir: str | os.PathLike = "runs/train",
+    env_options: dict | None = None,
+    hyperparams: str | None = None,
+    tensorboard: bool = False,
+    progress_bar: bool = True,
+    eval_episodes: int = 5,
+    n_evals: int = 10,
+) -> dict:
     """Train ``algo`` on ``env`` and write the run folder; returns its config dict."""
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize

@@ -55,7 +55,7 @@ def mean_return(policy, env_id, seeds, env_kwargs=None) -> float:
     return float(run_episodes(policy, env_id, seeds, env_kwargs)["return"].mean())
 
 
-def cross_entropy(objective, z0, sigma0=0.5, population=16, elite=4, iterations=8, seed=0, progress=None):
+def cross_entropy(objective, z0, sigma0=1.0, population=16, elite=4, iterations=8, seed=0, progress=None):
     """Maximise ``objective(z)`` by the cross-entropy method; returns (best z, best value, history)."""
     rng = np.random.default_rng(seed)
     mean, std = np.array(z0, dtype=float), np.full(len(z0), float(sigma0))
@@ -75,7 +75,7 @@ def cross_entropy(objective, z0, sigma0=0.5, population=16, elite=4, iterations=
     return best_z, best, history
 
 
-def tune_mission(mission_name: str, controller: str, iterations=8, population=16, progress=print) -> dict:
+def tune_mission(mission_name: str, controller: str, iterations=16, population=16, progress=print) -> dict:
     """Tune ``controller`` ("geometric" or "pid") for a mission on TRAIN_SEEDS; returns a result dict."""
     mission = get_mission(mission_name)
     env_id = ENV_IDS[mission.name]

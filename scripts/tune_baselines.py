@@ -1,7 +1,7 @@
 """Tune the geometric and PID gains on the SE(3) missions (training seeds only) and write
-auv_gym/tuned_gains.json. The procedure is documented in baselines/tuning.py. About 10-15 minutes.
+auv_gym/tuned_gains.json. The procedure is documented in baselines/tuning.py. About 6 minutes on 2 cores.
 
-Usage: python scripts/tune_baselines.py [--missions heave,surge,survey] [--iterations 12] [--population 16]
+Usage: python scripts/tune_baselines.py [--missions heave,surge,survey] [--iterations 16] [--population 16]
 """
 
 import argparse
@@ -16,7 +16,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--missions", default="heave,surge,survey")
     parser.add_argument("--controllers", default="geometric,pid")
-    parser.add_argument("--iterations", type=int, default=12)
+    parser.add_argument("--iterations", type=int, default=16)
     parser.add_argument("--population", type=int, default=16)
     parser.add_argument("--out", default=str(TUNED_GAINS_FILE))
     args = parser.parse_args()

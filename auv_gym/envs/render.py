@@ -61,11 +61,10 @@ class TrackingRenderer:
         ax.set_ylabel("e2 (m)")
         ax.set_zlabel("e3, down (m)")
         info = env.core.info(0)
-        ax.set_title(
-            f"{env.spec.id if env.spec else env.mission.name}  t = {t:.2f} s\n"
-            f"position error {info['position_error']:.3f} m, attitude error {np.degrees(info['attitude_error']):.1f} deg",
-            fontsize=8,
-        )
+        name = env.spec.id if env.spec else env.mission.name
+        attitude_deg = np.degrees(info["attitude_error"])
+        errors = f"position error {info['position_error']:.3f} m, attitude error {attitude_deg:.1f} deg"
+        ax.set_title(f"{name}  t = {t:.2f} s\n{errors}", fontsize=8)
         ax.legend(loc="upper left", fontsize=6)
         self.fig.canvas.draw()
         if self.human:

@@ -146,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("quickstart", help="train PPO briefly on AUVHeave-v0 and compare it with the baselines")
-    p.add_argument("--timesteps", type=_positive_int, default=150_000)
+    p.add_argument("--timesteps", type=_positive_int, default=300_000)
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="runs/quickstart")

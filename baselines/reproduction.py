@@ -294,15 +294,20 @@ def _reading(metrics, ag, crit) -> dict:
     """Short readings of each figure group against the thesis, from the measured numbers."""
     att = metrics["integrators"]
     fb = metrics["missions"]
+    w = {k: v["final_angular_velocity_error"] for k, v in att.items()}
+    q = {k: v["final_attitude_error"] for k, v in att.items()}
+    bigger = "larger" if w["lgvi-thesis"] > w["rkcg4"] else "smaller"
     return {
         "attitude": (
             "Figs. 1-6. The thesis reports that both schemes drive the attitude and angular-velocity "
             "errors to zero, with a larger final angular-velocity error under its LGVI (Fig. 2) than "
-            "under RK-CG (Fig. 5). Here: final |omega| = "
-            f"{att['lgvi-thesis']['final_angular_velocity_error']:.2e} rad/s with the thesis' LGVI update, "
-            f"{att['lgvi']['final_angular_velocity_error']:.2e} with the second-order LGVI and "
-            f"{att['rkcg4']['final_angular_velocity_error']:.2e} with RK-CG; the thesis' observation is "
-            "reproduced and explained by its first-order update (the second-order LGVI closes the gap). "
+            f"under RK-CG (Fig. 5). Here the final |omega| is {w['lgvi-thesis']:.2e} rad/s with the thesis' "
+            f"LGVI update against {w['rkcg4']:.2e} with RK-CG ({bigger}, as in the thesis) and "
+            f"{w['lgvi']:.2e} with the second-order LGVI. The final attitude errors ({q['lgvi-thesis']:.1e}, "
+            f"{q['lgvi']:.1e} and {q['rkcg4']:.1e} rad) are not integration error: applied as a "
+            f"continuous-time law, the same controller with rkcg4 ends at {q['rkcg4 (continuous-time law)']:.1e} "
+            "rad, so what remains under the 100 Hz zero-order hold is the hold's own floor (the reference "
+            "moves while the torque is held), which each integrator meets slightly differently. "
             "The torque norm peaks at t = 0 and decays in all cases (Figs. 3, 6)."
         ),
         "heave": (
@@ -411,6 +416,10 @@ def reproduce(out_dir="docs", n_samples=1000, seed=0, progress=print) -> dict:
         progress(f"attitude mission, feedback, {name} (600 s)")
         rollouts[name] = run_mission(att, feedback_law(att), integrator=name)
         metrics["integrators"][name] = final_metrics(rollouts[name])
+    progress("attitude mission, feedback as a continuous-time law, rkcg4")
+    metrics["integrators"]["rkcg4 (continuous-time law)"] = final_metrics(
+        run_mission(att, feedback_law(att), continuous=True, record_every=100)
+    )
     progress("attitude mission, open loop")
     metrics["missions"]["attitude"] = {
         "feedback": final_metrics(rollouts["rkcg4"]),

@@ -6,8 +6,12 @@ seeds ``TRAIN_SEEDS`` only; the evaluation seeds (``baselines.evaluation.DEFAULT
 never seen. Each iteration draws ``population`` log-gain vectors from a Gaussian (mean = current
 best estimate, starting at the thesis' gains for the geometric law and at the PIDGains defaults for
 PID, std ``sigma0`` shrinking by the elites' spread), scores them, and refits the Gaussian to the
-best ``elite`` of them. The best candidate ever scored is returned. Constraints are built into the
-parameterisation: positive gains by the log, and 0 < k1 < k2 < k3 by k2 = k1 (1 + exp r1), k3 = k2 (1 + exp r2).
+best ``elite`` of them. The best candidate ever scored is returned.
+
+Both searches have six dimensions. PID: its six gains. Geometric: one log-scale per gain matrix
+(L_nu, L_Omega, N, K) applied to the thesis' matrices (which keeps their axis proportions), and the
+two ratios of K, parameterised as k2 = k1 (1 + exp r1), k3 = k2 (1 + exp r2) so that 0 < k1 < k2 < k3
+holds by construction; positivity holds by the log.
 """
 
 from __future__ import annotations
@@ -27,20 +31,22 @@ from .policies import GeometricController
 TRAIN_SEEDS = tuple(range(8))
 
 
-def geometric_to_vector(g: GeometricGains) -> np.ndarray:
-    k = g.K
-    return np.log(np.concatenate([
-        np.diag(g.L_nu), np.diag(g.L_Omega), np.diag(g.N), [k[0] * g.phi_slope, k[1] / k[0] - 1, k[2] / k[1] - 1],
-    ]))  # fmt: skip
+def geometric_to_vector(g: GeometricGains, base: GeometricGains) -> np.ndarray:
+    """(log scales of L_nu, L_Omega, N, K relative to ``base``, log(k2/k1 - 1), log(k3/k2 - 1))."""
+    k = g.K * g.phi_slope
+    scale = lambda a, b: np.log(np.trace(a) / np.trace(b))  # noqa: E731
+    return np.array([
+        scale(g.L_nu, base.L_nu), scale(g.L_Omega, base.L_Omega), scale(g.N, base.N),
+        np.log(k.sum() / (base.K * base.phi_slope).sum()), np.log(k[1] / k[0] - 1), np.log(k[2] / k[1] - 1),
+    ])  # fmt: skip
 
 
-def vector_to_geometric(z: np.ndarray) -> GeometricGains:
+def vector_to_geometric(z: np.ndarray, base: GeometricGains) -> GeometricGains:
     e = np.exp(z)
-    k1 = e[9]
-    k2 = k1 * (1 + e[10])
-    k3 = k2 * (1 + e[11])
-    # phi_slope is folded into K (only their product enters the law), so it stays at 1 here.
-    return GeometricGains(L_nu=e[0:3], L_Omega=e[3:6], N=e[6:9], K=(k1, k2, k3), phi_slope=1.0)
+    ratios = np.array([1.0, 1 + e[4], (1 + e[4]) * (1 + e[5])])
+    K = ratios * e[3] * (base.K * base.phi_slope).sum() / ratios.sum()
+    # phi_slope is folded into K (only their product enters the law), so it is 1 here.
+    return GeometricGains(L_nu=base.L_nu * e[0], L_Omega=base.L_Omega * e[1], N=base.N * e[2], K=K, phi_slope=1.0)
 
 
 def pid_to_vector(g: PIDGains) -> np.ndarray:
@@ -55,7 +61,7 @@ def mean_return(policy, env_id, seeds, env_kwargs=None) -> float:
     return float(run_episodes(policy, env_id, seeds, env_kwargs)["return"].mean())
 
 
-def cross_entropy(objective, z0, sigma0=1.0, population=16, elite=4, iterations=8, seed=0, progress=None):
+def cross_entropy(objective, z0, sigma0=1.5, population=16, elite=4, iterations=8, seed=0, progress=None):
     """Maximise ``objective(z)`` by the cross-entropy method; returns (best z, best value, history)."""
     rng = np.random.default_rng(seed)
     mean, std = np.array(z0, dtype=float), np.full(len(z0), float(sigma0))
@@ -82,9 +88,9 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
     start = time.time()
     if controller == "geometric":
         baseline = GeometricGains.thesis(mission.gains)
-        z0 = geometric_to_vector(baseline)
-        make = lambda z: GeometricController(mission, gains=vector_to_geometric(z))  # noqa: E731
-        decode = vector_to_geometric
+        z0 = geometric_to_vector(baseline, baseline)
+        make = lambda z: GeometricController(mission, gains=vector_to_geometric(z, baseline))  # noqa: E731
+        decode = lambda z: vector_to_geometric(z, baseline)  # noqa: E731
     elif controller == "pid":
         baseline = PIDGains()
         z0 = pid_to_vector(baseline)

@@ -26,6 +26,7 @@ def main():
     parser.add_argument("--modes", default="direct,residual")
     parser.add_argument("--out", default="runs/benchmark")
     parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--disturbances", default="nominal", help="nominal, ocean or ocean-train (compare stage)")
     args = parser.parse_args()
     out = Path(args.out)
     for mission in args.missions.split(","):
@@ -49,7 +50,9 @@ def main():
                 f"PPO=ppo:{out / env_id}/ppo_direct_s*",
                 f"residual PPO=ppo:{out / env_id}/ppo_residual_s*",
             ]
-            result = compare(env_id, specs, list(range(1000, 1000 + args.episodes)), out / "compare")
+            extra = {} if args.disturbances == "nominal" else {"disturbances": args.disturbances}
+            seeds = list(range(1000, 1000 + args.episodes))
+            result = compare(env_id, specs, seeds, out / f"compare_{args.disturbances}", extra)
             print(result["table"], flush=True)
 
 

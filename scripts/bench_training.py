@@ -1,0 +1,87 @@
+"""Training overhead: SB3 PPO steps/s on AUVHeave-v0 against the same PPO on a zero-cost env with the
+same spaces and episode length. The difference is what the simulator costs in training.
+
+Usage: python scripts/bench_training.py [--timesteps 131072]
+"""
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from auv_gym.envs.sb3 import AUVSB3VecEnv
+from baselines.training import _model_kwargs, load_hyperparams
+
+
+class ZeroCostVecEnv(VecEnv):
+    """Same spaces and episode length as the AUV env; observations and rewards are constants."""
+
+    def __init__(self, like: AUVSB3VecEnv):
+        super().__init__(like.num_envs, like.observation_space, like.action_space)
+        self.horizon = like.core.max_steps
+        self.steps = np.zeros(self.num_envs, dtype=int)
+        self.obs = np.zeros((self.num_envs,) + like.observation_space.shape, dtype=np.float32)
+        self.render_mode = None
+
+    def reset(self):
+        self.steps[:] = 0
+        return self.obs.copy()
+
+    def step_async(self, actions):
+        self.actions = actions
+
+    def step_wait(self):
+        self.steps += 1
+        dones = self.steps >= self.horizon
+        infos = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            infos[i] = {"terminal_observation": self.obs[i].copy(), "TimeLimit.truncated": True}
+            self.steps[i] = 0
+        return self.obs.copy(), np.zeros(self.num_envs, dtype=np.float32), dones, infos
+
+    def close(self):
+        pass
+
+    def get_attr(self, attr_name, indices=None):
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name, value, indices=None):
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name, *args, indices=None, **kwargs):
+        return [getattr(self, method_name)(*args, **kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._get_indices(indices)]
+
+
+def timed_learn(venv, timesteps, hp):
+    model = PPO("MlpPolicy", VecNormalize(venv), seed=0, device="cpu", **_model_kwargs(hp, venv.action_space.shape[0]))
+    start = time.perf_counter()
+    model.learn(total_timesteps=timesteps)
+    return timesteps / (time.perf_counter() - start)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--timesteps", type=int, default=131_072)
+    args = parser.parse_args()
+    hp = load_hyperparams("ppo", "AUVHeave-v0")
+    auv = AUVSB3VecEnv("AUVHeave-v0", hp["n_envs"])
+    zero = ZeroCostVecEnv(auv)
+    timed_learn(zero, 4096, hp)  # warm-up (numba compilation, torch)
+    rate_zero = timed_learn(zero, args.timesteps, hp)
+    rate_auv = timed_learn(auv, args.timesteps, hp)
+    share = 1 - rate_auv / rate_zero
+    print(f"torch threads: {torch.get_num_threads()}, n_envs: {hp['n_envs']}, timesteps: {args.timesteps}")
+    print("| env | PPO steps/s |\n|---|---|")
+    print(f"| zero-cost env, same spaces | {rate_zero:,.0f} |")
+    print(f"| AUVHeave-v0 (SB3 VecEnv) | {rate_auv:,.0f} |")
+    print(f"\nsimulator share of training time: {100 * share:.1f}% (target < 20%)")
+
+
+if __name__ == "__main__":
+    main()

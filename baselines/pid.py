@@ -65,11 +65,7 @@ class PIDController(ObservationPolicy):
         return cls(core.mission, action_scale=core.action_scale, control_dt=core.control_dt, **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        obs = obs[None] if single else obs
-        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
-            raise ValueError(f"observation must have shape ({self.obs_dim},) or (N, {self.obs_dim}), got {obs.shape}")
+        obs, single = self.as_batch(observation)
         f = self.parse(obs)
         n = obs.shape[0]
         integral = np.zeros((n, 6)) if state is None else np.array(state, dtype=np.float64).reshape(n, 6)
@@ -80,13 +76,10 @@ class PIDController(ObservationPolicy):
         g = self.gains
         integral[:, :3] += e_b * self.control_dt
         integral[:, 3:] += zeta * self.control_dt
-        limit = np.concatenate([np.full(3, 150.0), np.full(3, 60.0)])
+        limit = np.concatenate([np.full(3, np.inf), self.action_scale]) if self.attitude_only else self.action_scale
         ki = np.array([g.ki_force] * 3 + [g.ki_torque] * 3)
         bound = np.where(ki > 0, limit / np.maximum(ki, 1e-300), 0.0)
         integral = np.clip(integral, -bound, bound)  # anti-windup
         force = -g.kp_force * e_b - g.kd_force * f["v"] - g.ki_force * integral[:, :3]
         torque = -g.kp_torque * zeta - g.kd_torque * f["omega"] - g.ki_torque * integral[:, 3:]
-        u = torque if self.attitude_only else np.concatenate([force, torque], axis=1)
-        action = np.clip(u / self.action_scale, -1.0, 1.0).astype(np.float32)
-        new_state = integral[0] if single else integral
-        return (action[0] if single else action), new_state
+        return self.to_actions(force, torque, single), (integral[0] if single else integral)

@@ -63,17 +63,25 @@ class ObservationPolicy:
     def forces(self, fields: dict) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - interface
         raise NotImplementedError
 
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        """Normalised actions for one observation (dim,) or a batch (N, dim); SB3's signature."""
+    def as_batch(self, observation) -> tuple[np.ndarray, bool]:
+        """(observations as a float64 (N, dim) batch, whether a single observation was given)."""
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
         obs = obs[None] if single else obs
         if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
             raise ValueError(f"observation must have shape ({self.obs_dim},) or (N, {self.obs_dim}), got {obs.shape}")
-        force, torque = self.forces(self.parse(obs))
+        return obs, single
+
+    def to_actions(self, force, torque, single: bool) -> np.ndarray:
+        """Normalised, saturated float32 actions from body force and torque (N, 3)."""
         u = torque if self.attitude_only else np.concatenate([force, torque], axis=1)
         action = np.clip(u / self.action_scale, -1.0, 1.0).astype(np.float32)
-        return (action[0] if single else action), state
+        return action[0] if single else action
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """Normalised actions for one observation (dim,) or a batch (N, dim); SB3's signature."""
+        obs, single = self.as_batch(observation)
+        return self.to_actions(*self.forces(self.parse(obs)), single), state
 
 
 class GeometricController(ObservationPolicy):

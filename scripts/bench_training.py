@@ -10,13 +10,13 @@ import time
 import numpy as np
 import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecNormalize
 
-from auv_gym.envs.sb3 import AUVSB3VecEnv
+from auv_gym.envs.sb3 import AUVSB3VecEnv, InProcessVecEnv
 from baselines.training import _model_kwargs, load_hyperparams
 
 
-class ZeroCostVecEnv(VecEnv):
+class ZeroCostVecEnv(InProcessVecEnv):
     """Same spaces and episode length as the AUV env; observations and rewards are constants."""
 
     def __init__(self, like: AUVSB3VecEnv):
@@ -41,21 +41,6 @@ class ZeroCostVecEnv(VecEnv):
             infos[i] = {"terminal_observation": self.obs[i].copy(), "TimeLimit.truncated": True}
             self.steps[i] = 0
         return self.obs.copy(), np.zeros(self.num_envs, dtype=np.float32), dones, infos
-
-    def close(self):
-        pass
-
-    def get_attr(self, attr_name, indices=None):
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name, value, indices=None):
-        setattr(self, attr_name, value)
-
-    def env_method(self, method_name, *args, indices=None, **kwargs):
-        return [getattr(self, method_name)(*args, **kwargs) for _ in self._get_indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None):
-        return [False for _ in self._get_indices(indices)]
 
 
 def timed_learn(venv, timesteps, hp):

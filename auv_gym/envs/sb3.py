@@ -18,7 +18,29 @@ def make_sb3_vec_env(env: str, num_envs: int = 1, seed: int | None = None, **env
     return venv
 
 
-class AUVSB3VecEnv(VecEnv):
+class InProcessVecEnv(VecEnv):
+    """The attribute plumbing SB3 asks of a VecEnv whose environments all live in this process."""
+
+    def close(self):
+        pass
+
+    def get_attr(self, attr_name, indices=None):
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name, value, indices=None):
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        return [getattr(self, method_name)(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self):
+        return [None for _ in range(self.num_envs)]
+
+
+class AUVSB3VecEnv(InProcessVecEnv):
     """stable-baselines3 ``VecEnv`` over the same batched core (SB3 cannot consume a Gymnasium
     ``VectorEnv``). Autoreset is immediate, as SB3 expects: the observation returned for a finished
     env is the first of its next episode, and its ``info`` holds ``terminal_observation`` and
@@ -63,21 +85,3 @@ class AUVSB3VecEnv(VecEnv):
             core.reset_one(i, "random")
             self.reset_infos[i] = core.info(i)
         return core.obs.copy(), rewards, dones, infos
-
-    def close(self):
-        pass
-
-    def get_attr(self, attr_name, indices=None):
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name, value, indices=None):
-        setattr(self, attr_name, value)
-
-    def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
-        return [getattr(self, method_name)(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None):
-        return [False for _ in self._get_indices(indices)]
-
-    def get_images(self):
-        return [None for _ in range(self.num_envs)]

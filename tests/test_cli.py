@@ -110,3 +110,24 @@ def test_residual_mode_with_zero_action_is_the_geometric_law():
     residual = run_episodes(Zero(), "AUVHeave-v0", [1, 2], {"action_mode": "residual", "residual_gains": "thesis"})
     direct = run_episodes(GeometricController("heave", gains=GeometricGains.thesis("heave")), "AUVHeave-v0", [1, 2])
     assert np.allclose(residual["rms_position_error"], direct["rms_position_error"], rtol=1e-4)
+
+
+def test_pid_integrates_resets_and_clamps():
+    import gymnasium as gym
+
+    from baselines.pid import PIDController, PIDGains
+
+    env = gym.make("AUVHeave-v0")
+    obs, _ = env.reset(seed=0)
+    pid = PIDController.for_env(env, gains=PIDGains(ki_force=1000.0, ki_torque=1000.0))
+    _, s1 = pid.predict(obs)
+    _, s2 = pid.predict(obs, state=s1)
+    assert np.allclose(s2, 2 * s1)  # same error twice: twice the integral
+    _, s3 = pid.predict(obs, state=s2, episode_start=np.array([True]))
+    assert np.allclose(s3, s1)  # a new episode restarts the integral
+    state = s1
+    for _ in range(10_000):
+        _, state = pid.predict(obs, state=state)
+    assert np.all(np.abs(state[:3]) * 1000.0 <= 150 + 1e-9)  # anti-windup: |ki * integral| <= limit
+    with pytest.raises(ValueError, match="ki_force"):
+        PIDGains(ki_force=-1)

@@ -106,6 +106,8 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
 
     venv = AUVSB3VecEnv(env_id, n_envs, **env_options)
+    if venv.core.residual_gains is not None:  # record the base law, so evaluation uses the same one
+        env_options["residual_gains"] = venv.core.residual_gains.to_dict()
     venv.seed(seed)
     venv = VecMonitor(venv)
     gamma = hp.get("gamma", 0.99)

@@ -233,7 +233,8 @@ class TrackingCore:
             ``"ocean-train"``), a dict of parts or an ``auv_gym.disturbances.Disturbances``.
         residual_gains: the geometric law's gains in residual mode: ``"tuned"`` (this package's tuned
             gains for the mission, see ``baselines.tuning``), ``"thesis"``, a ``GeometricGains``, or None
-            (default): tuned where the package ships them (the SE(3) missions), else the thesis'.
+            (default): tuned where the package ships them (the SE(3) missions), else the thesis'. A dict
+            of GeometricGains fields also works (training runs record the gains they used that way).
     """
 
     def __init__(self, mission, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
@@ -276,6 +277,8 @@ class TrackingCore:
 
             if residual_gains is None:
                 residual_gains = "tuned" if has_tuned_gains(self.mission.gains) else "thesis"
+            if isinstance(residual_gains, dict):
+                residual_gains = GeometricGains(**residual_gains)
             self.residual_gains = (
                 residual_gains if isinstance(residual_gains, GeometricGains)
                 else load_gains(self.mission.gains, residual_gains)

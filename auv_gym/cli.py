@@ -32,6 +32,8 @@ def cmd_train(args) -> None:
     from baselines.training import train
 
     options = {"action_mode": args.action_mode} if args.action_mode != "direct" else {}
+    if args.disturbances not in (None, "nominal"):
+        options["disturbances"] = args.disturbances
     out = args.out or f"runs/{args.env}_{args.algo}{'_residual' if args.action_mode == 'residual' else ''}_s{args.seed}"
     config = train(args.algo, args.env, args.timesteps, args.seed, args.n_envs, out, options, args.hyperparams,
                    args.tensorboard, progress_bar=not args.no_progress)  # fmt: skip
@@ -114,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="run folder (default runs/ENV_ALGO_sSEED)")
     p.add_argument("--action-mode", choices=["direct", "residual"], default="direct",
                    help="residual: the action is added to the geometric controller's output")  # fmt: skip
+    p.add_argument("--disturbances", default=None, help="train in a disturbed world: ocean-train (or ocean)")
     p.add_argument("--hyperparams", help="rl-zoo3-format YAML (default auv_gym/hyperparams/ALGO.yml)")
     p.add_argument("--tensorboard", action="store_true", help="log to OUT/tensorboard")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -72,6 +72,8 @@ def resolve(spec: str, env: str) -> tuple[str, list, dict]:
 def evaluate_spec(spec: str, env: str, seeds=DEFAULT_EVAL_SEEDS, record=False, extra_options=None) -> dict:
     """Evaluate a policy specification on the seeds: pooled per-episode metrics and aggregates."""
     label, policies, options = resolve(spec, env)
+    # Evaluation conditions (e.g. disturbances) override those a model was trained under.
+    options = {k: v for k, v in options.items() if k != "disturbances"}
     runs = [run_episodes(p, env_id_of(env), seeds, {**options, **(extra_options or {})}, record=record)
             for p in policies]  # fmt: skip
     pooled = {k: np.concatenate([r[k] for r in runs]) for k in runs[0] if k != "series"}

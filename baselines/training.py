@@ -21,7 +21,9 @@ from auv_gym.io import provenance, write_json_atomic
 
 ALGOS = ("ppo", "sac", "td3")
 HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "auv_gym" / "hyperparams"
-_ENV_OPTION_KEYS = ("action_mode", "residual_scale", "control_dt", "sim_dt", "integrator", "duration")
+_ENV_OPTION_KEYS = (
+    "action_mode", "residual_scale", "residual_gains", "control_dt", "sim_dt", "integrator", "duration", "disturbances",
+)  # fmt: skip
 
 
 def _algo_class(algo: str):

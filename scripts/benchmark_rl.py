@@ -4,6 +4,7 @@ missions, then compare every policy on the fixed evaluation seeds.
 Usage:
   python scripts/benchmark_rl.py train   [--missions heave,surge,survey] [--seeds 0,1,2] [--timesteps 300000]
                                          [--modes direct,residual] [--out runs/benchmark]
+  python scripts/benchmark_rl.py train --missions heave --train-disturbances ocean-train
   python scripts/benchmark_rl.py compare [--missions ...] [--out runs/benchmark] [--disturbances nominal]
 
 Finished runs (a config.json in the run folder) are skipped, so an interrupted benchmark resumes.
@@ -27,6 +28,7 @@ def main():
     parser.add_argument("--out", default="runs/benchmark")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--disturbances", default="nominal", help="nominal, ocean or ocean-train (compare stage)")
+    parser.add_argument("--train-disturbances", default="nominal", help="world the agents train in (train stage)")
     args = parser.parse_args()
     out = Path(args.out)
     for mission in args.missions.split(","):
@@ -34,11 +36,14 @@ def main():
         if args.stage == "train":
             for mode in args.modes.split(","):
                 for seed in map(int, args.seeds.split(",")):
-                    run = out / env_id / f"ppo_{mode}_s{seed}"
+                    world = "" if args.train_disturbances == "nominal" else f"_{args.train_disturbances}"
+                    run = out / env_id / f"ppo_{mode}{world}_s{seed}"
                     if (run / "config.json").exists():
                         print(f"skip {run} (done)")
                         continue
                     options = {"action_mode": "residual"} if mode == "residual" else {}
+                    if world:
+                        options["disturbances"] = args.train_disturbances
                     config = train("ppo", env_id, args.timesteps, seed, None, run, options, progress_bar=False)
                     print(f"{run}: {config['timesteps']} steps in {config['wall_time_s']:.0f} s", flush=True)
         else:

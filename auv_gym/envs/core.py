@@ -271,18 +271,7 @@ class TrackingCore:
         if not (np.isscalar(residual_scale) and 0 < residual_scale <= 2):
             raise ValueError(f"residual_scale must be a number in (0, 2], got {residual_scale!r}")
         self.action_mode, self.residual_scale = action_mode, float(residual_scale)
-        self.residual_gains = None
-        if action_mode == "residual":
-            from ..control import GeometricGains, has_tuned_gains, load_gains
-
-            if residual_gains is None:
-                residual_gains = "tuned" if has_tuned_gains(self.mission.gains) else "thesis"
-            if isinstance(residual_gains, dict):
-                residual_gains = GeometricGains(**residual_gains)
-            self.residual_gains = (
-                residual_gains if isinstance(residual_gains, GeometricGains)
-                else load_gains(self.mission.gains, residual_gains)
-            )  # fmt: skip
+        self.residual_gains = self._residual_gains(residual_gains) if action_mode == "residual" else None
         self.force = np.zeros((self.num_envs, 3))
         self.torque = np.zeros((self.num_envs, 3))
         self.disturbances = resolve_disturbances(disturbances)
@@ -296,6 +285,17 @@ class TrackingCore:
         self._reward_weights = np.array([reward.get(k, (0.0, 1.0))[0] for k in SE3_REWARD])
         self._reward_scales = np.array([reward.get(k, (0.0, 1.0))[1] for k in SE3_REWARD])
         self._effort_weight = SO3_EFFORT_WEIGHT if self.attitude_only else SE3_EFFORT_WEIGHT
+
+    def _residual_gains(self, residual_gains):
+        from ..control import GeometricGains, has_tuned_gains, load_gains
+
+        if residual_gains is None:
+            residual_gains = "tuned" if has_tuned_gains(self.mission.gains) else "thesis"
+        if isinstance(residual_gains, dict):
+            return GeometricGains(**residual_gains)
+        if isinstance(residual_gains, GeometricGains):
+            return residual_gains
+        return load_gains(self.mission.gains, residual_gains)
 
     # ------------------------------------------------------------------ time and reference
 
@@ -313,9 +313,6 @@ class TrackingCore:
         return self.mission.reference.packed(t)
 
     # ------------------------------------------------------------------ reset
-
-    def seed(self, index: int, seed) -> None:
-        self.rngs[index] = np.random.default_rng(seed)
 
     def reset_one(self, index: int, initial_error="random") -> None:
         """Start a new episode for vehicle ``index`` with the given initial errors."""

@@ -20,11 +20,11 @@ class ZeroCostVecEnv(InProcessVecEnv):
     """Same spaces and episode length as the AUV env; observations and rewards are constants."""
 
     def __init__(self, like: AUVSB3VecEnv):
+        self.render_mode = None
         super().__init__(like.num_envs, like.observation_space, like.action_space)
         self.horizon = like.core.max_steps
         self.steps = np.zeros(self.num_envs, dtype=int)
         self.obs = np.zeros((self.num_envs,) + like.observation_space.shape, dtype=np.float32)
-        self.render_mode = None
 
     def reset(self):
         self.steps[:] = 0

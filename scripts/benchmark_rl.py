@@ -55,6 +55,9 @@ def main():
                 f"PPO=ppo:{out / env_id}/ppo_direct_s*",
                 f"residual PPO=ppo:{out / env_id}/ppo_residual_s*",
             ]
+            for mode, label in (("direct", "PPO"), ("residual", "residual PPO")):  # agents trained in ocean-train
+                if list((out / env_id).glob(f"ppo_{mode}_ocean-train_s*")):
+                    specs.append(f"{label} (ocean-train)=ppo:{out / env_id}/ppo_{mode}_ocean-train_s*")
             extra = {} if args.disturbances == "nominal" else {"disturbances": args.disturbances}
             seeds = list(range(1000, 1000 + args.episodes))
             result = compare(env_id, specs, seeds, out / f"compare_{args.disturbances}", extra)

@@ -10,14 +10,6 @@ from .core import REASONS
 from .vector import AUVVectorEnv, mission_for
 
 
-def make_sb3_vec_env(env: str, num_envs: int = 1, seed: int | None = None, **env_kwargs):
-    """An SB3 ``VecEnv`` for ``env`` (id or mission name) over the batched core."""
-    venv = AUVSB3VecEnv(env, num_envs, **env_kwargs)
-    if seed is not None:
-        venv.seed(seed)
-    return venv
-
-
 class InProcessVecEnv(VecEnv):
     """The attribute plumbing SB3 asks of a VecEnv whose environments all live in this process."""
 

@@ -104,6 +104,11 @@ def train(
     unknown = set(env_options) - set(_ENV_OPTION_KEYS)
     if unknown:
         raise ValueError(f"unknown env options {sorted(unknown)}; allowed {list(_ENV_OPTION_KEYS)}")
+    if tensorboard:
+        import importlib.util
+
+        if importlib.util.find_spec("tensorboard") is None:
+            raise ValueError("--tensorboard needs the tensorboard package (pip install tensorboard)")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
 

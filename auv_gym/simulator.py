@@ -147,12 +147,12 @@ class Simulator:
         new[:, 15:18] = 0.0 if Omega is None else self._vectors(Omega, "Omega", n)
         if self.attitude_only and np.any(new[:, 12:15] != 0):
             raise ValueError("nu must be zero for an attitude_only simulator (translation is locked)")
+        if not (np.isscalar(t) and np.isfinite(t)):
+            raise ValueError(f"t must be a finite number of seconds, got {t!r}")
         if index is None:
             self._X[:] = new
         else:
             self._X[index] = new.reshape(self._X[index].shape)
-        if not np.isfinite(t):
-            raise ValueError(f"t must be finite, got {t!r}")
         self.t = float(t)
 
     def get_state(self) -> np.ndarray:

@@ -258,3 +258,27 @@ def test_record_video(tmp_path):
         done = te or tr
     env.close()
     assert list(tmp_path.glob("*.mp4"))
+
+
+def test_user_defined_mission_env():
+    """A mission built from segments, without touching the package, runs in the single and the
+    vector env, and the geometric policy (with the mission's gain preset) tracks it."""
+    from auv_gym.envs import AUVTrackingEnv, AUVVectorEnv
+    from auv_gym.missions import Mission
+    from auv_gym.references import Rotation, SegmentPath, Translation
+
+    dive_turn = Mission(
+        "dive_turn", SegmentPath([Translation((0, 0, 1), 6.0), Rotation(2, np.pi / 2, 8.0)]), gains="heave"
+    )
+    env = AUVTrackingEnv(mission=dive_turn)
+    policy = GeometricController.for_env(env)
+    obs, info = env.reset(seed=0)
+    done = False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        done = terminated or truncated
+    assert truncated and info["t"] == pytest.approx(14.0)
+    assert info["position_error"] < 0.05 and info["attitude_error"] < 0.01
+    venv = AUVVectorEnv(3, mission=dive_turn)
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (3, 34)

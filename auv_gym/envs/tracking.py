@@ -59,7 +59,12 @@ _COMMON_DOC = """
 
 
 class AUVTrackingEnv(gym.Env):
-    """Trajectory tracking of the ODIN AUV on one mission (see the mission-specific subclasses)."""
+    """Trajectory tracking of the ODIN AUV on one mission (see the mission-specific subclasses).
+
+    ``AUVTrackingEnv(mission=my_mission)`` tracks a user-defined :class:`~auv_gym.missions.Mission`
+    (e.g. built from :class:`~auv_gym.references.SegmentPath` segments) with the same spaces, reward
+    and options as the registered envs; the vector env takes the same ``mission`` argument.
+    """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
     mission_name = "heave"
@@ -75,10 +80,12 @@ class AUVTrackingEnv(gym.Env):
         residual_scale: float = 0.2,
         residual_gains=None,
         disturbances=None,
+        mission=None,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.core = TrackingCore(self.mission_name, 1, control_dt, sim_dt, integrator, duration, action_mode,
+        mission = self.mission_name if mission is None else mission
+        self.core = TrackingCore(mission, 1, control_dt, sim_dt, integrator, duration, action_mode,
                                  residual_scale, residual_gains, disturbances)  # fmt: skip
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}

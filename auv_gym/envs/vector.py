@@ -49,13 +49,16 @@ class AUVVectorEnv(VectorEnv):
     mission_name = "heave"
 
     def __init__(self, num_envs: int = 1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
-                 render_mode=None, mission: str | None = None, action_mode="direct", residual_scale=0.2,
+                 render_mode=None, mission=None, action_mode="direct", residual_scale=0.2,
                  residual_gains=None, disturbances=None):  # fmt: skip
         if render_mode is not None:
             raise ValueError("the vector env does not render; render a single env (gym.make) instead")
         if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        mission = self.mission_name if mission is None else mission_for(mission)
+        if mission is None:
+            mission = self.mission_name
+        elif isinstance(mission, str):
+            mission = mission_for(mission)
         self.core = TrackingCore(get_mission(mission), num_envs, control_dt, sim_dt, integrator, duration,
                                  action_mode, residual_scale, residual_gains, disturbances)  # fmt: skip
         self.num_envs = int(num_envs)

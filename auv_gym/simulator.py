@@ -76,20 +76,15 @@ class Simulator:
         if parallel is None:
             parallel = self.num_envs >= PARALLEL_THRESHOLD and numba.get_num_threads() >= PARALLEL_MIN_THREADS
         self._input_shape = (self.num_envs, 3)
-        if self.method.kind == "cf":
+        # The fused kernel's method-specific arguments (between the params and n_steps) and its flag,
+        # fixed at construction so the hot path does not rebuild them.
+        m = self.method
+        if m.kind == "cf":
             self._advance = dyn.cf_advance_parallel if parallel else dyn.cf_advance_serial
+            self._method_args, self._kernel_flag = (m.T, m.lie, self.dt), self.attitude_only
         else:
             self._advance = dyn.lgvi_advance_parallel if parallel else dyn.lgvi_advance_serial
-
-    @property
-    def _kernel_args(self) -> tuple:
-        """Arguments of the fused kernel between (X, U) and n_steps."""
-        m = self.method
-        return (self._P, m.T, m.lie, self.dt) if m.kind == "cf" else (self._P, self.dt)
-
-    @property
-    def _kernel_flag(self) -> bool:
-        return self.attitude_only if self.method.kind == "cf" else self.method.thesis_variant
+            self._method_args, self._kernel_flag = (self.dt,), m.thesis_variant
 
     # ------------------------------------------------------------------ configuration
 
@@ -207,7 +202,8 @@ class Simulator:
             force = self._kernel_input(force, "force")
         if torque.__class__ is not np.ndarray or torque.shape != self._input_shape or torque.dtype != np.float64:
             torque = self._kernel_input(torque, "torque")
-        if not self._advance(self._X, force, torque, self._current, *self._kernel_args, n_steps, self._kernel_flag):
+        if not self._advance(self._X, force, torque, self._current, self._P, *self._method_args, n_steps,
+                             self._kernel_flag):  # fmt: skip
             self._vectors(force, "force")  # raises, naming the non-finite input
             self._vectors(torque, "torque")
         self.t += n_steps * self.dt

@@ -36,12 +36,12 @@ def env_id_of(env: str) -> str:
     return env_id
 
 
-def resolve(spec: str, env: str) -> tuple[str, list, dict]:
-    """(label, [policies], env options) for a policy specification on ``env``."""
+def resolve(spec: str, env: str, control_dt: float = 0.05) -> tuple[str, list, dict]:
+    """(label, [policies], env options) for a policy specification on ``env`` (``control_dt``: the
+    env's control interval, which the PID's integrals need)."""
     label, _, body = spec.rpartition("=") if "=" in spec else ("", "", spec)
     env_id = env_id_of(env)
     mission = get_mission(MISSION_OF_ID[env_id])
-    control_dt = 0.05
     if body == "open-loop":
         return label or body, [OpenLoopController(mission)], {}
     if body == "pid":
@@ -71,7 +71,7 @@ def resolve(spec: str, env: str) -> tuple[str, list, dict]:
 
 def evaluate_spec(spec: str, env: str, seeds=DEFAULT_EVAL_SEEDS, record=False, extra_options=None) -> dict:
     """Evaluate a policy specification on the seeds: pooled per-episode metrics and aggregates."""
-    label, policies, options = resolve(spec, env)
+    label, policies, options = resolve(spec, env, (extra_options or {}).get("control_dt", 0.05))
     # Evaluation conditions (e.g. disturbances) override those a model was trained under.
     options = {k: v for k, v in options.items() if k != "disturbances"}
     runs = [run_episodes(p, env_id_of(env), seeds, {**options, **(extra_options or {})}, record=record)

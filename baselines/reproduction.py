@@ -56,8 +56,7 @@ def almost_global(mission_name: str, n: int, seed: int, duration: float | None =
     mission = MISSIONS[mission_name]
     rng = np.random.default_rng(seed)
     Q = uniform_rotations(n, rng)
-    th = mission.thesis_errors
-    errors = {"x": th.x, "Q": Q, "v": th.v, "omega": th.omega}
+    errors = {**mission.thesis_errors.as_dict(), "Q": Q}
     r = run_mission(mission, feedback_law(mission), errors=errors, duration=duration, record_every=100)
     att = r.errors()["attitude"]
     converged = att[-1] < CONVERGED_RAD

@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_gym import Simulator
-from auv_gym.missions import InitialErrors, Mission, get_mission, state_from_errors, tracking_errors
+from auv_gym import Simulator, missions, so3
+from auv_gym.missions import InitialErrors, Mission, get_mission, tracking_errors
 from auv_gym.references import open_loop_control
 
-from .geometric import GeometricGains, attitude_error, geometric_control, lyapunov
+from .geometric import GeometricGains, geometric_control, lyapunov
 
 
 def feedback_law(mission: Mission, gains: GeometricGains | None = None, params=None):
@@ -68,7 +68,7 @@ class Rollout:
     def errors(self) -> dict:
         """Tracking errors (K+1, N, ...) plus ``attitude`` (|log Q|, rad) and ``position`` (|x|, m)."""
         err = tracking_errors(self.state(), self.reference())
-        err["attitude"] = attitude_error(self.state(), self.reference())
+        err["attitude"] = so3.angle(err["Q"])
         err["position"] = np.linalg.norm(err["x"], axis=-1)
         return err
 
@@ -87,18 +87,8 @@ def initial_state(mission: Mission, errors: InitialErrors | dict | str = "thesis
             raise ValueError(f"errors must be 'thesis', an InitialErrors or a dict, got {errors!r}")
         errors = mission.thesis_errors
     if isinstance(errors, InitialErrors):
-        errors = {"x": errors.x, "Q": errors.Q, "v": errors.v, "omega": errors.omega}
-    Q = np.asarray(errors.get("Q", np.eye(3)), dtype=np.float64)
-    n = Q.shape[0] if Q.ndim == 3 else 1
-    ref = mission.reference(np.zeros(n))
-    parts = {k: np.broadcast_to(np.asarray(errors.get(k, np.zeros(3)), dtype=np.float64), (n, 3)) for k in "xv"}
-    omega = np.broadcast_to(np.asarray(errors.get("omega", np.zeros(3)), dtype=np.float64), (n, 3))
-    if mission.attitude_only:
-        parts = {k: np.zeros((n, 3)) for k in "xv"}
-    state = state_from_errors(ref, parts["x"], np.broadcast_to(Q, (n, 3, 3)), parts["v"], omega)
-    if mission.attitude_only:
-        state["nu"] = np.zeros((n, 3))
-    return state
+        errors = errors.as_dict()
+    return missions.initial_state(mission, errors)
 
 
 def run_mission(

@@ -16,7 +16,7 @@ from numba import njit
 from .. import so3
 from ..disturbances import DisturbanceState
 from ..disturbances import resolve as resolve_disturbances
-from ..missions import Mission, get_mission, state_from_errors
+from ..missions import Mission, get_mission, initial_state
 from ..references import REF_SIZE, unpack
 from ..simulator import Simulator
 from ..so3 import log3
@@ -320,8 +320,7 @@ class TrackingCore:
             if initial_error == "random":
                 errors = self.sampler(self.rngs[index])
             elif initial_error == "thesis":
-                th = self.mission.thesis_errors
-                errors = {"x": th.x, "Q": th.Q, "v": th.v, "omega": th.omega}
+                errors = self.mission.thesis_errors.as_dict()
             else:
                 raise ValueError(
                     f"initial_error must be 'random', 'thesis' or a dict of x, Q, v, omega; got {initial_error!r}"
@@ -330,13 +329,8 @@ class TrackingCore:
             errors = self._explicit_errors(initial_error)
         else:
             raise ValueError(f"initial_error must be 'random', 'thesis' or a dict, got {type(initial_error).__name__}")
-        ref = unpack(self.reference_rows(0.0), squeeze=True)
-        x = np.zeros(3) if self.attitude_only else np.asarray(errors["x"], dtype=np.float64)
-        v = np.zeros(3) if self.attitude_only else np.asarray(errors["v"], dtype=np.float64)
-        state = state_from_errors(ref, x, errors["Q"], v, errors["omega"])
-        if self.attitude_only:
-            state["nu"] = np.zeros(3)
-        self.sim.reset(state["b"], state["R"], state["nu"], state["Omega"], index=index)
+        state = initial_state(self.mission, errors)
+        self.sim.reset(state["b"][0], state["R"][0], state["nu"][0], state["Omega"][0], index=index)
         if self.dist is not None:  # drawn after the initial errors: those match the undisturbed env's
             self.reset_reports[index] = self.dist.reset(index, self.rngs[index])
             if self.disturbances.mismatch is not None:

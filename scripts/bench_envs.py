@@ -1,7 +1,7 @@
 """Benchmark of the environments against Gymnasium's own (a minute or two on a 2-core machine).
 
 Prints a markdown table: single env.step against Pendulum-v1, the native vector env against
-SyncVectorEnv of single envs, and the SB3 VecEnv.
+SyncVectorEnv of single envs, the SB3 VecEnv, and the time per rgb_array frame.
 """
 
 from __future__ import annotations
@@ -62,6 +62,28 @@ def sb3_throughput(n, steps):
     return n * steps / best_of(loop)
 
 
+def render_times(env_id, frames=600):
+    """(first frame, mean frame) in seconds for ``render()`` in rgb_array mode: one episode from the
+    thesis' initial errors under zero action, one step (not timed) before each frame. The first frame
+    builds the figure; the mean includes any widening of the views as the vehicle drifts."""
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0, options={"initial_error": "thesis"})
+    action = np.zeros(env.action_space.shape, np.float32)
+    t0 = time.perf_counter()
+    env.render()
+    first = time.perf_counter() - t0
+    total = 0.0
+    for _ in range(frames):
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+        t0 = time.perf_counter()
+        env.render()
+        total += time.perf_counter() - t0
+    env.close()
+    return first, total / frames
+
+
 def main():
     auv, pendulum = single_step_time("AUVHeave-v0"), single_step_time("Pendulum-v1")
     print("| measurement | value | target |\n|---|---|---|")
@@ -79,6 +101,10 @@ def main():
         print(f"| speed-up, N = {n} | {native / sync:.0f}x | {target} |")
     for n in (16, 256):
         print(f"| SB3 VecEnv, N = {n} | {sb3_throughput(n, 4096 // n * 10):,.0f} env-steps/s | |")
+    for env_id in ("AUVSurvey-v0", "AUVHeave-v0"):  # the two layouts: views stacked, side by side
+        first, frame = render_times(env_id)
+        print(f"| {env_id} render() rgb_array 480x480, mean of 600 frames | {frame * 1e3:.1f} ms | <= 10 ms |")
+        print(f"| {env_id} first frame (builds the figure) | {first * 1e3:.0f} ms | |")
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -202,6 +203,34 @@ def test_human_mode_without_a_display(monkeypatch):
         np.testing.assert_array_equal(env.step(FULL_SURGE)[0], plain.step(FULL_SURGE)[0])
     assert env.render() is None
     env.close()
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run for a headless display")
+def test_human_mode_opens_a_window_under_xvfb():
+    """With a display, human mode shows each frame in a tkinter window at render_fps (in a fresh
+    process on a virtual X display, so no window appears on the developer's screen)."""
+    script = textwrap.dedent("""
+        import time, warnings
+        warnings.simplefilter("error")
+        import gymnasium as gym
+        import numpy as np
+        import auv_gym
+        env = gym.make("AUVHeave-v0", render_mode="human")
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for _ in range(10):
+            env.step(np.zeros(6, np.float32))
+        elapsed = time.perf_counter() - t0
+        photo = env.unwrapped._renderer._window.photo
+        assert (photo.width(), photo.height()) == (480, 480)
+        assert elapsed >= 9 / 20, elapsed  # 11 frames (reset + 10 steps) at 20 fps: at least 0.45 s
+        env.close()
+        print("ok")
+    """)
+    result = subprocess.run(["xvfb-run", "-a", sys.executable, "-c", script], capture_output=True, text=True,
+                            timeout=300)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "ok"
 
 
 def test_sb3_vec_env_renders_env_0_and_records_a_video(tmp_path):

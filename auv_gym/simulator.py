@@ -17,6 +17,11 @@ from .params import ODIN, VehicleParams
 PARALLEL_THRESHOLD = 1024
 PARALLEL_MIN_THREADS = 4
 
+# From this batch size the kernel advances blocks of dyn.LANES vehicles with vector instructions;
+# below it, one vehicle at a time (the same code on one lane). Measured crossover: see
+# scripts/bench_simulator.py.
+SIMD_MIN_ENVS = 8
+
 Control = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple]
 """``control(t, b, R, nu, Omega) -> (force, torque)``, batched (N, 3) arrays in, (N, 3) or (3,) out."""
 
@@ -32,12 +37,15 @@ class Simulator:
         num_envs: batch size N >= 1.
         attitude_only: simulate the Chapter 4 plant (translation locked, no drag) instead of 6-DOF.
         parallel: use the multi-threaded kernel; default (None): when num_envs >= 1024 and numba has
-            at least 4 threads. Results are
-            identical either way.
+            at least 4 threads. Results are identical either way.
+        simd: advance the vehicles in blocks of :data:`auv_gym.dynamics.LANES`, vectorised across
+            vehicles; default (None): when num_envs >= :data:`SIMD_MIN_ENVS`. Results are identical
+            either way (bit for bit).
 
     State is read through ``b`` (N, 3), ``R`` (N, 3, 3), ``nu`` (N, 3), ``Omega`` (N, 3) and ``t``
     (seconds since reset). Inputs are body-frame force and torque; ``current`` sets the inertial
-    velocity of the water, on which the drag depends.
+    velocity of the water: the drag and the added-mass terms act on the velocity relative to it
+    (docs/model.md).
 
     Example::
 
@@ -54,6 +62,7 @@ class Simulator:
         num_envs: int = 1,
         attitude_only: bool = False,
         parallel: bool | None = None,
+        simd: bool | None = None,
     ):
         if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -75,16 +84,21 @@ class Simulator:
         self.t = 0.0
         if parallel is None:
             parallel = self.num_envs >= PARALLEL_THRESHOLD and numba.get_num_threads() >= PARALLEL_MIN_THREADS
+        if simd is None:
+            simd = self.num_envs >= SIMD_MIN_ENVS
         self._input_shape = (self.num_envs, 3)
-        # The fused kernel's method-specific arguments (between the params and n_steps) and its flag,
-        # fixed at construction so the hot path does not rebuild them.
+        # The fused kernel (compiled for this plant, method and layout) and its method-specific
+        # arguments (between the params and n_steps), fixed at construction so the hot path does not
+        # rebuild them.
         m = self.method
+        simd, parallel = bool(simd), bool(parallel)
+        self._n_chunks = min(dyn.block_count(self.num_envs, simd), 64) if parallel else 1
         if m.kind == "cf":
-            self._advance = dyn.cf_advance_parallel if parallel else dyn.cf_advance_serial
-            self._method_args, self._kernel_flag = (m.T, m.lie, self.dt), self.attitude_only
+            self._advance = dyn.cf_advance(self.attitude_only, m.lie, simd, parallel)
+            self._method_args = (m.T, self.dt)
         else:
-            self._advance = dyn.lgvi_advance_parallel if parallel else dyn.lgvi_advance_serial
-            self._method_args, self._kernel_flag = (self.dt,), m.thesis_variant
+            self._advance = dyn.lgvi_advance(m.thesis_variant, simd, parallel)
+            self._method_args = (self.dt,)
 
     # ------------------------------------------------------------------ configuration
 
@@ -203,7 +217,7 @@ class Simulator:
         if torque.__class__ is not np.ndarray or torque.shape != self._input_shape or torque.dtype != np.float64:
             torque = self._kernel_input(torque, "torque")
         if not self._advance(self._X, force, torque, self._current, self._P, *self._method_args, n_steps,
-                             self._kernel_flag):  # fmt: skip
+                             self._n_chunks):  # fmt: skip
             self._vectors(force, "force")  # raises, naming the non-finite input
             self._vectors(torque, "torque")
         self.t += n_steps * self.dt
@@ -227,38 +241,50 @@ class Simulator:
                 self._lgvi_step_control(control)
             self.t += self.dt
 
-    def _eval_control(self, control, t, X) -> np.ndarray:
-        n = X.shape[0]
+    # The stage-by-stage drivers hold the whole batch as one structure-of-arrays block (one column per
+    # vehicle, as the kernels read it); the control sees rows (N, 3) as everywhere else.
+
+    def _eval_control(self, control, t, Xc) -> np.ndarray:
+        """The inputs (9, N) at time t and block state Xc (18, N)."""
+        n = Xc.shape[1]
+        X = Xc.T
         out = control(t, X[:, 0:3], X[:, 3:12].reshape(n, 3, 3), X[:, 12:15], X[:, 15:18])
         if not (isinstance(out, tuple | list) and len(out) == 2):
             raise ValueError("control must return a pair (force, torque)")
-        U = np.empty((n, dyn.INPUT_SIZE))
-        U[:, 6:9] = self._current
-        U[:, 0:3] = self._vectors(out[0], "force returned by control", n)
-        U[:, 3:6] = self._vectors(out[1], "torque returned by control", n)
+        U = np.empty((dyn.INPUT_SIZE, n))
+        U[6:9] = self._current.T
+        U[0:3] = self._vectors(out[0], "force returned by control", n).T
+        U[3:6] = self._vectors(out[1], "torque returned by control", n).T
         return U
+
+    def _params_block(self) -> np.ndarray:
+        return np.ascontiguousarray(np.broadcast_to(self._P, (self.num_envs, self._P.shape[1])).T)
 
     def _cf_step_control(self, control) -> None:
         m, h, N = self.method, self.dt, self.num_envs
         S = m.stages
-        K = np.empty((N, S, dyn.RATES_SIZE))
-        Xs = np.empty_like(self._X)
+        K = np.empty((S, dyn.RATES_SIZE, N))
+        X0 = np.ascontiguousarray(self._X.T)
+        Xs = np.empty_like(X0)
+        P = self._params_block()
         for i in range(S):
-            dyn.cf_stage_state(i, self._X, Xs, m.T, m.lie, h, K)
+            dyn.cf_stage_state(i, X0, Xs, m.T, m.lie, h, K)
             U = self._eval_control(control, self.t + m.c[i] * h, Xs)
-            dyn.cf_stage_rates(i, Xs, U, self._P, self.attitude_only, m.lie, K)
-        dyn.cf_stage_state(S, self._X, Xs, m.T, m.lie, h, K)
-        self._X[:] = Xs
+            dyn.cf_stage_rates(i, Xs, U, P, self.attitude_only, m.lie, K)
+        dyn.cf_stage_state(S, X0, Xs, m.T, m.lie, h, K)
+        self._X[:] = Xs.T
 
     def _lgvi_step_control(self, control) -> None:
         h, thesis = self.dt, self.method.thesis_variant
-        U = self._eval_control(control, self.t, self._X)
-        X_new = np.empty_like(self._X)
-        Fs = np.empty((self.num_envs, 9))
-        dyn.lgvi_begin(self._X, U, self._P, h, thesis, X_new, Fs)
+        X0 = np.ascontiguousarray(self._X.T)
+        P = self._params_block()
+        U = self._eval_control(control, self.t, X0)
+        X_new = np.empty_like(X0)
+        F = np.empty((9, self.num_envs))
+        dyn.lgvi_begin(X0, U, P, h, thesis, X_new, F)
         U_next = self._eval_control(control, self.t + h, X_new)
-        dyn.lgvi_end(self._X, X_new, U, U_next, self._P, h, thesis, Fs)
-        self._X[:] = X_new
+        dyn.lgvi_end(X0, X_new, U, U_next, P, h, thesis, F)
+        self._X[:] = X_new.T
 
     # ------------------------------------------------------------------ validation helpers
 

@@ -1,12 +1,13 @@
 """SO(3) helpers: hat, vee, exp, log and projection onto SO(3).
 
-The scalar kernels (``exp_entries``, ``right_multiply_exp``, ``log3``) are compiled with numba and
-are the single implementation used by the integrators; the public functions below wrap them for
+The scalar kernels (``exp_coefficients``, ``exp_entries``, ``right_multiply_exp``, ``log3``) are
+compiled with numba and are the single implementation used by the integrators (the vectorised kernel
+applies them lane by lane: ``right_multiply_exp_lanes``); the public functions below wrap them for
 arrays of any leading shape ``(..., 3)`` or ``(..., 3, 3)``.
 
 Robust branches (see MODEL.md): ``exp`` switches to its Taylor series for small angles, where
 ``sin(t)/t`` loses digits (MODEL.md's switch is 1e-4; a longer series allows 0.05, see
-exp_entries); ``log`` reads the angle with ``atan2`` (never ``arccos``, which is ill-conditioned
+exp_series); ``log`` reads the angle with ``atan2`` (never ``arccos``, which is ill-conditioned
 near 0 and pi) and, beyond 120 degrees, reads the axis from the symmetric part
 ``(R + R^T)/2 - cos(t) I = (1 - cos t) n n^T``, which stays accurate up to and including pi.
 """
@@ -19,27 +20,34 @@ import numpy as np
 from numba import njit
 
 _SMALL_ANGLE = 1e-4
-_SERIES_ANGLE2 = 0.05**2
+SERIES_ANGLE2 = 0.05**2  # |w|^2 below which exp uses its series
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def exp_entries(w0, w1, w2):
-    """The nine entries (row-major) of exp(hat(w)): Rodrigues, Taylor series below 0.05 rad.
+def exp_series(t2):
+    """Coefficients (A, B) of exp(hat(w)) = I + A hat(w) + B hat(w)^2 by their Taylor series in
+    t2 = |w|^2, for |w| < 0.05: the series of A = sin(t)/t and B = (1 - cos t)/t^2 to t^8 leaves a
+    truncation error below t^10/11! < 3e-21 there, far under round-off. Branch-free and without
+    sin/cos, so that it vectorises: the integrators' hottest call (h |Omega| < 0.05 is the rule)."""
+    a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)))
+    b = 0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))))
+    return a, b
 
-    The series of A = sin(t)/t and B = (1 - cos t)/t^2 to t^8 leaves a truncation error below
-    t^10/11! < 3e-21 for t < 0.05, far under round-off, and avoids sin/cos in the common case of
-    small steps (h |Omega| < 0.05): the integrators' hottest call.
-    """
-    t2 = w0 * w0 + w1 * w1 + w2 * w2
-    if t2 < _SERIES_ANGLE2:
-        a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)))
-        b = 0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))))
-    else:
-        t = math.sqrt(t2)
-        s = math.sin(0.5 * t)
-        a = 2.0 * s * math.cos(0.5 * t) / t  # sin(t)/t with one half-angle pair
-        b = 2.0 * s * s / t2
-    # hat(w)^2 = w w^T - |w|^2 I
+
+@njit(cache=True, error_model="numpy", inline="always")
+def exp_coefficients(t2):
+    """Coefficients (A, B) of exp(hat(w)) for t2 = |w|^2: :func:`exp_series` below 0.05 rad, else
+    Rodrigues' sin(t)/t and 2 sin^2(t/2)/t^2 (one half-angle sin/cos pair)."""
+    if t2 < SERIES_ANGLE2:
+        return exp_series(t2)
+    t = math.sqrt(t2)
+    s = math.sin(0.5 * t)
+    return 2.0 * s * math.cos(0.5 * t) / t, 2.0 * s * s / t2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def exp_entries_from(w0, w1, w2, t2, a, b):
+    """The nine entries (row-major) of I + a hat(w) + b hat(w)^2, t2 = |w|^2 (hat(w)^2 = w w^T - t2 I)."""
     return (
         1.0 + b * (w0 * w0 - t2),
         -a * w2 + b * w0 * w1,
@@ -54,6 +62,14 @@ def exp_entries(w0, w1, w2):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def exp_entries(w0, w1, w2):
+    """The nine entries (row-major) of exp(hat(w)) (Rodrigues; Taylor series below 0.05 rad)."""
+    t2 = w0 * w0 + w1 * w1 + w2 * w2
+    a, b = exp_coefficients(t2)
+    return exp_entries_from(w0, w1, w2, t2, a, b)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def right_multiply_exp(M, off, w0, w1, w2):
     """In place: the row-major 3x3 block M[off:off+9] becomes M exp(hat(w))."""
     e = exp_entries(w0, w1, w2)
@@ -62,6 +78,36 @@ def right_multiply_exp(M, off, w0, w1, w2):
         M[off + 3 * r] = m0 * e[0] + m1 * e[3] + m2 * e[6]
         M[off + 3 * r + 1] = m0 * e[1] + m1 * e[4] + m2 * e[7]
         M[off + 3 * r + 2] = m0 * e[2] + m1 * e[5] + m2 * e[8]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def right_multiply_exp_lanes(M, off, w, n):
+    """Lanes 0..n-1 of a structure-of-arrays block, in place: the rotation in rows off..off+8 of
+    M (row-major entries, one column per lane) becomes M exp(hat(w)); ``w`` (6, lanes) holds the
+    rotation vectors in rows 0:3, rows 3:6 are scratch.
+
+    The loops over lanes vectorise: the coefficients come from the branch-free series for every
+    lane, and only lanes past its range (rare: h |Omega| >= 0.05) are redone with sin/cos in a scalar
+    pass. Each lane gets exactly :func:`right_multiply_exp`'s result.
+    """
+    large = False
+    for l in range(n):
+        t2 = w[0, l] * w[0, l] + w[1, l] * w[1, l] + w[2, l] * w[2, l]
+        w[3, l], w[4, l] = exp_series(t2)
+        w[5, l] = t2
+        large |= t2 >= SERIES_ANGLE2
+    if large:
+        for l in range(n):
+            if w[5, l] >= SERIES_ANGLE2:
+                w[3, l], w[4, l] = exp_coefficients(w[5, l])
+    for l in range(n):
+        e = exp_entries_from(w[0, l], w[1, l], w[2, l], w[5, l], w[3, l], w[4, l])
+        for r in range(3):
+            q = off + 3 * r
+            m0, m1, m2 = M[q, l], M[q + 1, l], M[q + 2, l]
+            M[q, l] = m0 * e[0] + m1 * e[3] + m2 * e[6]
+            M[q + 1, l] = m0 * e[1] + m1 * e[4] + m2 * e[7]
+            M[q + 2, l] = m0 * e[2] + m1 * e[5] + m2 * e[8]
 
 
 @njit(cache=True, error_model="numpy")

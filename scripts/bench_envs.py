@@ -63,25 +63,26 @@ def sb3_throughput(n, steps):
 
 
 def render_times(env_id, frames=600):
-    """(first frame, mean frame) in seconds for ``render()`` in rgb_array mode: one episode from the
+    """(first frame, mean, median) in seconds for ``render()`` in rgb_array mode: one episode from the
     thesis' initial errors under zero action, one step (not timed) before each frame. The first frame
-    builds the figure; the mean includes any widening of the views as the vehicle drifts."""
+    builds the figure; the mean includes the redraws of the background when the drifting vehicle
+    leaves the views (the median leaves them out)."""
     env = gym.make(env_id, render_mode="rgb_array")
     env.reset(seed=0, options={"initial_error": "thesis"})
     action = np.zeros(env.action_space.shape, np.float32)
     t0 = time.perf_counter()
     env.render()
     first = time.perf_counter() - t0
-    total = 0.0
+    times = []
     for _ in range(frames):
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
         t0 = time.perf_counter()
         env.render()
-        total += time.perf_counter() - t0
+        times.append(time.perf_counter() - t0)
     env.close()
-    return first, total / frames
+    return first, float(np.mean(times)), float(np.median(times))
 
 
 def main():
@@ -102,8 +103,9 @@ def main():
     for n in (16, 256):
         print(f"| SB3 VecEnv, N = {n} | {sb3_throughput(n, 4096 // n * 10):,.0f} env-steps/s | |")
     for env_id in ("AUVSurvey-v0", "AUVHeave-v0"):  # the two layouts: views stacked, side by side
-        first, frame = render_times(env_id)
-        print(f"| {env_id} render() rgb_array 480x480, mean of 600 frames | {frame * 1e3:.1f} ms | <= 10 ms |")
+        first, mean, median = render_times(env_id)
+        value = f"{mean * 1e3:.1f} ms (median {median * 1e3:.1f} ms)"
+        print(f"| {env_id} render() rgb_array 480x480, mean of 600 frames | {value} | <= 10 ms |")
         print(f"| {env_id} first frame (builds the figure) | {first * 1e3:.0f} ms | |")
 
 

@@ -474,9 +474,10 @@ class TrackingRenderer:
         return False
 
     def _widen(self, b: np.ndarray) -> None:
-        """Refit the views to the box holding the current one, the trail and b, with MARGIN."""
+        """Refit the views to the box holding the current one, the trail and b, with twice MARGIN: a
+        refit redraws the background (some 50 ms), so a drifting vehicle should cause few."""
         points = self.trail.points
         points = np.vstack([points[np.all(np.isfinite(points), axis=1)], b])
-        self._box = np.stack([np.minimum(self._box[0], points.min(axis=0) - MARGIN),
-                              np.maximum(self._box[1], points.max(axis=0) + MARGIN)])  # fmt: skip
+        self._box = np.stack([np.minimum(self._box[0], points.min(axis=0) - 2 * MARGIN),
+                              np.maximum(self._box[1], points.max(axis=0) + 2 * MARGIN)])  # fmt: skip
         self._build_background()

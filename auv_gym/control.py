@@ -14,20 +14,7 @@ import numpy as np
 
 from . import so3
 from .missions import tracking_errors
-
-
-def _spd(value, name) -> np.ndarray:
-    a = np.asarray(value, dtype=np.float64)
-    if a.shape == (3,):
-        a = np.diag(a)
-    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be a finite 3-vector (diagonal) or 3x3 matrix, got {value!r}")
-    if not np.allclose(a, a.T, rtol=0, atol=1e-12 * max(1.0, np.abs(a).max())):
-        raise ValueError(f"{name} must be symmetric, got {a.tolist()}")
-    eig = np.linalg.eigvalsh(a)
-    if eig.min() <= 0:
-        raise ValueError(f"{name} must be positive definite; its eigenvalues are {eig.tolist()}")
-    return a
+from .validation import positive_number, spd_matrix
 
 
 @dataclass(frozen=True)
@@ -51,7 +38,7 @@ class GeometricGains:
 
     def __post_init__(self):
         for name in ("L_nu", "L_Omega", "N"):
-            object.__setattr__(self, name, _spd(getattr(self, name), name))
+            object.__setattr__(self, name, spd_matrix(getattr(self, name), name))
         K = np.asarray(self.K, dtype=np.float64)
         if K.shape == (3, 3):
             if np.any(K != np.diag(np.diag(K))):
@@ -62,8 +49,7 @@ class GeometricGains:
         if not (0 < K[0] < K[1] < K[2]):
             raise ValueError(f"K must satisfy 0 < k1 < k2 < k3 (Phi(tr(K - KQ)) must be a Morse function), got {K}")
         object.__setattr__(self, "K", K)
-        if not (np.isscalar(self.phi_slope) and np.isfinite(self.phi_slope) and self.phi_slope > 0):
-            raise ValueError(f"phi_slope must be a finite number > 0, got {self.phi_slope!r}")
+        object.__setattr__(self, "phi_slope", positive_number(self.phi_slope, "phi_slope"))
 
     @classmethod
     def thesis(cls, mission: str) -> GeometricGains:

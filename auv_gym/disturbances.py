@@ -22,13 +22,12 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from .params import VehicleParams
+from .validation import nonnegative_number
 
 
 def _check_nonneg(obj, *names):
     for name in names:
-        v = getattr(obj, name)
-        if not (np.isscalar(v) and np.isfinite(v) and v >= 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be a finite number >= 0, got {v!r}")
+        nonnegative_number(getattr(obj, name), f"{type(obj).__name__}.{name}")
 
 
 @dataclass(frozen=True)

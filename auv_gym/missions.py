@@ -17,6 +17,7 @@ import numpy as np
 from . import so3
 from .params import ODIN, VehicleParams
 from .references import EulerLinearAttitude, Reference, Rotation, SegmentPath, Translation
+from .validation import positive_number
 
 # Thesis initial attitude error, printed to 4 digits: projected onto SO(3) (nearest rotation).
 THESIS_Q0 = so3.project(np.array([[0.9567, -0.2863, 0.0524], [0.1063, 0.5115, 0.8527], [-0.2709, -0.8102, 0.5198]]))
@@ -61,9 +62,7 @@ class Mission:
         if not isinstance(self.reference, Reference):
             raise ValueError(f"reference must be a Reference, got {self.reference!r}")
         duration = self.reference.duration if self.duration is None else self.duration
-        if not (np.isscalar(duration) and np.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be a finite number of seconds > 0, got {duration!r}")
-        object.__setattr__(self, "duration", float(duration))
+        object.__setattr__(self, "duration", positive_number(duration, "duration", "s"))
 
 
 _SE3_ERRORS = InitialErrors(x=(0.07, 0.08, 0.09), Q=THESIS_Q0, v=(0.03, 0.04, 0.045), omega=(0.252, -0.189, 0.147))
@@ -129,6 +128,57 @@ def initial_state(mission: Mission, errors: dict) -> dict:
     if mission.attitude_only:
         state["nu"] = np.zeros((n, 3))
     return state
+
+
+INITIAL_ERROR_LIMITS = {"x": 5.0, "v": 5.0, "omega": 10.0}
+"""The largest initial tracking errors the model accepts (m, m/s, rad/s, Euclidean norms): the envs
+terminate an episode at a 5 m position error or a 10 rad/s angular velocity error, so a start beyond
+these is not an episode; the velocity limit is six times ODIN's top speed at full thrust."""
+
+
+def parse_initial_errors(value, mission: Mission, batched: bool = False) -> dict:
+    """The one parser of initial tracking errors: ``"thesis"`` (the mission's own), an
+    :class:`InitialErrors`, or a dict with any of ``x`` (3,), ``Q`` (3, 3), ``v`` (3,), ``omega`` (3,)
+    (missing ones zero / I; with ``batched``, each may also carry a leading batch axis).
+
+    Returns a dict of float64 arrays x, Q, v, omega. Raises ``ValueError`` naming the key for an
+    unknown key, a wrong shape or type, a non-finite entry, a Q that is not a rotation, an error
+    beyond :data:`INITIAL_ERROR_LIMITS`, or a non-zero x or v on the attitude-only plant.
+    """
+    if isinstance(value, str):
+        if value != "thesis":
+            raise ValueError(f"initial_error must be 'random', 'thesis' or a dict of x, Q, v, omega; got {value!r}")
+        value = mission.thesis_errors
+    if isinstance(value, InitialErrors):
+        value = value.as_dict()
+    if not isinstance(value, dict):
+        raise ValueError(
+            f"initial_error must be 'random', 'thesis' or a dict of x, Q, v, omega; got {type(value).__name__}"
+        )
+    allowed = ("x", "Q", "v", "omega")
+    unknown = sorted(set(value) - set(allowed), key=str)
+    if unknown:
+        raise ValueError(f"initial_error: unknown keys {unknown}; allowed {list(allowed)}")
+    out = {"x": np.zeros(3), "Q": np.eye(3), "v": np.zeros(3), "omega": np.zeros(3)}
+    for key in allowed:
+        if key not in value:
+            continue
+        a = np.asarray(value[key])
+        shape = (3, 3) if key == "Q" else (3,)
+        ok_shape = a.shape == shape or (batched and a.ndim == len(shape) + 1 and a.shape[1:] == shape)
+        if a.dtype.kind not in "iuf" or not ok_shape or not np.all(np.isfinite(a)):
+            raise ValueError(f"initial_error[{key!r}] must be a finite real array of shape {shape}, got {value[key]!r}")
+        out[key] = a.astype(np.float64)
+    Q = out["Q"]
+    if np.max(so3.orthogonality_error(Q.reshape(-1, 3, 3))) > 1e-9 or np.any(np.linalg.det(Q) < 0):
+        raise ValueError("initial_error['Q'] must be a rotation matrix (use auv_gym.so3.project)")
+    for key, limit in INITIAL_ERROR_LIMITS.items():
+        norm = np.linalg.norm(out[key], axis=-1).max()
+        if norm > limit:
+            raise ValueError(f"initial_error[{key!r}] must have norm <= {limit:g}, got {norm:.3g}")
+    if mission.attitude_only and (np.any(out["x"] != 0) or np.any(out["v"] != 0)):
+        raise ValueError("initial_error: x and v must be zero for the attitude mission (translation is locked)")
+    return out
 
 
 def tracking_errors(state: dict, ref: dict) -> dict:

@@ -6,30 +6,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .validation import positive_number, real_array, spd_matrix
+
 # Layout of the packed parameter row the compiled kernels read (one row per vehicle or one shared).
 P_M, P_MINV, P_J, P_JINV = 0, 9, 18, 27  # 3x3 matrices, row-major
 P_DRAG = 36  # six quadratic drag coefficients D_1..D_6 (<= 0)
 P_W, P_B = 42, 43  # weight and buoyancy (N)
 P_RCB = 44  # centre of buoyancy in the body frame (m)
 P_SIZE = 47
-
-
-def _spd_matrix(value, name: str, allow_zero: bool) -> np.ndarray:
-    """A 3-vector (diagonal) or 3x3 matrix, checked symmetric and positive (semi-)definite."""
-    a = np.asarray(value, dtype=np.float64)
-    if a.shape == (3,):
-        a = np.diag(a)
-    if a.shape != (3, 3):
-        raise ValueError(f"{name} must be a 3-vector (diagonal) or a 3x3 matrix, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a.tolist()}")
-    if not np.allclose(a, a.T, rtol=0, atol=1e-12 * max(1.0, np.abs(a).max())):
-        raise ValueError(f"{name} must be symmetric, got {a.tolist()}")
-    eig = np.linalg.eigvalsh(a)
-    if (eig.min() < 0) if allow_zero else (eig.min() <= 0):
-        kind = "positive semi-definite" if allow_zero else "positive definite"
-        raise ValueError(f"{name} must be {kind}; its eigenvalues are {eig.tolist()}")
-    return a
 
 
 def _as_tuple(value) -> tuple:
@@ -67,20 +51,14 @@ class VehicleParams:
     _packed: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        for name in ("mass", "weight", "buoyancy"):
-            value = getattr(self, name)
-            if not (np.isscalar(value) and np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        r_cb = np.asarray(self.r_cb, dtype=np.float64)
-        if r_cb.shape != (3,) or not np.all(np.isfinite(r_cb)):
-            raise ValueError(f"r_cb must be a finite 3-vector, got {self.r_cb!r}")
-        drag = np.asarray(self.drag, dtype=np.float64)
-        if drag.shape != (6,) or not np.all(np.isfinite(drag)):
-            raise ValueError(f"drag must be 6 finite coefficients (D_1..D_6), got {self.drag!r}")
+        for name, unit in (("mass", "kg"), ("weight", "N"), ("buoyancy", "N")):
+            positive_number(getattr(self, name), name, unit)
+        r_cb = real_array(self.r_cb, "r_cb", (3,))
+        drag = real_array(self.drag, "drag", (6,))
         if np.any(drag > 0):
             raise ValueError(f"drag coefficients must be <= 0 (drag opposes motion), got {drag.tolist()}")
-        M = self.mass * np.eye(3) + _spd_matrix(self.added_mass, "added_mass", allow_zero=True)
-        J = _spd_matrix(self.inertia, "inertia", allow_zero=False) + _spd_matrix(
+        M = self.mass * np.eye(3) + spd_matrix(self.added_mass, "added_mass", allow_zero=True)
+        J = spd_matrix(self.inertia, "inertia", allow_zero=False) + spd_matrix(
             self.added_inertia, "added_inertia", allow_zero=True
         )
         packed = np.zeros(P_SIZE)

@@ -25,6 +25,7 @@ from numba import njit
 
 from . import so3
 from .so3 import right_multiply_exp
+from .validation import positive_number
 
 REF_SIZE = 24
 REF_FIELDS = {"b": (0, 3), "R": (3, 12), "nu": (12, 15), "Omega": (15, 18), "dnu": (18, 21), "dOmega": (21, 24)}
@@ -33,12 +34,6 @@ _TRANSLATION, _ROTATION = 0.0, 1.0
 # Segment table row: t0, T, kind, b0 (3), R0 (9, row-major), d (3): inertial displacement or body
 # rotation vector (axis * angle).
 _SEG_SIZE = 18
-
-
-def _finite_positive(value, name):
-    if not (np.isscalar(value) and np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
 
 
 def _vector3(value, name):
@@ -64,7 +59,7 @@ class Translation:
 
     def __post_init__(self):
         object.__setattr__(self, "displacement", tuple(_vector3(self.displacement, "displacement")))
-        object.__setattr__(self, "duration", _finite_positive(self.duration, "duration"))
+        object.__setattr__(self, "duration", positive_number(self.duration, "duration"))
         if self.frame not in ("inertial", "body"):
             raise ValueError(f"frame must be 'inertial' or 'body', got {self.frame!r}")
 
@@ -95,11 +90,15 @@ class Rotation:
         object.__setattr__(self, "axis", tuple(axis / np.linalg.norm(axis)))
         if not (np.isscalar(self.angle) and np.isfinite(self.angle)):
             raise ValueError(f"angle must be a finite number (rad), got {self.angle!r}")
-        object.__setattr__(self, "duration", _finite_positive(self.duration, "duration"))
+        object.__setattr__(self, "duration", positive_number(self.duration, "duration"))
 
 
 class Reference:
-    """Base class: subclasses implement :meth:`evaluate_packed`."""
+    """Base class: subclasses implement :meth:`evaluate_packed`.
+
+    A reference is defined for every t >= 0: past ``duration`` it holds its final pose at rest, so an
+    episode that runs longer than its mission (a larger ``max_episode_steps``) asks the vehicle to hold.
+    """
 
     duration: float = 0.0
 
@@ -232,9 +231,12 @@ class SegmentPath(Reference):
 
 @njit(cache=True, error_model="numpy")
 def _euler_linear_eval(t, c, out):
-    dphi, dth, dpsi = c[0], c[1], c[2]
     for n in range(t.shape[0]):
-        phi, th, psi = c[3] + dphi * t[n], c[4] + dth * t[n], c[5] + dpsi * t[n]
+        # Past the duration c[6] the reference holds its final attitude, at rest.
+        moving = t[n] <= c[6]
+        tn = t[n] if moving else c[6]
+        dphi, dth, dpsi = (c[0], c[1], c[2]) if moving else (0.0, 0.0, 0.0)
+        phi, th, psi = c[3] + c[0] * tn, c[4] + c[1] * tn, c[5] + c[2] * tn
         cf, sf, ct, st, cp, sp = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th), math.cos(psi), math.sin(psi)
         o = out[n]
         for q in range(REF_SIZE):
@@ -256,12 +258,13 @@ class EulerLinearAttitude(Reference):
     """Attitude-only reference whose (1,2,3) Euler angles are linear in t (thesis Section 9.1.1).
 
     phi = rates[0] t + offsets[0], theta = rates[1] t + offsets[1], psi = rates[2] t + offsets[2]
-    (rad, rad/s); position fixed at the origin, nu_r = 0.
+    (rad, rad/s); position fixed at the origin, nu_r = 0. Past ``duration`` it holds its final
+    attitude at rest (like every reference: an episode longer than the mission ends holding).
     """
 
     def __init__(self, rates=(0.003, 0.004, 0.001), offsets=(-0.5, -0.9, 0.9), duration=600.0):
-        self._coeffs = np.concatenate([_vector3(rates, "rates"), _vector3(offsets, "offsets")])
-        self.duration = _finite_positive(duration, "duration")
+        self.duration = positive_number(duration, "duration", "s")
+        self._coeffs = np.concatenate([_vector3(rates, "rates"), _vector3(offsets, "offsets"), [self.duration]])
 
     def evaluate_packed(self, t, out):
         _euler_linear_eval(t, self._coeffs, out)

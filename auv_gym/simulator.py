@@ -168,6 +168,16 @@ class Simulator:
         """The packed state (N, 18): b, R (row-major), nu, Omega (a copy)."""
         return self._X.copy()
 
+    @property
+    def state_array(self) -> np.ndarray:
+        """The packed state (N, 18), laid out as :meth:`get_state`, as a read-only view (no copy).
+
+        For loops that read every vehicle's state each step (the envs' observation kernel); change
+        the state through :meth:`reset` or :meth:`set_state`."""
+        view = self._X.view()
+        view.flags.writeable = False
+        return view
+
     def set_state(self, X) -> None:
         """Restore a packed state from :meth:`get_state`."""
         X = np.asarray(X, dtype=np.float64)

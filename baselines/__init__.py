@@ -1,18 +1,26 @@
-"""Baseline controllers for auv-gym: the thesis' geometric tracking law, open loop, and run helpers."""
+"""Baselines for auv-gym: the policies (:mod:`baselines.policies`), the harness that evaluates, compares,
+tunes and trains them (:mod:`baselines.harness`), and the ``auv-gym`` command line (:mod:`baselines.cli`).
 
-from .geometric import THESIS_GAINS, GeometricGains, attitude_error, geometric_control, lyapunov
-from .policies import GeometricController, ObservationPolicy, OpenLoopController, env_core
-from .rollout import Rollout, feedback_law, initial_state, open_loop_law, run_mission
+The names most users need are importable from here::
+
+    from baselines import GeometricController, PIDController, OpenLoopController
+"""
+
+from .harness.rollout import Rollout, feedback_law, initial_state, open_loop_law, run_mission
+from .policies import GeometricController, ObservationPolicy, OpenLoopController, PIDController, PIDGains, env_core
+from .policies.geometric import THESIS_GAINS, GeometricGains, attitude_error, geometric_control, lyapunov
 
 __all__ = [
+    "THESIS_GAINS",
     "GeometricController",
+    "GeometricGains",
     "ObservationPolicy",
     "OpenLoopController",
-    "env_core",
-    "THESIS_GAINS",
-    "GeometricGains",
+    "PIDController",
+    "PIDGains",
     "Rollout",
     "attitude_error",
+    "env_core",
     "feedback_law",
     "geometric_control",
     "initial_state",

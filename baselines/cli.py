@@ -1,6 +1,8 @@
-"""The ``auv-gym`` command line: train, evaluate, compare, tune, reproduce, quickstart.
+"""The ``auv-gym`` command line: train, evaluate, compare, tune, hyperparams, reproduce, quickstart.
 
-Every subcommand has ``--help``. Errors print one line (``auv-gym: error: ...``) and exit with 2.
+A short dispatcher: each subcommand parses and checks its arguments, then calls one function of
+:mod:`baselines.harness`. Every subcommand has ``--help``. Errors print one line
+(``auv-gym: error: ...``) and exit with 2.
 """
 
 from __future__ import annotations
@@ -11,6 +13,16 @@ import sys
 import time
 from pathlib import Path
 
+ALGO_CHOICES = ("ppo", "sac", "td3")
+
+
+class OneLineErrorParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line, ``auv-gym: error: ...``, and exit 2 (the
+    same form as every other error of the command; ``--help`` shows the usage)."""
+
+    def error(self, message):
+        self.exit(2, f"auv-gym: error: {message} (see {self.prog} --help)\n")
+
 
 def _seeds(first: int, episodes: int) -> list[int]:
     if episodes < 1:
@@ -20,7 +32,7 @@ def _seeds(first: int, episodes: int) -> list[int]:
 
 def _positive_int(text: str) -> int:
     try:
-        value = int(float(text))
+        value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if value <= 0:
@@ -28,8 +40,25 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def _disturbance_options(args) -> dict:
+    return {} if args.disturbances in (None, "none") else {"disturbances": args.disturbances}
+
+
+# --------------------------------------------------------------------------- subcommands
+
+
 def cmd_train(args) -> None:
-    from baselines.training import train
+    from baselines.harness.training import train
 
     options = {"action_mode": args.action_mode} if args.action_mode != "direct" else {}
     if args.disturbances not in (None, "nominal"):
@@ -43,7 +72,7 @@ def cmd_train(args) -> None:
 
 def cmd_evaluate(args) -> None:
     from auv_gym.io import provenance, write_json_atomic
-    from baselines.compare import evaluate_spec
+    from baselines.harness.specs import evaluate_spec
 
     seeds = _seeds(args.seed, args.episodes)
     result = evaluate_spec(args.policy, args.env, seeds, extra_options=_disturbance_options(args))
@@ -55,14 +84,14 @@ def cmd_evaluate(args) -> None:
         elif key != "episodes":
             print(f"  {key:22s} {value:.3f}")
     if args.json:
-        payload = {"env": args.env, "policy": args.policy, "seeds": seeds, "summary": s,
+        payload = {"env": args.env, "policy": args.policy, "label": result["label"], "seeds": seeds, "summary": s,
                    "episodes": {k: v.tolist() for k, v in result["episodes"].items()},
                    "provenance": provenance(seeds)}  # fmt: skip
         write_json_atomic(args.json, payload)
 
 
 def cmd_compare(args) -> None:
-    from baselines.compare import compare
+    from baselines.harness.compare import compare
 
     specs = [s.strip() for s in args.policies.split(",") if s.strip()]
     result = compare(args.env, specs, _seeds(args.seed, args.episodes), args.out, _disturbance_options(args))
@@ -71,87 +100,122 @@ def cmd_compare(args) -> None:
 
 
 def cmd_tune(args) -> None:
-    import runpy
+    from auv_gym.control import TUNED_GAINS_FILE
+    from baselines.harness.tuning import tune_all
 
-    sys.argv = ["tune_baselines.py", *args.rest]
-    runpy.run_path(str(Path(__file__).resolve().parent.parent / "scripts" / "tune_baselines.py"), run_name="__main__")
+    tune_all(args.missions.split(","), args.controllers.split(","), args.iterations, args.population,
+             args.out or TUNED_GAINS_FILE)  # fmt: skip
+
+
+def cmd_hyperparams(args) -> None:
+    from importlib import resources
+
+    text = resources.files("baselines").joinpath("hyperparams", f"{args.algo}.yml").read_text()
+    if args.out:
+        from auv_gym.io import write_atomic
+
+        write_atomic(args.out, text)
+        print(f"wrote {args.out} (rl-zoo3 format: python -m rl_zoo3.train --conf-file {args.out} ...)")
+    else:
+        sys.stdout.write(text)
 
 
 def cmd_reproduce(args) -> None:
-    from baselines.reproduction import reproduce
+    from baselines.harness.reproduction import reproduce
 
     reproduce(args.out, n_samples=args.samples, seed=args.seed)
 
 
 def cmd_quickstart(args) -> None:
     """Train PPO briefly on AUVHeave-v0, then compare it with the geometric and open-loop baselines."""
-    from baselines.compare import compare
-    from baselines.training import train
+    from baselines.harness.compare import compare
+    from baselines.harness.training import train
 
+    seeds = _seeds(1000, args.episodes)
     start = time.time()
     run = Path(args.out) / "ppo"
     print(f"[1/2] training PPO on AUVHeave-v0 for {args.timesteps} steps (a few minutes)")
     train("ppo", "AUVHeave-v0", args.timesteps, args.seed, None, run, progress_bar=not args.no_progress)
-    print("[2/2] comparing on 20 fixed evaluation seeds")
+    print(f"[2/2] comparing on {len(seeds)} fixed evaluation seeds")
     specs = ["open-loop", "geometric", "geometric-tuned", f"ppo:{run}"]
-    result = compare("AUVHeave-v0", specs, _seeds(1000, args.episodes), args.out)
+    result = compare("AUVHeave-v0", specs, seeds, args.out)
     print(result["table"])
     print(f"done in {time.time() - start:.0f} s; table, JSON and figures in {args.out}")
 
 
-def _disturbance_options(args) -> dict:
-    return {} if args.disturbances in (None, "none") else {"disturbances": args.disturbances}
+# --------------------------------------------------------------------------- parser
+
+
+def _add_eval_arguments(p) -> None:
+    p.add_argument("--env", required=True, help="env id, e.g. AUVHeave-v0")
+    p.add_argument("--episodes", type=_positive_int, default=20, help="evaluation episodes (default 20)")
+    p.add_argument("--seed", type=_nonnegative_int, default=1000,
+                   help="first evaluation seed: seeds SEED..SEED+EPISODES-1 (default 1000)")  # fmt: skip
+    p.add_argument("--disturbances", default=None,
+                   help="evaluation world: nominal (default), ocean or ocean-train (auv_gym.disturbances)")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="auv-gym", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    """The argument parser of ``auv-gym`` and its subcommands."""
+    parser = OneLineErrorParser(prog="auv-gym", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineErrorParser)
 
     p = sub.add_parser("train", help="train an SB3 agent (VecNormalize, periodic evaluation, checkpoints)")
-    p.add_argument("--algo", choices=["ppo", "sac", "td3"], default="ppo")
+    p.add_argument("--algo", choices=ALGO_CHOICES, default="ppo")
     p.add_argument("--env", required=True, help="env id, e.g. AUVHeave-v0")
     p.add_argument("--timesteps", type=_positive_int, help="default: the YAML's n_timesteps")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_nonnegative_int, default=0)
     p.add_argument("--n-envs", type=_positive_int, help="default: the YAML's n_envs")
     p.add_argument("--out", help="run folder (default runs/ENV_ALGO_sSEED)")
     p.add_argument("--action-mode", choices=["direct", "residual"], default="direct",
                    help="residual: the action is added to the geometric controller's output")  # fmt: skip
     p.add_argument("--disturbances", default=None, help="train in a disturbed world: ocean-train (or ocean)")
-    p.add_argument("--hyperparams", help="rl-zoo3-format YAML (default auv_gym/hyperparams/ALGO.yml)")
+    p.add_argument("--hyperparams", help="rl-zoo3-format YAML (default: the shipped one, see auv-gym hyperparams)")
     p.add_argument("--tensorboard", action="store_true", help="log to OUT/tensorboard")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 
-    for name, func, help_text in (("evaluate", cmd_evaluate, "evaluate one policy on fixed seeds"),
-                                  ("compare", cmd_compare, "compare policies: table, JSON and plots")):  # fmt: skip
-        p = sub.add_parser(name, help=help_text)
-        p.add_argument("--env", required=True)
-        if name == "evaluate":
-            p.add_argument("--policy", required=True, help="open-loop, pid, geometric, geometric-tuned, ppo:PATH, PATH")
-            p.add_argument("--json", help="write the per-episode metrics and summary here")
-        else:
-            p.add_argument("--policies", required=True, help="comma-separated, e.g. geometric,open-loop,pid,ppo:PATH")
-            p.add_argument("--out", default="runs/compare")
-        p.add_argument("--episodes", type=int, default=20)
-        p.add_argument("--seed", type=int, default=1000, help="first evaluation seed (seeds SEED..SEED+EPISODES-1)")
-        p.add_argument("--disturbances", default=None,
-                       help="nominal (default), ocean or ocean-train: see auv_gym/disturbances.py")  # fmt: skip
-        p.set_defaults(func=func)
+    p = sub.add_parser("evaluate", help="evaluate one policy on fixed seeds")
+    _add_eval_arguments(p)
+    p.add_argument("--policy", required=True,
+                   help="open-loop, pid, geometric, geometric-tuned, ALGO:RUN_FOLDER or RUN_FOLDER")  # fmt: skip
+    p.add_argument("--json", help="write the per-episode metrics and summary here")
+    p.set_defaults(func=cmd_evaluate)
 
-    p = sub.add_parser("tune", help="tune the geometric and PID gains (scripts/tune_baselines.py)")
-    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p = sub.add_parser("compare", help="compare policies: table, JSON and plots")
+    _add_eval_arguments(p)
+    p.add_argument("--policies", required=True,
+                   help="comma-separated specs, e.g. geometric,pid,ppo:runs/x (LABEL=SPEC names one)")  # fmt: skip
+    p.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("tune", help="tune the geometric and PID gains by the cross-entropy method",
+                       description="Tune the geometric and PID gains on the SE(3) missions (training seeds "
+                       "only) by the cross-entropy method of baselines/harness/tuning.py; about 6 minutes "
+                       "on 2 cores with the defaults.")  # fmt: skip
+    p.add_argument("--missions", default="heave,surge,survey", help="comma-separated (default heave,surge,survey)")
+    p.add_argument("--controllers", default="geometric,pid", help="comma-separated (default geometric,pid)")
+    p.add_argument("--iterations", type=_positive_int, default=16, help="CEM iterations (default 16)")
+    p.add_argument("--population", type=_positive_int, default=16, help="candidates per iteration (default 16)")
+    p.add_argument("--out", help="gains file to write (default: the package's auv_gym/tuned_gains.json)")
     p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("hyperparams", help="print or write the shipped rl-zoo3 hyperparameter file of an algorithm")
+    p.add_argument("algo", choices=ALGO_CHOICES)
+    p.add_argument("--out", help="write it to this file (e.g. ppo.yml, for rl_zoo3's --conf-file)")
+    p.set_defaults(func=cmd_hyperparams)
 
     p = sub.add_parser("reproduce", help="regenerate the thesis' figures and docs/thesis_reproduction.*")
     p.add_argument("--out", default="docs")
     p.add_argument("--samples", type=_positive_int, default=1000)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_nonnegative_int, default=0)
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("quickstart", help="train PPO briefly on AUVHeave-v0 and compare it with the baselines")
     p.add_argument("--timesteps", type=_positive_int, default=300_000)
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=_positive_int, default=20)
+    p.add_argument("--seed", type=_nonnegative_int, default=0)
     p.add_argument("--out", default="runs/quickstart")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_quickstart)
@@ -159,8 +223,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run ``auv-gym`` with ``argv`` (default: the process's arguments); returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, already printed on one line)
+        return int(exc.code or 0)
     try:
         args.func(args)
     except (ValueError, FileNotFoundError, json.JSONDecodeError) as exc:

@@ -13,7 +13,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from auv_gym.envs.sb3 import AUVSB3VecEnv, InProcessVecEnv
-from baselines.training import _model_kwargs, load_hyperparams
+from baselines.harness.training import _model_kwargs, load_hyperparams
 
 
 class ZeroCostVecEnv(InProcessVecEnv):
@@ -22,7 +22,7 @@ class ZeroCostVecEnv(InProcessVecEnv):
     def __init__(self, like: AUVSB3VecEnv):
         self.render_mode = None
         super().__init__(like.num_envs, like.observation_space, like.action_space)
-        self.horizon = like.core.max_steps
+        self.horizon = like.core.max_episode_steps
         self.steps = np.zeros(self.num_envs, dtype=int)
         self.obs = np.zeros((self.num_envs,) + like.observation_space.shape, dtype=np.float32)
 

@@ -13,9 +13,9 @@ Finished runs (a config.json in the run folder) are skipped, so an interrupted b
 import argparse
 from pathlib import Path
 
-from auv_gym.envs.vector import ENV_IDS
-from baselines.compare import compare
-from baselines.training import train
+from auv_gym.envs.registry import ENV_IDS
+from baselines.harness.compare import compare
+from baselines.harness.training import train
 
 
 def main():

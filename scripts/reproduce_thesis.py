@@ -5,7 +5,7 @@ Usage: python scripts/reproduce_thesis.py [--out docs] [--samples 1000] [--seed 
 
 import argparse
 
-from baselines.reproduction import reproduce
+from baselines.harness.reproduction import reproduce
 
 
 def main():

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from auv_gym.cli import main
-from baselines.evaluation import aggregate, cvar, run_episodes
+from baselines.cli import main
+from baselines.harness.evaluation import aggregate, cvar, run_episodes
 from baselines.policies import GeometricController
 
 
@@ -44,7 +44,7 @@ def test_compare_writes_table_and_figures(trained, tmp_path):
                "--episodes", "2", "--out", str(tmp_path)])  # fmt: skip
     assert rc == 0
     table = (tmp_path / "AUVHeave-v0_table.md").read_text()
-    assert all(name in table for name in ("| geometric |", "| open-loop |", "| pid |", "| ppo |"))
+    assert all(name in table for name in ("| geometric |", "| open-loop |", "| pid |", "| ppo:ppo |"))
     assert len(list(tmp_path.glob("*.png"))) == 3
 
 
@@ -74,13 +74,11 @@ def test_missing_and_corrupt_models(tmp_path, capsys):
 
 def test_non_positive_timesteps_exit_non_zero():
     for value in ("0", "-5"):
-        with pytest.raises(SystemExit) as exc:
-            main(["train", "--env", "AUVHeave-v0", "--timesteps", value])
-        assert exc.value.code != 0
+        assert main(["train", "--env", "AUVHeave-v0", "--timesteps", value]) == 2
 
 
 def test_console_script_help():
-    result = subprocess.run([sys.executable, "-m", "auv_gym.cli", "--help"], capture_output=True, text=True)
+    result = subprocess.run([sys.executable, "-m", "baselines.cli", "--help"], capture_output=True, text=True)
     assert result.returncode == 0 and "train" in result.stdout and "compare" in result.stdout
 
 
@@ -115,7 +113,7 @@ def test_residual_mode_with_zero_action_is_the_geometric_law():
 def test_pid_integrates_resets_and_clamps():
     import gymnasium as gym
 
-    from baselines.pid import PIDController, PIDGains
+    from baselines.policies.pid import PIDController, PIDGains
 
     env = gym.make("AUVHeave-v0")
     obs, _ = env.reset(seed=0)

@@ -69,7 +69,7 @@ def test_vector_env_equals_single_envs(env_id):
     """gym.make_vec over the batched core against N single envs seeded seed + i, through an autoreset
     (short episodes). Same arithmetic: equal to 1e-6 in float32 observations."""
     n, seed, steps = 3, 11, 30
-    venv = gym.make_vec(env_id, num_envs=n, duration=0.5)
+    venv = gym.make_vec(env_id, num_envs=n, duration=0.5, max_episode_steps=10)
     assert type(venv).__name__.endswith("VectorEnv") and venv.metadata["autoreset_mode"].value == "NextStep"
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (steps, n) + venv.single_action_space.shape).astype(np.float32)
@@ -78,7 +78,7 @@ def test_vector_env_equals_single_envs(env_id):
     for k in range(steps):
         vec.append(venv.step(actions[k])[0])
     for i in range(n):
-        env = gym.make(env_id, duration=0.5)
+        env = gym.make(env_id, duration=0.5, max_episode_steps=10)
         obs, _ = env.reset(seed=seed + i)
         single, done = [obs], False
         for k in range(steps):
@@ -119,7 +119,7 @@ def test_geometric_policy_on_observations_reproduces_the_controller(env_id):
     the state to ~6e-8 relative; the closed loop is contracting, so the trajectories stay within a
     few 1e-8 (measured 1e-8 m and 1.4e-8 in R); tolerance 1e-6. Every mission converges."""
     mission = MISSIONS[MISSION_OF[env_id]]
-    env = gym.make(env_id, control_dt=0.01, sim_dt=0.01)
+    env = gym.make(env_id, control_dt=0.01, sim_dt=0.01, max_episode_steps=round(mission.duration / 0.01))
     policy = GeometricController.for_env(env)
     obs, info = env.reset(seed=0, options={"initial_error": "thesis"})
     b, R, done = [env.unwrapped.state["b"]], [env.unwrapped.state["R"]], False
@@ -178,7 +178,7 @@ def test_open_loop_policy_matches_feed_forward():
         (np.array([0, 0, np.inf, 0, 0, 0]), "finite"),
         (np.zeros(5, np.float32), "shape"),
         (np.zeros((2, 6), np.float32), "shape"),
-        ("forward", "numeric"),
+        ("forward", "real"),
     ],
 )
 def test_bad_actions_raise_and_leave_the_state_unchanged(action, message):
@@ -250,7 +250,9 @@ def test_record_video(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(gym.make("AUVHeave-v0", render_mode="rgb_array", duration=0.5), str(tmp_path))
+    env = RecordVideo(
+        gym.make("AUVHeave-v0", render_mode="rgb_array", duration=0.5, max_episode_steps=10), str(tmp_path)
+    )
     env.reset(seed=0)
     done = False
     while not done:
@@ -270,7 +272,7 @@ def test_user_defined_mission_env():
     dive_turn = Mission(
         "dive_turn", SegmentPath([Translation((0, 0, 1), 6.0), Rotation(2, np.pi / 2, 8.0)]), gains="heave"
     )
-    env = AUVTrackingEnv(mission=dive_turn)
+    env = gym.wrappers.TimeLimit(AUVTrackingEnv(mission=dive_turn), max_episode_steps=280)  # 14 s
     policy = GeometricController.for_env(env)
     obs, info = env.reset(seed=0)
     done = False

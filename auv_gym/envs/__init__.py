@@ -1,32 +1,17 @@
 """Gymnasium environments: one per mission, a native vector env and an SB3 VecEnv.
 
-Registered on ``import auv_gym``: ``AUVAttitude-v0``, ``AUVHeave-v0``, ``AUVSurge-v0``, ``AUVSurvey-v0``.
-The SB3 VecEnv lives in :mod:`auv_gym.envs.sb3` (it needs stable-baselines3).
+Registered on ``import auv_gym`` (see :mod:`auv_gym.envs.registry`, the one list of ids):
+``AUVAttitude-v0``, ``AUVHeave-v0``, ``AUVSurge-v0``, ``AUVSurvey-v0``. The SB3 VecEnv lives in
+:mod:`auv_gym.envs.sb3` (it needs stable-baselines3).
 """
 
-import gymnasium as gym
-
 from .core import FORCE_LIMIT, TORQUE_LIMIT, TrackingCore
+from .registry import ENV_IDS, ENVS, MISSION_OF_ID, env_id_of, mission_for, register_envs
 from .tracking import AUVAttitudeEnv, AUVHeaveEnv, AUVSurgeEnv, AUVSurveyEnv, AUVTrackingEnv
-from .vector import ENV_IDS, AUVVectorEnv, mission_for
-
-_CLASSES = {"attitude": "AUVAttitudeEnv", "heave": "AUVHeaveEnv", "surge": "AUVSurgeEnv", "survey": "AUVSurveyEnv"}
-
-
-def register_envs() -> None:
-    """Register the four environments with Gymnasium (idempotent)."""
-    for mission, env_id in ENV_IDS.items():
-        if env_id in gym.registry:
-            continue
-        gym.register(
-            id=env_id,
-            entry_point=f"auv_gym.envs.tracking:{_CLASSES[mission]}",
-            vector_entry_point=f"auv_gym.envs.vector:{_CLASSES[mission].replace('Env', 'VectorEnv')}",
-            kwargs={},
-        )
-
+from .vector import AUVVectorEnv
 
 __all__ = [
-    "AUVAttitudeEnv", "AUVHeaveEnv", "AUVSurgeEnv", "AUVSurveyEnv", "AUVTrackingEnv", "AUVVectorEnv", "ENV_IDS",
-    "FORCE_LIMIT", "TORQUE_LIMIT", "TrackingCore", "mission_for", "register_envs",
+    "AUVAttitudeEnv", "AUVHeaveEnv", "AUVSurgeEnv", "AUVSurveyEnv", "AUVTrackingEnv", "AUVVectorEnv", "ENVS",
+    "ENV_IDS", "FORCE_LIMIT", "MISSION_OF_ID", "TORQUE_LIMIT", "TrackingCore", "env_id_of", "mission_for",
+    "register_envs",
 ]  # fmt: skip

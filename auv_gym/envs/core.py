@@ -16,10 +16,12 @@ from numba import njit
 from .. import so3
 from ..disturbances import DisturbanceState
 from ..disturbances import resolve as resolve_disturbances
-from ..missions import Mission, get_mission, initial_state
+from ..missions import Mission, get_mission, initial_state, parse_initial_errors
 from ..references import REF_SIZE, unpack
 from ..simulator import Simulator
 from ..so3 import log3
+from ..validation import choice, positive_int, positive_number
+from . import reward as reward_module
 
 FORCE_LIMIT = 150.0  # N per body axis (MODEL.md)
 TORQUE_LIMIT = 60.0  # Nm per body axis
@@ -28,10 +30,13 @@ TORQUE_LIMIT = 60.0  # Nm per body axis
 MAX_POSITION_ERROR = 5.0  # m
 MAX_ANGULAR_VELOCITY_ERROR = 10.0  # rad/s
 
-# Observation fields, in order: (name, size, bound, meaning). Both layouts hold exactly what the
-# geometric law needs (see baselines.geometric.geometric_control_from_errors). The bounds of the
-# observation space are loose physical limits: episodes terminate well inside them (position error
-# 5 m, angular velocity error 10 rad/s) and ODIN's drag caps its speed near 0.8 m/s at full thrust.
+# Observation fields, in order: (name, size, bound, meaning). This table is the one description of the
+# layout: the observation space, the env docstrings, the policies' parsers and the compiled kernel's
+# write offsets (kernel_offsets) are all derived from it. Both layouts hold exactly what the geometric
+# law needs (see auv_gym.control.geometric_control_from_errors). The bounds are loose physical limits:
+# episodes terminate well inside them (position error 5 m, angular velocity error 10 rad/s) and ODIN's
+# drag caps its speed near 0.8 m/s at full thrust; Q and g are clipped to [-1, 1] entry-wise (an
+# additive integrator, rk4, lets R drift off SO(3) by round-off).
 SE3_FIELDS = (
     ("x", 3, 10.0, "position error R_r^T (b - b_r), m"),
     ("Q", 9, 1.0, "attitude error R_r^T R, row-major"),
@@ -42,9 +47,19 @@ SE3_FIELDS = (
     ("Omega_r", 3, 10.0, "reference body angular velocity, rad/s"),
     ("dnu_r", 3, 10.0, "reference body acceleration, m/s^2"),
     ("dOmega_r", 3, 10.0, "reference angular acceleration, rad/s^2"),
-    ("phase", 1, 1.0, "t / episode duration, in [0, 1]"),
+    ("phase", 1, 1.0, "min(t / mission duration, 1): mission progress, 1 once the reference holds"),
 )
 SO3_FIELDS = tuple(f for f in SE3_FIELDS if f[0] not in ("x", "v", "nu_r", "dnu_r"))
+
+KERNEL_FIELDS = ("x", "Q", "v", "omega", "g", "nu_r", "Omega_r", "dnu_r", "dOmega_r", "phase")
+"""The fields the observation kernel computes, in the order of :func:`kernel_offsets`."""
+
+
+def kernel_offsets(fields) -> np.ndarray:
+    """Where the kernel writes each of :data:`KERNEL_FIELDS` in an observation row laid out by
+    ``fields`` (-1: not in this layout), as an int64 (10,) array."""
+    slices = field_slices(fields)
+    return np.array([slices[name].start if name in slices else -1 for name in KERNEL_FIELDS], dtype=np.int64)
 
 
 def field_slices(fields) -> dict:
@@ -64,32 +79,27 @@ def observation_bounds(fields) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-# Reward: r = 1 - sum_k w_k tanh(e_k / s_k) - w_u |a|^2 / dim(a), so every step's reward lies in [0, 1]
-# (the weights add up to 1) whatever the mission. Positive: ending an episode early (diverging) only
-# forfeits reward, so an agent never gains by terminating (with rewards in [-1, 0] it would).
-SE3_REWARD = {"position": (0.4, 0.1), "attitude": (0.25, 0.2), "velocity": (0.1, 0.1), "angular_velocity": (0.1, 0.2)}
-SO3_REWARD = {"attitude": (0.6, 0.2), "angular_velocity": (0.25, 0.2)}
-SE3_EFFORT_WEIGHT, SO3_EFFORT_WEIGHT = 0.15, 0.15
-
-
 @njit(cache=True, error_model="numpy")
-def _observe(X, REF, phase, attitude_only, obs, err):
-    """Observation rows (float32) and error norms (|x|, |log Q|, |v|, |omega|) of every vehicle."""
+def _observe(X, REF, phase, offsets, obs, err):
+    """Observation rows (float32, fields at ``offsets``: see :func:`kernel_offsets`) and error norms
+    (|x|, |log Q|, |v|, |omega|) of every vehicle. Without an ``x`` field (the attitude layout) the
+    position error is taken as zero, as the attitude-only plant has no translation."""
     Q = np.empty((3, 3))
     w = np.empty(3)
     v = np.empty(3)
     om = np.empty(3)
+    with_position = offsets[0] >= 0
     for n in range(X.shape[0]):
         x, r, o = X[n], REF[n], obs[n]
         for i in range(3):
             for j in range(3):  # Q = R_r^T R
                 Q[i, j] = r[3 + i] * x[3 + j] + r[6 + i] * x[6 + j] + r[9 + i] * x[9 + j]
-        d0, d1, d2 = x[0] - r[0], x[1] - r[1], x[2] - r[2]
-        e0 = r[3] * d0 + r[6] * d1 + r[9] * d2  # R_r^T (b - b_r)
-        e1 = r[4] * d0 + r[7] * d1 + r[10] * d2
-        e2 = r[5] * d0 + r[8] * d1 + r[11] * d2
-        if attitude_only:
-            e0 = e1 = e2 = 0.0
+        e0 = e1 = e2 = 0.0
+        if with_position:  # R_r^T (b - b_r)
+            d0, d1, d2 = x[0] - r[0], x[1] - r[1], x[2] - r[2]
+            e0 = r[3] * d0 + r[6] * d1 + r[9] * d2
+            e1 = r[4] * d0 + r[7] * d1 + r[10] * d2
+            e2 = r[5] * d0 + r[8] * d1 + r[11] * d2
         # nu_t = nu_r + Omega_r x x, then v = nu - Q^T nu_t, omega = Omega - Q^T Omega_r
         t0 = r[12] + r[16] * e2 - r[17] * e1
         t1 = r[13] + r[17] * e0 - r[15] * e2
@@ -97,30 +107,20 @@ def _observe(X, REF, phase, attitude_only, obs, err):
         for j in range(3):
             v[j] = x[12 + j] - (Q[0, j] * t0 + Q[1, j] * t1 + Q[2, j] * t2)
             om[j] = x[15 + j] - (Q[0, j] * r[15] + Q[1, j] * r[16] + Q[2, j] * r[17])
-        k = 0
-        if not attitude_only:
-            o[0], o[1], o[2] = e0, e1, e2
-            k = 3
+        if offsets[0] >= 0:
+            o[offsets[0]], o[offsets[0] + 1], o[offsets[0] + 2] = e0, e1, e2
         for i in range(3):
             for j in range(3):
-                o[k + 3 * i + j] = Q[i, j]
-        k += 9
-        if not attitude_only:
-            for j in range(3):
-                o[k + j] = v[j]
-            k += 3
+                o[offsets[1] + 3 * i + j] = min(max(Q[i, j], -1.0), 1.0)
         for j in range(3):
-            o[k + j] = om[j]
-            o[k + 3 + j] = x[9 + j]  # g = R^T e3: the third row of R
-        k += 6
-        for j in range(3):
-            if not attitude_only:
-                o[k + j] = r[12 + j]
-                o[k + 6 + j] = r[18 + j]
-            o[k + 3 * (0 if attitude_only else 1) + j] = r[15 + j]
-            o[k + 3 * (1 if attitude_only else 3) + j] = r[21 + j]
-        k += 6 if attitude_only else 12
-        o[k] = phase[n]
+            if offsets[2] >= 0:
+                o[offsets[2] + j] = v[j]
+            o[offsets[3] + j] = om[j]
+            o[offsets[4] + j] = min(max(x[9 + j], -1.0), 1.0)  # g = R^T e3: the third row of R
+            for k, ref_at in ((5, 12), (6, 15), (7, 18), (8, 21)):  # nu_r, Omega_r, dnu_r, dOmega_r
+                if offsets[k] >= 0:
+                    o[offsets[k] + j] = r[ref_at + j]
+        o[offsets[9]] = phase[n]
         log3(Q, w)
         err[n, 0] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
         err[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
@@ -154,17 +154,9 @@ REASONS = ("", "non-finite state", f"position error over {MAX_POSITION_ERROR} m"
 
 
 @njit(cache=True, error_model="numpy")
-def _rewards_and_terminations(X, err, a, weights, scales, effort_weight, reward, reason):
-    """reward = 1 - sum_k w_k tanh(e_k / s_k) - w_u mean(clip(a)^2); reason: 0 (running) or a code."""
+def _terminations(X, err, reason):
+    """reason[n]: 0 (running) or the code (see REASONS) of the divergence that ends vehicle n's episode."""
     for n in range(X.shape[0]):
-        r = 0.0
-        for k in range(4):
-            r += weights[k] * math.tanh(err[n, k] / scales[k])
-        effort = 0.0
-        for j in range(a.shape[1]):
-            c = min(max(a[n, j], -1.0), 1.0)
-            effort += c * c
-        reward[n] = 1.0 - (r + effort_weight * effort / a.shape[1])
         code = 0
         for q in range(X.shape[1]):
             if not math.isfinite(X[n, q]):
@@ -209,55 +201,65 @@ class InitialErrorSampler:
         return {"x": x, "Q": Q, "v": v, "omega": omega}
 
 
-def _check_positive(value, name):
-    if not (np.isscalar(value) and np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite number of seconds > 0, got {value!r}")
-    return float(value)
+INFO_KEYS = ("t", "position_error", "attitude_error", "velocity_error", "angular_velocity_error", "control")
+"""The keys of every env's ``info`` (s, m, rad, m/s, rad/s, the applied (6,) force and torque in N / Nm)."""
+
+RESET_OPTIONS = ("initial_error",)
+"""The keys ``reset(options=...)`` accepts."""
 
 
 class TrackingCore:
     """N vehicles tracking one mission's reference, advanced together.
 
+    Every argument after ``mission`` is keyword-only.
+
     Args:
         mission: a :class:`~auv_gym.missions.Mission` or its name.
-        num_envs: N.
-        control_dt: control interval (s); the action is held over it. Must be a multiple of sim_dt.
+        num_envs: N, an integer >= 1.
+        control_dt: control interval (s); the action is held over it. A whole multiple of sim_dt.
         sim_dt: integration step (s).
         integrator: integrator name (default ``rkcg4``).
-        duration: episode length in seconds (default: the mission's).
+        duration: the mission's length in seconds (default: the mission's); the ``phase`` field is
+            ``min(t / duration, 1)`` and the reference holds its final pose after it.
+        max_episode_steps: truncate each episode after this many control steps (the native vector env
+            and the SB3 VecEnv, which have no TimeLimit wrapper); None (the single env): never truncate,
+            Gymnasium's TimeLimit does.
         action_mode: ``"direct"`` (actions are the normalised force/torque) or ``"residual"`` (actions
             are added, times ``residual_scale``, to the geometric controller's normalised output, and the
             sum is saturated to [-1, 1]).
         residual_scale: weight of the agent's action in residual mode, in (0, 2].
+        residual_gains: the geometric law's gains in residual mode: ``"tuned"`` (this package's tuned
+            gains for the mission), ``"thesis"``, a ``GeometricGains``, a dict of its fields (training
+            runs record the gains they used that way), or None (default): tuned where the package ships
+            them (the SE(3) missions), else the thesis'.
         disturbances: None (the thesis' world), a preset name (``"nominal"``, ``"ocean"``,
             ``"ocean-train"``), a dict of parts or an ``auv_gym.disturbances.Disturbances``.
-        residual_gains: the geometric law's gains in residual mode: ``"tuned"`` (this package's tuned
-            gains for the mission, see ``baselines.tuning``), ``"thesis"``, a ``GeometricGains``, or None
-            (default): tuned where the package ships them (the SE(3) missions), else the thesis'. A dict
-            of GeometricGains fields also works (training runs record the gains they used that way).
     """
 
-    def __init__(self, mission, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
-                 action_mode="direct", residual_scale=0.2, residual_gains=None, disturbances=None):  # fmt: skip
+    def __init__(self, mission, *, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
+                 max_episode_steps=None, action_mode="direct", residual_scale=0.2, residual_gains=None,
+                 disturbances=None):  # fmt: skip
         self.mission: Mission = get_mission(mission)
-        self.control_dt = _check_positive(control_dt, "control_dt")
-        self.sim_dt = _check_positive(sim_dt, "sim_dt")
+        self.num_envs = positive_int(num_envs, "num_envs")
+        self.control_dt = positive_number(control_dt, "control_dt", "s")
+        self.sim_dt = positive_number(sim_dt, "sim_dt", "s")
         n_sub = round(self.control_dt / self.sim_dt)
         if n_sub < 1 or abs(n_sub * self.sim_dt - self.control_dt) > 1e-9 * self.control_dt:
             raise ValueError(f"control_dt ({control_dt}) must be a whole multiple of sim_dt ({sim_dt})")
         self.n_sub = int(n_sub)
-        self.duration = self.mission.duration if duration is None else _check_positive(duration, "duration")
-        self.max_steps = int(round(self.duration / self.control_dt))
+        self.duration = self.mission.duration if duration is None else positive_number(duration, "duration", "s")
+        if self.duration < self.control_dt:
+            raise ValueError(f"duration ({self.duration} s) must be at least control_dt ({self.control_dt} s)")
+        self.max_episode_steps = None if max_episode_steps is None else positive_int(max_episode_steps,
+                                                                                     "max_episode_steps")  # fmt: skip
         self.attitude_only = self.mission.attitude_only
-        self.num_envs = int(num_envs)
-        self.sim = Simulator(
-            self.mission.params, integrator=integrator, dt=self.sim_dt, num_envs=self.num_envs,
-            attitude_only=self.attitude_only,
-        )  # fmt: skip
+        self.sim = Simulator(self.mission.params, integrator=integrator, dt=self.sim_dt, num_envs=self.num_envs,
+                             attitude_only=self.attitude_only)  # fmt: skip
         self.fields = SO3_FIELDS if self.attitude_only else SE3_FIELDS
         self.obs_dim = sum(f[1] for f in self.fields)
         self.slices = field_slices(self.fields)
         self.obs_low, self.obs_high = observation_bounds(self.fields)
+        self._offsets = kernel_offsets(self.fields)
         self.action_dim = 3 if self.attitude_only else 6
         limits = [TORQUE_LIMIT] * 3 if self.attitude_only else [FORCE_LIMIT] * 3 + [TORQUE_LIMIT] * 3
         self.action_scale = np.array(limits)
@@ -266,11 +268,10 @@ class TrackingCore:
         self.rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self.obs = np.zeros((self.num_envs, self.obs_dim), dtype=np.float32)
         self.err = np.zeros((self.num_envs, 4))
-        if action_mode not in ("direct", "residual"):
-            raise ValueError(f"action_mode must be 'direct' or 'residual', got {action_mode!r}")
-        if not (np.isscalar(residual_scale) and 0 < residual_scale <= 2):
+        self.action_mode = choice(action_mode, "action_mode", ("direct", "residual"))
+        self.residual_scale = positive_number(residual_scale, "residual_scale")
+        if self.residual_scale > 2:
             raise ValueError(f"residual_scale must be a number in (0, 2], got {residual_scale!r}")
-        self.action_mode, self.residual_scale = action_mode, float(residual_scale)
         self.residual_gains = self._residual_gains(residual_gains) if action_mode == "residual" else None
         self.force = np.zeros((self.num_envs, 3))
         self.torque = np.zeros((self.num_envs, 3))
@@ -281,10 +282,9 @@ class TrackingCore:
         self.reset_reports = [{} for _ in range(self.num_envs)]
         self._action_shape = (self.num_envs, self.action_dim)
         self._ref = np.empty((self.num_envs, REF_SIZE))
-        reward = SO3_REWARD if self.attitude_only else SE3_REWARD
-        self._reward_weights = np.array([reward.get(k, (0.0, 1.0))[0] for k in SE3_REWARD])
-        self._reward_scales = np.array([reward.get(k, (0.0, 1.0))[1] for k in SE3_REWARD])
-        self._effort_weight = SO3_EFFORT_WEIGHT if self.attitude_only else SE3_EFFORT_WEIGHT
+        self.reward = reward_module.SO3_REWARD if self.attitude_only else reward_module.SE3_REWARD
+        self._reward_weights, self._reward_scales = self.reward.arrays()
+        self._check_reference_bounds()
 
     def _residual_gains(self, residual_gains):
         from ..control import GeometricGains, has_tuned_gains, load_gains
@@ -297,6 +297,19 @@ class TrackingCore:
             return residual_gains
         return load_gains(self.mission.gains, residual_gains)
 
+    def _check_reference_bounds(self) -> None:
+        """Reject a mission whose reference leaves the observation bounds at some control step (the
+        observation must lie in its space always); the reference holds after the duration."""
+        t = np.arange(int(np.ceil(self.duration / self.control_dt)) + 1) * self.control_dt
+        rows = self.mission.reference.packed(np.minimum(t, self.duration))
+        for name, at in (("nu_r", 12), ("Omega_r", 15), ("dnu_r", 18), ("dOmega_r", 21)):
+            if name in self.slices:
+                peak = np.abs(rows[:, at : at + 3]).max()
+                bound = self.obs_high[self.slices[name]][0]
+                if not peak <= bound:
+                    raise ValueError(f"mission: its reference's {name} reaches {peak:.3g}, over the observation "
+                                     f"bound {bound:g}; slow the reference down")  # fmt: skip
+
     # ------------------------------------------------------------------ time and reference
 
     @property
@@ -306,29 +319,41 @@ class TrackingCore:
 
     @property
     def t(self) -> np.ndarray:
-        """Each vehicle's time since its episode started (s)."""
+        """Each vehicle's time since its episode started (N,), s."""
         return self.steps * self.control_dt
 
+    @property
+    def mission_steps(self) -> int:
+        """The mission's length in control steps, ``duration / control_dt`` (at least 1)."""
+        return max(1, int(round(self.duration / self.control_dt)))
+
     def reference_rows(self, t) -> np.ndarray:
+        """The packed reference rows (M, 24) at the times ``t`` (s)."""
         return self.mission.reference.packed(t)
 
     # ------------------------------------------------------------------ reset
 
+    @staticmethod
+    def parse_reset_options(options) -> dict:
+        """The one parser of ``reset(options=...)``: a dict with the keys of :data:`RESET_OPTIONS` (or
+        None), returned as the keyword arguments of :meth:`reset_one`. Raises ``ValueError`` naming the
+        problem for anything else."""
+        if options is None:
+            return {}
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict (or None), got {options!r}; e.g. {{'initial_error': 'thesis'}}")
+        unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
+        if unknown:
+            raise ValueError(f"unknown reset options {unknown}; allowed: {list(RESET_OPTIONS)}")
+        return dict(options)
+
     def reset_one(self, index: int, initial_error="random") -> None:
-        """Start a new episode for vehicle ``index`` with the given initial errors."""
-        if isinstance(initial_error, str):
-            if initial_error == "random":
-                errors = self.sampler(self.rngs[index])
-            elif initial_error == "thesis":
-                errors = self.mission.thesis_errors.as_dict()
-            else:
-                raise ValueError(
-                    f"initial_error must be 'random', 'thesis' or a dict of x, Q, v, omega; got {initial_error!r}"
-                )
-        elif isinstance(initial_error, dict):
-            errors = self._explicit_errors(initial_error)
+        """Start a new episode for vehicle ``index`` with the given initial errors (``"random"``: drawn
+        with the vehicle's generator; else see :func:`~auv_gym.missions.parse_initial_errors`)."""
+        if isinstance(initial_error, str) and initial_error == "random":
+            errors = self.sampler(self.rngs[index])
         else:
-            raise ValueError(f"initial_error must be 'random', 'thesis' or a dict, got {type(initial_error).__name__}")
+            errors = parse_initial_errors(initial_error, self.mission)
         state = initial_state(self.mission, errors)
         self.sim.reset(state["b"][0], state["R"][0], state["nu"][0], state["Omega"][0], index=index)
         if self.dist is not None:  # drawn after the initial errors: those match the undisturbed env's
@@ -344,37 +369,21 @@ class TrackingCore:
         self.torque[index] = 0.0
         self.observe(np.array([index]))
 
-    def _explicit_errors(self, given: dict) -> dict:
-        allowed = {"x", "Q", "v", "omega"}
-        unknown = set(given) - allowed
-        if unknown:
-            raise ValueError(f"initial_error dict: unknown keys {sorted(unknown)}; allowed {sorted(allowed)}")
-        out = {"x": np.zeros(3), "Q": np.eye(3), "v": np.zeros(3), "omega": np.zeros(3)}
-        for key, value in given.items():
-            a = np.asarray(value, dtype=np.float64)
-            shape = (3, 3) if key == "Q" else (3,)
-            if a.shape != shape or not np.all(np.isfinite(a)):
-                raise ValueError(f"initial_error[{key!r}] must be a finite array of shape {shape}, got {value!r}")
-            out[key] = a
-        if so3.orthogonality_error(out["Q"]) > 1e-9 or np.linalg.det(out["Q"]) < 0:
-            raise ValueError("initial_error['Q'] must be a rotation matrix (use auv_gym.so3.project)")
-        if self.attitude_only and (np.any(out["x"] != 0) or np.any(out["v"] != 0)):
-            raise ValueError("initial_error: x and v must be zero for the attitude mission (translation is locked)")
-        return out
-
     # ------------------------------------------------------------------ step
 
     def check_actions(self, actions) -> np.ndarray:
         """Actions as a float64 (N, dim) array; raises ValueError for a wrong shape or type.
         (Finiteness is checked by :meth:`step`, before anything changes.)"""
         a = actions
-        if a.__class__ is not np.ndarray or a.shape != self._action_shape:
+        if a.__class__ is not np.ndarray or a.shape != self._action_shape or a.dtype.kind != "f":
+            shape = self._action_shape[1:] if self.num_envs == 1 else self._action_shape
             try:
-                a = np.asarray(actions, dtype=np.float64)
+                a = np.asarray(actions)
             except (TypeError, ValueError):
-                raise ValueError(f"action must be a numeric array of shape {self._action_shape}") from None
+                raise ValueError(f"action must be a real array of shape {shape}") from None
+            if a.dtype.kind not in "iuf":
+                raise ValueError(f"action must hold real numbers (shape {shape}), got dtype {a.dtype}")
             if a.shape != self._action_shape and not (self.num_envs == 1 and a.shape == self._action_shape[1:]):
-                shape = self._action_shape[1:] if self.num_envs == 1 else self._action_shape
                 raise ValueError(f"action must have shape {shape}, got {a.shape}")
             a = a.reshape(self._action_shape)
         return a.astype(np.float64, copy=False)
@@ -382,8 +391,8 @@ class TrackingCore:
     def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Apply actions (clipped to [-1, 1], scaled to N / Nm) for control_dt, observe.
 
-        Returns (rewards, termination reason codes (0: running, see REASONS), truncated). Raises
-        ValueError, with nothing changed, for a non-finite or misshapen action.
+        Returns (rewards (N,), termination reason codes (N,) (0: running, see REASONS), truncated (N,)).
+        Raises ValueError, with nothing changed, for a non-finite or misshapen action.
         """
         a = self.check_actions(actions)
         if self.action_mode == "residual":
@@ -400,9 +409,11 @@ class TrackingCore:
         self.observe()
         rewards = np.empty(self.num_envs)
         reasons = np.empty(self.num_envs, dtype=np.int64)
-        _rewards_and_terminations(self.sim._X, self.err, a, self._reward_weights, self._reward_scales,
-                                  self._effort_weight, rewards, reasons)  # fmt: skip
-        return rewards, reasons, self.steps >= self.max_steps
+        reward_module.rewards(self.err, a, self._reward_weights, self._reward_scales, self.reward.effort, rewards)
+        _terminations(self.sim.state_array, self.err, reasons)
+        if self.max_episode_steps is None:
+            return rewards, reasons, np.zeros(self.num_envs, dtype=bool)
+        return rewards, reasons, self.steps >= self.max_episode_steps
 
     def _disturbed_step(self) -> None:
         """Thruster lag/saturation, external force/torque and current over one control interval."""
@@ -415,22 +426,25 @@ class TrackingCore:
         dist.advance(self.rngs, (self.steps + 1) * self.control_dt, self.control_dt)
 
     def geometric_actions(self) -> np.ndarray:
-        """The geometric law's normalised, saturated output at the current state (residual mode)."""
+        """The geometric law's normalised, saturated output at the current state (N, dim) (residual mode)."""
         from ..control import geometric_control
 
-        X = self.sim._X
+        X = self.sim.state_array
         state = {"b": X[:, 0:3], "R": X[:, 3:12].reshape(-1, 3, 3), "nu": X[:, 12:15], "Omega": X[:, 15:18]}
         force, torque = geometric_control(state, unpack(self._ref), self.mission.params, self.residual_gains,
                                           self.attitude_only)  # fmt: skip
         u = torque if self.attitude_only else np.concatenate([force, torque], axis=1)
         return np.clip(u / self.action_scale, -1.0, 1.0)
 
+    def _phase(self, t) -> np.ndarray:
+        return np.minimum(t / self.duration, 1.0)
+
     def observe(self, index=None) -> None:
         """Recompute observations and error norms (all vehicles, or those in ``index``)."""
         if index is None:
             t = self.steps * self.control_dt
             self.mission.reference.evaluate_packed(t, self._ref)
-            _observe(self.sim._X, self._ref, t / self.duration, self.attitude_only, self.obs, self.err)
+            _observe(self.sim.state_array, self._ref, self._phase(t), self._offsets, self.obs, self.err)
             if self.dist is not None and self.disturbances.sensor_noise is not None:
                 self.obs[:] = self.dist.noisy_observation(self.obs, self.slices, self.rngs)
             return
@@ -438,7 +452,7 @@ class TrackingCore:
         ref = self.mission.reference.packed(t)
         obs = np.empty((len(index), self.obs_dim), dtype=np.float32)
         err = np.empty((len(index), 4))
-        _observe(self.sim._X[index], ref, t / self.duration, self.attitude_only, obs, err)
+        _observe(self.sim.state_array[index], ref, self._phase(t), self._offsets, obs, err)
         if self.dist is not None and self.disturbances.sensor_noise is not None:
             obs = self.dist.noisy_observation(obs, self.slices, [self.rngs[i] for i in index])
         self.obs[index], self.err[index], self._ref[index] = obs, err, ref
@@ -446,25 +460,30 @@ class TrackingCore:
     # ------------------------------------------------------------------ views
 
     def state(self, index: int) -> dict:
-        x = self.sim._X[index]
+        """Vehicle ``index``'s state: b (3,), R (3, 3), nu (3,), Omega (3,) (copies)."""
+        x = self.sim.state_array[index]
         return {"b": x[0:3].copy(), "R": x[3:12].reshape(3, 3).copy(), "nu": x[12:15].copy(), "Omega": x[15:18].copy()}
 
+    def info_columns(self) -> dict:
+        """The one construction of the envs' info: each of :data:`INFO_KEYS` as an array over vehicles
+        (t (N,), the four error norms (N,), control (N, 6)); the front ends slice it."""
+        columns = {"t": self.t.astype(np.float64)}
+        for k, key in enumerate(INFO_KEYS[1:5]):
+            columns[key] = self.err[:, k].copy()
+        columns["control"] = self.control
+        return columns
+
     def infos(self) -> list[dict]:
-        """:meth:`info` of every vehicle (built column-wise: SB3 asks for one dict per env each step)."""
-        keys = ("position_error", "attitude_error", "velocity_error", "angular_velocity_error")
-        columns = [(self.steps * self.control_dt).tolist()] + [self.err[:, k].tolist() for k in range(4)]
-        control = self.control
-        return [
-            {"t": t, **dict(zip(keys, errors, strict=True)), "control": control[i]}
-            for i, (t, *errors) in enumerate(zip(*columns, strict=True))
-        ]
+        """:meth:`info_columns` split into one dict per vehicle (SB3 asks for a list every step)."""
+        columns = self.info_columns()
+        scalars = [columns[key].tolist() for key in INFO_KEYS[:5]]
+        control = columns["control"]
+        return [{**dict(zip(INFO_KEYS[:5], row, strict=True)), "control": control[i]}
+                for i, row in enumerate(zip(*scalars, strict=True))]  # fmt: skip
 
     def info(self, index: int) -> dict:
-        return {
-            "t": float(self.steps[index] * self.control_dt),
-            "position_error": float(self.err[index, 0]),
-            "attitude_error": float(self.err[index, 1]),
-            "velocity_error": float(self.err[index, 2]),
-            "angular_velocity_error": float(self.err[index, 3]),
-            "control": np.concatenate([self.force[index], self.torque[index]]),
-        }
+        """Vehicle ``index``'s info (see :data:`INFO_KEYS`)."""
+        columns = self.info_columns()
+        out = {key: float(columns[key][index]) for key in INFO_KEYS[:5]}
+        out["control"] = columns["control"][index]
+        return out

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .core import REASONS
-from .vector import AUVVectorEnv, mission_for
+from .registry import env_id_of, mission_for
+from .vector import AUVVectorEnv
 
 
 class InProcessVecEnv(VecEnv):
@@ -37,23 +40,33 @@ class AUVSB3VecEnv(InProcessVecEnv):
     ``VectorEnv``). Autoreset is immediate, as SB3 expects: the observation returned for a finished
     env is the first of its next episode, and its ``info`` holds ``terminal_observation`` and
     ``TimeLimit.truncated``. Usable as ``PPO("MlpPolicy", AUVSB3VecEnv("AUVHeave-v0", 8))``.
+
+    ``render_mode="rgb_array"`` draws env 0 (:mod:`auv_gym.envs.render`): ``render()`` returns its
+    (480, 480, 3) uint8 frame, ``get_images()`` that frame then None for the other envs, and SB3's
+    ``VecVideoRecorder`` records it. ``"human"`` shows env 0 in a window at each step.
     """
 
-    def __init__(self, env: str = "AUVHeave-v0", num_envs: int = 1, **env_kwargs):
-        self._vector = AUVVectorEnv(num_envs, mission=mission_for(env), **env_kwargs)
+    def __init__(self, env: str = "AUVHeave-v0", num_envs: int = 1, render_mode: str | None = None, **env_kwargs):
+        self._vector = AUVVectorEnv(num_envs, mission=mission_for(env), render_mode=render_mode, **env_kwargs)
         self.core = self._vector.core
-        self.render_mode = None
+        self._renderer = self._vector._renderer  # stepped here, not through the vector env: record here too
+        self.render_mode = render_mode
         self.env_id = env
         super().__init__(num_envs, self._vector.single_observation_space, self._vector.single_action_space)
+        self.metadata["render_fps"] = self._vector.metadata["render_fps"]  # read by VecVideoRecorder
         self._actions = None
 
     def reset(self):
+        options = [self.core.parse_reset_options(self._options[i] or None) for i in range(self.num_envs)]
         for i in range(self.num_envs):
             if self._seeds[i] is not None:
                 self.core.rngs[i], _ = seeding.np_random(self._seeds[i])
-            options = self._options[i] or {}
-            self.core.reset_one(i, options.get("initial_error", "random"))
+            self.core.reset_one(i, **options[i])
             self.reset_infos[i] = self.core.info(i)
+        if self._renderer is not None:
+            self._renderer.restart()
+            if self.render_mode == "human":
+                self.render()
         self._reset_seeds()
         self._reset_options()
         return self.core.obs.copy()
@@ -76,4 +89,29 @@ class AUVSB3VecEnv(InProcessVecEnv):
                 infos[i]["termination_reason"] = REASONS[reasons[i]]
             core.reset_one(i, "random")
             self.reset_infos[i] = core.info(i)
+        if self._renderer is not None:
+            if dones[0]:  # env 0 was reset just above
+                self._renderer.restart()
+            else:
+                self._renderer.record()
+            if self.render_mode == "human":
+                self.render()
         return core.obs.copy(), rewards, dones, infos
+
+    def render(self, mode: str | None = None) -> np.ndarray | None:
+        """Env 0's frame, (480, 480, 3) uint8, in ``rgb_array`` mode; None in ``human`` mode (the frame
+        goes to the window) and, with a warning, without a render mode or for a ``mode`` other than it."""
+        if self._renderer is None or mode not in (None, self.render_mode):
+            warnings.warn(f"render(mode={mode!r}) on a VecEnv created with render_mode={self.render_mode!r}; "
+                          "pass render_mode='rgb_array' to AUVSB3VecEnv", stacklevel=2)  # fmt: skip
+            return None
+        name = env_id_of(self.env_id)
+        return self._renderer.render(f"{name}, env 0 of {self.num_envs}" if self.num_envs > 1 else name)
+
+    def get_images(self) -> list:
+        """Env 0's frame (``rgb_array`` mode, else None), then None for each other env (only env 0 is drawn)."""
+        first = self.render() if self.render_mode == "rgb_array" else None
+        return [first] + [None] * (self.num_envs - 1)
+
+    def close(self):
+        self._vector.close()

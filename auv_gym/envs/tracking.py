@@ -7,7 +7,10 @@ import numpy as np
 from gymnasium import spaces
 
 from ..references import unpack
-from .core import REASONS, TrackingCore, field_slices
+from . import reward
+from .core import REASONS, SE3_FIELDS, SO3_FIELDS, TrackingCore, field_slices
+from .registry import ENV_IDS, ENVS
+from .render import TrackingRenderer
 
 _COMMON_DOC = """
     ## Action Space
@@ -25,8 +28,8 @@ _COMMON_DOC = """
     ``baselines.GeometricController.for_env(env)`` acts on the observation alone.
 
     ## Rewards
-    Dense, in [0, 1] at every step whatever the mission:
-    ``r = 1 - sum_k w_k tanh(e_k / s_k) - {effort_weight} * mean(clip(a, -1, 1)^2)`` with {reward_text}
+    Dense, in [0, 1] at every step whatever the mission (``auv_gym.envs.reward``):
+    ``r = 1 - sum_k w_k tanh(e_k / s_k) - {effort_weight:g} * mean(clip(a, -1, 1)^2)`` with {reward_text}
     (the weights add up to 1). tanh is linear near zero (precise tracking keeps paying) and saturates for
     large errors (a diverging episode cannot dominate a batch of returns); the effort term penalises
     actuator use. Rewards are positive so that terminating early never pays: a return is at most the
@@ -40,18 +43,41 @@ _COMMON_DOC = """
     Random draws use the env's ``np_random``: the same seed gives the same episode.
 
     ## Episode End
-    - Truncation: after the mission's duration ({duration:g} s, i.e. duration / control_dt steps).
+    - Truncation: Gymnasium's TimeLimit, registered with ``max_episode_steps={max_steps}`` (the
+      mission's {duration:g} s at the default ``control_dt=0.05``); ``gym.make("{env_id}",
+      max_episode_steps=K)`` changes it. Past the mission's end the reference holds its final pose at
+      rest; when you change ``control_dt`` or ``duration``, pass ``max_episode_steps = duration /
+      control_dt`` to keep the episode to the mission. The env class itself never truncates.
     - Termination: the vehicle diverged: non-finite state, position error over 5 m or angular
       velocity error over 10 rad/s; ``info["termination_reason"]`` says which.
 
     ## Arguments
-    ``gym.make("{env_id}", control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
-    render_mode=None)``: control interval (s, a multiple of sim_dt), integration step (s), integrator
-    name (``rkcg4``, ``cg3``, ``cg4``, ``rk4``{lgvi_text}), episode length (s, default the mission's),
-    ``"rgb_array"`` or ``"human"``. ``info`` holds ``t`` (s), ``position_error`` (m),
-    ``attitude_error`` (rad), ``velocity_error``, ``angular_velocity_error`` and ``control``
-    (the applied (6,) force and torque, N and Nm). ``env.unwrapped.state`` is the vehicle's state and
-    ``env.unwrapped.reference(t)`` the reference at time t.
+    ``gym.make("{env_id}", **kwargs)`` with, all optional:
+
+    - ``control_dt=0.05``: control interval (s), a whole multiple of ``sim_dt``; the action is held
+      over it.
+    - ``sim_dt=0.01``: integration step (s).
+    - ``integrator="rkcg4"``: ``rkcg4``, ``cg3``, ``cg4``, ``rk4``{lgvi_text} (``auv_gym.integrators``).
+    - ``duration=None``: the mission's length (s; default {duration:g}); sets the phase field and
+      when the reference starts holding.
+    - ``render_mode=None``: ``"rgb_array"`` (480 x 480 frames: two orthographic views of ODIN, its
+      axes, the reference and both paths; see ``auv_gym.envs.render``) or ``"human"`` (those frames in
+      a tkinter window where a display exists; otherwise a warning and nothing shown).
+    - ``action_mode="direct"``: ``"residual"`` adds ``residual_scale`` times the action to the geometric
+      controller's normalised output (the sum saturated to [-1, 1]).
+    - ``residual_scale=0.2``: in (0, 2].
+    - ``residual_gains=None``: the base law's gains in residual mode: ``"tuned"``, ``"thesis"``, a
+      ``GeometricGains`` or a dict of its fields (default: tuned where shipped, else the thesis').
+    - ``disturbances=None``: ``"nominal"``, ``"ocean"``, ``"ocean-train"``, a dict of parts or an
+      ``auv_gym.disturbances.Disturbances`` (currents, external forces, model mismatch, sensor
+      noise, thrusters); at reset ``info["disturbance"]`` reports the episode's draw.
+    - ``mission=None``: a user-defined ``auv_gym.missions.Mission`` to track instead.
+    - ``max_episode_steps``: read by ``gym.make`` (the TimeLimit), see Episode End.
+
+    ``info`` holds ``t`` (s), ``position_error`` (m), ``attitude_error`` (rad), ``velocity_error``
+    (m/s), ``angular_velocity_error`` (rad/s) and ``control`` (the applied (6,) force and torque, N
+    and Nm). ``env.unwrapped.state`` is the vehicle's state and ``env.unwrapped.reference(t)`` the
+    reference at time t.
 
     ## Version History
     - v0: initial release.
@@ -63,7 +89,9 @@ class AUVTrackingEnv(gym.Env):
 
     ``AUVTrackingEnv(mission=my_mission)`` tracks a user-defined :class:`~auv_gym.missions.Mission`
     (e.g. built from :class:`~auv_gym.references.SegmentPath` segments) with the same spaces, reward
-    and options as the registered envs; the vector env takes the same ``mission`` argument.
+    and options as the registered envs; the vector env takes the same ``mission`` argument. The class
+    never truncates by itself: wrap it in ``gymnasium.wrappers.TimeLimit(env, max_episode_steps=K)``
+    (``gym.make`` does that for the registered ids), as for Gymnasium's MuJoCo envs.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -85,14 +113,18 @@ class AUVTrackingEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         mission = self.mission_name if mission is None else mission
-        self.core = TrackingCore(mission, 1, control_dt, sim_dt, integrator, duration, action_mode,
-                                 residual_scale, residual_gains, disturbances)  # fmt: skip
+        self.core = TrackingCore(mission, num_envs=1, control_dt=control_dt, sim_dt=sim_dt, integrator=integrator,
+                                 duration=duration, action_mode=action_mode, residual_scale=residual_scale,
+                                 residual_gains=residual_gains, disturbances=disturbances)  # fmt: skip
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
         self.observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)
         self.obs_slices = field_slices(self.core.fields)
+        # Created now, not at the first frame: it records the path at every step (its figure waits for a frame).
         self._renderer = None
+        if render_mode is not None:
+            self._renderer = TrackingRenderer(self.core, 0, render_mode, self.metadata["render_fps"])
         self._needs_reset = True
 
     @property
@@ -110,19 +142,16 @@ class AUVTrackingEnv(gym.Env):
         return unpack(self.core.reference_rows(t), squeeze=True)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        reset_kwargs = self.core.parse_reset_options(options)  # before anything changes
         super().reset(seed=seed)
-        options = {} if options is None else dict(options)
-        initial_error = options.pop("initial_error", "random")
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; allowed: ['initial_error']")
         self.core.rngs[0] = self.np_random
-        self.core.reset_one(0, initial_error)
+        self.core.reset_one(0, **reset_kwargs)
         self._needs_reset = False
         info = self.core.info(0)
         if self.core.dist is not None:
             info["disturbance"] = self.core.reset_reports[0]
         if self._renderer is not None:
-            self._renderer.clear()
+            self._renderer.restart()
         if self.render_mode == "human":
             self.render()
         return self.core.obs[0].copy(), info
@@ -137,6 +166,8 @@ class AUVTrackingEnv(gym.Env):
         if terminated:
             info["termination_reason"] = REASONS[reasons[0]]
         self._needs_reset = terminated or bool(truncated[0])
+        if self._renderer is not None:
+            self._renderer.record()
         if self.render_mode == "human":
             self.render()
         return core.obs[0].copy(), float(rewards[0]), terminated, bool(truncated[0]), info
@@ -145,21 +176,15 @@ class AUVTrackingEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to gym.make")
             return None
-        if self._renderer is None:
-            from .render import TrackingRenderer
-
-            self._renderer = TrackingRenderer(self, human=self.render_mode == "human")
-        return self._renderer.render()
+        return self._renderer.render(self.spec.id if self.spec is not None else self.mission.name)
 
     def close(self):
         if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+            self._renderer.close()  # keeps recording the path: a later render() draws it
 
 
-def _document(cls, env_id, description, action_text, reward_text, random_text, lgvi_text=""):
-    from .core import SE3_EFFORT_WEIGHT, SE3_FIELDS, SO3_EFFORT_WEIGHT, SO3_FIELDS
-
+def _document(cls, description, action_text, random_text, lgvi_text=""):
+    """Write the env's docstring, in Gymnasium's sections, from the one observation table and reward."""
     attitude = cls.mission_name == "attitude"
     fields = SO3_FIELDS if attitude else SE3_FIELDS
     rows, i = [], 0
@@ -168,19 +193,18 @@ def _document(cls, env_id, description, action_text, reward_text, random_text, l
         rows.append(f"    | {index} | {name} | {meaning} | {bound:g} |")
         i += size
     table = "    | index | field | meaning | bound |\n    |---|---|---|---|\n" + "\n".join(rows) + "\n"
-    from ..missions import MISSIONS
-
+    weights = reward.SO3_REWARD if attitude else reward.SE3_REWARD
+    entry = ENVS[ENV_IDS[cls.mission_name]]
     cls.__doc__ = f"""{description}
 {_COMMON_DOC.format(
         action_dim=3 if attitude else 6, action_text=action_text, obs_dim=i, obs_table=table,
-        effort_weight=SO3_EFFORT_WEIGHT if attitude else SE3_EFFORT_WEIGHT, reward_text=reward_text,
-        random_text=random_text, duration=MISSIONS[cls.mission_name].duration, env_id=env_id, lgvi_text=lgvi_text,
+        effort_weight=weights.effort, reward_text=weights.describe(), random_text=random_text,
+        duration=entry.duration, max_steps=entry.max_episode_steps, env_id=entry.env_id, lgvi_text=lgvi_text,
     )}"""  # fmt: skip
     return cls
 
 
 _SE3_ACTION = "(phi_1, phi_2, phi_3, tau_1, tau_2, tau_3), body-frame force and torque."
-_SE3_REWARD = "e = (|x|, |log Q|, |v|, |omega|), w = (0.4, 0.25, 0.1, 0.1), s = (0.1 m, 0.2 rad, 0.1 m/s, 0.2 rad/s)"
 _SE3_RANDOM = ", position error up to 0.15 m, velocity errors up to 0.05 m/s and 0.3 rad/s per axis"
 
 
@@ -201,29 +225,28 @@ class AUVAttitudeEnv(AUVTrackingEnv):
 
 
 _document(
-    AUVHeaveEnv, "AUVHeave-v0",
+    AUVHeaveEnv,
     "## Description\n    Mission 1 of the thesis: ODIN (a 0.64 m spherical AUV) dives 2.5 m straight down in 8 s\n"
     "    along a quintic rest-to-rest profile, starting with attitude, position and velocity errors.",
-    _SE3_ACTION, _SE3_REWARD, _SE3_RANDOM,
+    _SE3_ACTION, _SE3_RANDOM,
 )  # fmt: skip
 _document(
-    AUVSurgeEnv, "AUVSurge-v0",
+    AUVSurgeEnv,
     "## Description\n    Mission 2 of the thesis: ODIN surges 5 m along the inertial e1 axis in 30 s, rest to rest,\n"
     "    starting with attitude, position and velocity errors.",
-    _SE3_ACTION, _SE3_REWARD, _SE3_RANDOM,
+    _SE3_ACTION, _SE3_RANDOM,
 )  # fmt: skip
 _document(
-    AUVSurveyEnv, "AUVSurvey-v0",
+    AUVSurveyEnv,
     "## Description\n    Mission 3 of the thesis, an L-shaped seabed survey: pitch to -20 deg (0-5 s), surge 5 m\n"
     "    at"
     " that pitch and constant depth (5-35 s), then sway 2 m (35-47 s); ODIN is 0.82 N buoyant.",
-    _SE3_ACTION, _SE3_REWARD, _SE3_RANDOM,
+    _SE3_ACTION, _SE3_RANDOM,
 )  # fmt: skip
 _document(
-    AUVAttitudeEnv, "AUVAttitude-v0",
+    AUVAttitudeEnv,
     "## Description\n    The attitude mission of the thesis' Section 9.1: ODIN, translation locked and in an ideal\n"
     "    fluid (no drag), tracks an attitude whose Euler angles drift linearly for 600 s.",
     "(tau_1, tau_2, tau_3), body-frame torque.",
-    "e = (|log Q|, |omega|), w = (0.6, 0.25), s = (0.2 rad, 0.2 rad/s)",
     ", angular velocity errors up to 0.03 rad/s per axis", ", ``lgvi``, ``lgvi-thesis``",
 )  # fmt: skip

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -9,19 +10,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..missions import get_mission
-from .core import REASONS, TrackingCore
-
-ENV_IDS = {"attitude": "AUVAttitude-v0", "heave": "AUVHeave-v0", "surge": "AUVSurge-v0", "survey": "AUVSurvey-v0"}
-MISSION_OF_ID = {v: k for k, v in ENV_IDS.items()}
-
-
-def mission_for(env: str) -> str:
-    """Mission name for an env id (``AUVHeave-v0``) or a mission name (``heave``)."""
-    if env in MISSION_OF_ID:
-        return MISSION_OF_ID[env]
-    if env in ENV_IDS:
-        return env
-    raise ValueError(f"unknown environment {env!r}; choose one of {sorted(MISSION_OF_ID)}")
+from .core import INFO_KEYS, REASONS, TrackingCore
+from .registry import ENV_IDS, MISSION_OF_ID, mission_for  # noqa: F401  (re-exported: the old home of the ids)
+from .render import TrackingRenderer
 
 
 def _seed_list(seed, n):
@@ -39,46 +30,63 @@ class AUVVectorEnv(VectorEnv):
     """N vehicles on one mission, stepped together by the batched core (NEXT_STEP autoreset).
 
     Created by ``gym.make_vec("AUVHeave-v0", num_envs=N, **env_kwargs)``; the keyword arguments are
-    those of the single env. ``reset(seed=s)`` seeds env i with ``s + i``, exactly like N single
-    envs seeded alike, which give the same trajectories. After an episode ends, the next ``step``
-    resets that env (its action is ignored, its reward is 0). ``infos`` holds the single env's keys
-    as arrays, each with its ``_key`` mask.
+    those of the single env, plus ``max_episode_steps`` (``gym.make_vec`` passes the registered
+    TimeLimit; default: the mission's ``duration / control_dt``), after which an episode is truncated.
+    ``reset(seed=s)`` seeds env i with ``s + i``, exactly like N single envs seeded alike, which give
+    the same trajectories. After an episode ends, the next ``step`` resets that env (its action is
+    ignored, its reward is 0). ``infos`` holds the single env's keys as arrays, each with its
+    ``_key`` mask.
+
+    ``render_mode="rgb_array"``: ``render()`` returns env 0's frame, one (480, 480, 3) uint8 array (see
+    :mod:`auv_gym.envs.render`), not a tuple of N frames: drawing every env would cost N frames a step.
+    ``"human"`` shows env 0 in a window at each step. (Gymnasium's vector ``RecordVideo`` wants N frames;
+    record env 0 with SB3's ``VecVideoRecorder`` on :class:`~auv_gym.envs.sb3.AUVSB3VecEnv`, or collect
+    ``render()`` frames.)
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array", "human"], "render_fps": 20}
     mission_name = "heave"
 
     def __init__(self, num_envs: int = 1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
                  render_mode=None, mission=None, action_mode="direct", residual_scale=0.2,
-                 residual_gains=None, disturbances=None):  # fmt: skip
-        if render_mode is not None:
-            raise ValueError("the vector env does not render; render a single env (gym.make) instead")
-        if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+                 residual_gains=None, disturbances=None, max_episode_steps=None):  # fmt: skip
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         if mission is None:
             mission = self.mission_name
         elif isinstance(mission, str):
             mission = mission_for(mission)
-        self.core = TrackingCore(get_mission(mission), num_envs, control_dt, sim_dt, integrator, duration,
-                                 action_mode, residual_scale, residual_gains, disturbances)  # fmt: skip
+        mission = get_mission(mission)
+        if max_episode_steps is None:  # the mission, as the single env's registered TimeLimit gives it
+            max_episode_steps = max(1, int(round((duration or mission.duration) / control_dt)))
+        self.core = TrackingCore(mission, num_envs=num_envs, control_dt=control_dt, sim_dt=sim_dt,
+                                 integrator=integrator, duration=duration, max_episode_steps=max_episode_steps,
+                                 action_mode=action_mode, residual_scale=residual_scale,
+                                 residual_gains=residual_gains, disturbances=disturbances)  # fmt: skip
         self.num_envs = int(num_envs)
         self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
         self.single_observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
+        self._renderer = None  # env 0's: it records env 0's path at every step
+        if render_mode is not None:
+            self._renderer = TrackingRenderer(self.core, 0, render_mode, self.metadata["render_fps"])
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
 
     def reset(self, *, seed=None, options=None):
-        options = {} if options is None else dict(options)
-        initial_error = options.pop("initial_error", "random")
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; allowed: ['initial_error']")
-        for i, s in enumerate(_seed_list(seed, self.num_envs)):
+        reset_kwargs = self.core.parse_reset_options(options)
+        seeds = _seed_list(seed, self.num_envs)
+        for i, s in enumerate(seeds):
             if s is not None or self.core.rngs[i] is None:
                 self.core.rngs[i], _ = seeding.np_random(s)
-            self.core.reset_one(i, initial_error)
+            self.core.reset_one(i, **reset_kwargs)
         self._autoreset[:] = False
+        if self._renderer is not None:
+            self._renderer.restart()
+            if self.render_mode == "human":
+                self.render()
         return self.core.obs.copy(), self._infos(np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, int))
 
     def step(self, actions):
@@ -88,21 +96,33 @@ class AUVVectorEnv(VectorEnv):
         for i in np.flatnonzero(self._autoreset):
             core.reset_one(i, "random")
             rewards[i], terminated[i], truncated[i], reasons[i] = 0.0, False, False, 0
+        if self._renderer is not None:
+            if self._autoreset[0]:  # env 0 was reset just above
+                self._renderer.restart()
+            else:
+                self._renderer.record()
+            if self.render_mode == "human":
+                self.render()
         self._autoreset = terminated | truncated
         return core.obs.copy(), rewards, terminated, truncated, self._infos(terminated, reasons)
 
+    def render(self):
+        """Env 0's frame, (480, 480, 3) uint8, for ``render_mode="rgb_array"``; None for ``"human"`` (the
+        frame goes to the window) and, with a warning, without a render mode."""
+        if self._renderer is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to gym.make_vec")
+            return None
+        name = self.spec.id if self.spec is not None else self.core.mission.name
+        return self._renderer.render(f"{name}, env 0 of {self.num_envs}" if self.num_envs > 1 else name)
+
+    def close_extras(self, **kwargs):
+        if self._renderer is not None:
+            self._renderer.close()
+
     def _infos(self, terminated, reasons) -> dict:
-        core = self.core
         everyone = np.ones(self.num_envs, dtype=bool)
-        infos = {
-            "t": core.t.astype(np.float64),
-            "position_error": core.err[:, 0].copy(),
-            "attitude_error": core.err[:, 1].copy(),
-            "velocity_error": core.err[:, 2].copy(),
-            "angular_velocity_error": core.err[:, 3].copy(),
-            "control": core.control.copy(),
-        }
-        for key in list(infos):
+        infos = self.core.info_columns()
+        for key in INFO_KEYS:
             infos[f"_{key}"] = everyone
         if terminated.any():
             infos["termination_reason"] = np.array([REASONS[r] for r in reasons], dtype=object)

@@ -1,86 +1,19 @@
 """Comparing policies on one env: a markdown table, a JSON file and one figure per metric.
 
-Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` sets the label):
-
-- ``open-loop``: feed-forward inverse dynamics; ``pid``: the tuned PID baseline;
-- ``geometric``: the thesis' geometric law with the thesis' gains; ``geometric-tuned``: with the
-  package's tuned gains (``auv_gym/tuned_gains.json``);
-- ``ppo:PATH`` (or ``sac:``, ``td3:``, or a bare PATH): trained run folder(s) or model file(s); a
-  glob (``runs/heave/ppo_s*``) pools the episodes of several training seeds. Runs trained in residual
-  mode are evaluated in residual mode (their ``config.json`` says so).
+Policies are named by the specifications of :mod:`baselines.harness.specs`.
 """
 
 from __future__ import annotations
 
-import glob
 from pathlib import Path
 
 import numpy as np
 
-from auv_gym.control import load_gains
-from auv_gym.envs.vector import ENV_IDS, MISSION_OF_ID
+from auv_gym.envs.registry import env_id_of
 from auv_gym.io import provenance, save_figure_atomic, write_atomic, write_json_atomic
-from auv_gym.missions import get_mission
 
-from .evaluation import DEFAULT_EVAL_SEEDS, SUCCESS_ATTITUDE, SUCCESS_POSITION, aggregate, run_episodes
-from .pid import PIDController
-from .policies import GeometricController, OpenLoopController
-
-BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned")
-
-
-def env_id_of(env: str) -> str:
-    env_id = env if env in MISSION_OF_ID else ENV_IDS.get(env, env)
-    if env_id not in MISSION_OF_ID:
-        raise ValueError(f"unknown environment {env!r}; choose one of {sorted(MISSION_OF_ID)}")
-    return env_id
-
-
-def resolve(spec: str, env: str, control_dt: float = 0.05) -> tuple[str, list, dict]:
-    """(label, [policies], env options) for a policy specification on ``env`` (``control_dt``: the
-    env's control interval, which the PID's integrals need)."""
-    label, _, body = spec.rpartition("=") if "=" in spec else ("", "", spec)
-    env_id = env_id_of(env)
-    mission = get_mission(MISSION_OF_ID[env_id])
-    if body == "open-loop":
-        return label or body, [OpenLoopController(mission)], {}
-    if body == "pid":
-        return label or body, [PIDController(mission, control_dt=control_dt)], {}
-    if body == "geometric":
-        return label or body, [GeometricController(mission)], {}
-    if body == "geometric-tuned":
-        return label or body, [GeometricController(mission, gains=load_gains(mission.gains, "tuned"))], {}
-    from .training import ALGOS, TrainedPolicy
-
-    prefix, sep, path = body.partition(":")
-    if not sep or prefix not in ALGOS:
-        prefix, path = "", body
-    paths = sorted(glob.glob(path)) or [path]
-    if not any(Path(p).exists() for p in paths):
-        raise ValueError(f"unknown policy {spec!r}: not one of {list(BUILTIN)} and no model at {path!r}")
-    policies = [TrainedPolicy(p) for p in paths]
-    for p in policies:
-        if p.env != env_id:
-            raise ValueError(f"model {paths[0]} was trained on {p.env}, not {env_id}")
-        if prefix and p.config["algo"] != prefix:
-            raise ValueError(f"model {paths[0]} is a {p.config['algo']} model, not {prefix}")
-    options = policies[0].env_options
-    default = f"{policies[0].config['algo']}" + (" residual" if options.get("action_mode") == "residual" else "")
-    return label or default, policies, options
-
-
-def evaluate_spec(spec: str, env: str, seeds=DEFAULT_EVAL_SEEDS, record=False, extra_options=None) -> dict:
-    """Evaluate a policy specification on the seeds: pooled per-episode metrics and aggregates."""
-    label, policies, options = resolve(spec, env, (extra_options or {}).get("control_dt", 0.05))
-    # Evaluation conditions (e.g. disturbances) override those a model was trained under.
-    options = {k: v for k, v in options.items() if k != "disturbances"}
-    runs = [run_episodes(p, env_id_of(env), seeds, {**options, **(extra_options or {})}, record=record)
-            for p in policies]  # fmt: skip
-    pooled = {k: np.concatenate([r[k] for r in runs]) for k in runs[0] if k != "series"}
-    out = {"label": label, "spec": spec, "models": len(policies), "episodes": pooled, "summary": aggregate(pooled)}
-    if record:
-        out["series"] = {k: np.concatenate([r["series"][k] for r in runs], axis=1) for k in runs[0]["series"]}
-    return out
+from .evaluation import DEFAULT_EVAL_SEEDS, SUCCESS_ATTITUDE, SUCCESS_POSITION
+from .specs import evaluate_spec, resolve_specs
 
 
 def markdown_table(results: list[dict]) -> str:
@@ -154,10 +87,11 @@ def compare(env: str, specs: list[str], seeds=DEFAULT_EVAL_SEEDS, out_dir="runs/
     figures into ``out_dir``; returns the results."""
     env_id = env_id_of(env)
     out = Path(out_dir)
+    resolved = resolve_specs(specs, env_id, extra_options)  # every spec checked before any work
     results = []
-    for spec in specs:
+    for spec, policy in zip(specs, resolved, strict=True):
         progress(f"evaluating {spec} on {env_id} ({len(seeds)} seeds)")
-        results.append(evaluate_spec(spec, env_id, seeds, record=True, extra_options=extra_options))
+        results.append(evaluate_spec(policy, env_id, seeds, record=True, extra_options=extra_options))
     table = markdown_table(results)
     figures = _plot(results, env_id, out)
     write_atomic(out / f"{env_id}_table.md", f"# {env_id}\n\n{table}\n" + "".join(f"![{f}]({f})\n" for f in figures))

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from auv_gym.envs.core import TrackingCore
-from auv_gym.envs.vector import mission_for
+from auv_gym.envs.registry import mission_for
 
 # Success: final errors under these tolerances (and no divergence).
 SUCCESS_POSITION = 0.05  # m
@@ -31,7 +31,8 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
     """Run one episode per seed (batched) and return per-episode metric arrays (and, with ``record``,
     the time series ``t``, ``position_error``, ``attitude_error``, ``force``, ``torque`` as (T, N, ...))."""
     seeds = list(seeds)
-    core = TrackingCore(mission_for(env), len(seeds), **(env_kwargs or {}))
+    core = TrackingCore(mission_for(env), num_envs=len(seeds), **(env_kwargs or {}))
+    n_steps = core.mission_steps
     for i, seed in enumerate(seeds):
         core.rngs[i], _ = seeding.np_random(int(seed))
         core.reset_one(i, initial_error)
@@ -42,7 +43,7 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
     final = core.err.copy()
     state, starts = None, np.ones(n, dtype=bool)
     series = {"t": [], "position_error": [], "attitude_error": [], "force": [], "torque": []}
-    for _ in range(core.max_steps):
+    for _ in range(n_steps):
         actions, state = policy.predict(core.obs.copy(), state=state, episode_start=starts, deterministic=True)
         starts = np.zeros(n, dtype=bool)
         rewards, reasons, truncated = core.step(np.asarray(actions).reshape(n, core.action_dim))
@@ -85,9 +86,9 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
         for key, values in series.items():
             a = np.array(values, dtype=float)
             if key == "t":
-                a = np.broadcast_to((np.arange(core.max_steps) + 1.0)[:, None] * dt, (core.max_steps, n)).copy()
+                a = np.broadcast_to((np.arange(n_steps) + 1.0)[:, None] * dt, (n_steps, n)).copy()
             else:
-                pad = np.full((core.max_steps - a.shape[0],) + a.shape[1:], np.nan)
+                pad = np.full((n_steps - a.shape[0],) + a.shape[1:], np.nan)
                 a = np.concatenate([a, pad]) if pad.size else a
             out["series"][key] = a
     return out

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from auv_gym import Simulator, missions, so3
-from auv_gym.missions import InitialErrors, Mission, get_mission, tracking_errors
+from auv_gym.missions import InitialErrors, Mission, get_mission, parse_initial_errors, tracking_errors
 from auv_gym.references import open_loop_control
 
-from .geometric import GeometricGains, geometric_control, lyapunov
+from ..policies.geometric import GeometricGains, geometric_control, lyapunov
 
 
 def feedback_law(mission: Mission, gains: GeometricGains | None = None, params=None):
@@ -80,15 +80,10 @@ class Rollout:
 def initial_state(mission: Mission, errors: InitialErrors | dict | str = "thesis") -> dict:
     """The state at t = 0 with the given tracking errors (``"thesis"``: the mission's own).
 
-    ``errors`` may be an :class:`InitialErrors` or a dict of (possibly batched) x, Q, v, omega.
+    ``errors`` may be an :class:`InitialErrors` or a dict of (possibly batched) x, Q, v, omega; it is
+    read by :func:`auv_gym.missions.parse_initial_errors`, the parser the envs use.
     """
-    if isinstance(errors, str):
-        if errors != "thesis":
-            raise ValueError(f"errors must be 'thesis', an InitialErrors or a dict, got {errors!r}")
-        errors = mission.thesis_errors
-    if isinstance(errors, InitialErrors):
-        errors = errors.as_dict()
-    return missions.initial_state(mission, errors)
+    return missions.initial_state(mission, parse_initial_errors(errors, mission, batched=True))
 
 
 def run_mission(

@@ -8,7 +8,6 @@ Every file is written through a temporary name and a rename.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from pathlib import Path
@@ -16,30 +15,22 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from auv_gym.envs.vector import ENV_IDS, MISSION_OF_ID
+from auv_gym.envs.registry import env_id_of
 from auv_gym.io import provenance, write_json_atomic
 
-ALGOS = ("ppo", "sac", "td3")
-HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "auv_gym" / "hyperparams"
+from ..policies.rl import algo_class
+
 _ENV_OPTION_KEYS = (
     "action_mode", "residual_scale", "residual_gains", "control_dt", "sim_dt", "integrator", "duration", "disturbances",
 )  # fmt: skip
 
 
-def _algo_class(algo: str):
-    import stable_baselines3 as sb3
-
-    if algo not in ALGOS:
-        raise ValueError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
-    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
-
-
 def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = None) -> dict:
-    """The rl-zoo3-format entry for ``env_id`` in ``auv_gym/hyperparams/{algo}.yml`` (or ``path``)."""
+    """The rl-zoo3-format entry for ``env_id`` in the shipped ``baselines/hyperparams/{algo}.yml`` (or ``path``)."""
     from importlib import resources
 
     if path is None:
-        text = resources.files("auv_gym").joinpath("hyperparams", f"{algo}.yml").read_text()
+        text = resources.files("baselines").joinpath("hyperparams", f"{algo}.yml").read_text()
     else:
         text = Path(path).read_text()
     table = yaml.safe_load(text) or {}
@@ -89,10 +80,8 @@ def train(
 
     from auv_gym.envs.sb3 import AUVSB3VecEnv
 
-    env_id = env if env in MISSION_OF_ID else ENV_IDS.get(env, env)
-    if env_id not in MISSION_OF_ID:
-        raise ValueError(f"unknown environment {env!r}; choose one of {sorted(MISSION_OF_ID)}")
-    cls = _algo_class(algo)
+    env_id = env_id_of(env)
+    cls = algo_class(algo)
     hp = load_hyperparams(algo, env_id, hyperparams)
     timesteps = int(hp.get("n_timesteps", 1e5)) if timesteps is None else int(timesteps)
     if timesteps <= 0:
@@ -164,45 +153,3 @@ def train(
     }
     write_json_atomic(out / "config.json", config)
     return config
-
-
-class TrainedPolicy:
-    """A saved SB3 model with its observation normalisation, with the ``predict`` API on raw obs."""
-
-    def __init__(self, path: str | os.PathLike):
-        path = Path(path)
-        folder = path if path.is_dir() else path.parent
-        model_file = path if path.is_file() else folder / "model.zip"
-        config_file = folder / "config.json"
-        if not model_file.exists():
-            raise ValueError(f"no model at {model_file}")
-        if not config_file.exists():
-            raise ValueError(f"no config.json beside {model_file} (not an auv-gym training run)")
-        try:
-            self.config = json.loads(config_file.read_text())
-            cls = _algo_class(self.config["algo"])
-            self.model = cls.load(str(model_file), device="cpu")
-        except Exception as exc:  # corrupt zip, pickle or JSON: one clear message
-            raise ValueError(f"cannot load model {model_file}: {type(exc).__name__}: {exc}") from None
-        norm_name = "best_vecnormalize.pkl" if model_file.name.startswith("best") else "vecnormalize.pkl"
-        self.obs_rms, self.clip_obs, self.epsilon = None, 10.0, 1e-8
-        if self.config.get("normalize", False):
-            import pickle
-
-            try:
-                with open(folder / norm_name, "rb") as f:
-                    vecnorm = pickle.load(f)
-            except Exception as exc:
-                raise ValueError(f"cannot load normalisation {folder / norm_name}: {exc}") from None
-            self.obs_rms, self.clip_obs, self.epsilon = vecnorm.obs_rms, vecnorm.clip_obs, vecnorm.epsilon
-        self.env = self.config["env"]
-        self.env_options = self.config.get("env_options", {})
-
-    def normalize(self, obs: np.ndarray) -> np.ndarray:
-        if self.obs_rms is None:
-            return obs
-        z = (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
-        return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return self.model.predict(self.normalize(np.asarray(observation)), state, episode_start, deterministic)

@@ -16,17 +16,19 @@ holds by construction; positivity holds by the log.
 
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
 
-from auv_gym.control import GeometricGains
-from auv_gym.envs.vector import ENV_IDS
+from auv_gym.control import TUNED_GAINS_FILE, GeometricGains, tuned_table
+from auv_gym.envs.registry import ENV_IDS
+from auv_gym.io import provenance, write_atomic
 from auv_gym.missions import get_mission
 
+from ..policies.geometric import GeometricController
+from ..policies.pid import PIDController, PIDGains
 from .evaluation import run_episodes
-from .pid import PIDController, PIDGains
-from .policies import GeometricController
 
 TRAIN_SEEDS = tuple(range(8))
 
@@ -118,3 +120,34 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
         "evaluations": 1 + iterations * population,
         "seconds": time.time() - start,
     }
+
+
+TUNABLE_MISSIONS = ("heave", "surge", "survey")
+CONTROLLERS = ("geometric", "pid")
+
+
+def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, population=16,
+             out=TUNED_GAINS_FILE, progress=print) -> dict:  # fmt: skip
+    """Tune each controller on each mission and write the table of gains to ``out`` (atomically, after
+    each mission, so an interrupted run keeps what it finished). About 6 minutes on 2 cores for the
+    defaults. Returns the table."""
+    for name in missions:
+        if name not in TUNABLE_MISSIONS:
+            raise ValueError(f"missions: {name!r} is not tunable; choose from {list(TUNABLE_MISSIONS)}")
+    for name in controllers:
+        if name not in CONTROLLERS:
+            raise ValueError(f"controllers: unknown {name!r}; choose from {list(CONTROLLERS)}")
+    table = tuned_table()
+    for controller in controllers:
+        for mission in missions:
+            result = tune_mission(mission, controller, iterations=iterations, population=population,
+                                  progress=progress)  # fmt: skip
+            table.setdefault(controller, {})[mission] = result
+            table["procedure"] = (
+                "cross-entropy method in log-gain space on the mean env return over training seeds "
+                f"{list(TRAIN_SEEDS)} (see baselines/harness/tuning.py)"
+            )
+            table["provenance"] = provenance(seeds=list(TRAIN_SEEDS))
+            write_atomic(out, json.dumps(table, indent=2) + "\n")
+            progress(f"{controller} {mission}: {result['start_mean_return']:.2f} -> {result['train_mean_return']:.2f}")
+    return table

@@ -1,4 +1,4 @@
-"""Baseline policies acting on environment observations, with the stable-baselines3 ``predict`` API.
+"""The base of the baseline policies acting on environment observations, with the stable-baselines3 ``predict`` API.
 
 Each policy reads the observation alone (see the env docstrings for its fields), works on a single
 observation or a batch, and returns normalised actions in [-1, 1] (forces and torques divided by the
@@ -12,9 +12,6 @@ import numpy as np
 
 from auv_gym.envs.core import SE3_FIELDS, SO3_FIELDS, field_slices
 from auv_gym.missions import get_mission
-from auv_gym.references import inverse_dynamics
-
-from .geometric import GeometricGains, geometric_control_from_errors
 
 
 def env_core(env):
@@ -82,34 +79,3 @@ class ObservationPolicy:
         """Normalised actions for one observation (dim,) or a batch (N, dim); SB3's signature."""
         obs, single = self.as_batch(observation)
         return self.to_actions(*self.forces(self.parse(obs)), single), state
-
-
-class GeometricController(ObservationPolicy):
-    """The thesis' geometric tracking law (5.7)-(5.8), or (4.8) on the attitude mission.
-
-    Args:
-        mission: mission (or name) whose nominal model and thesis gains are used.
-        gains: :class:`GeometricGains` (default: the thesis' for the mission).
-        action_scale: actuator limits per action component (default: the env's).
-        params: the nominal model the law assumes (default: the mission's).
-    """
-
-    def __init__(self, mission, gains: GeometricGains | None = None, action_scale=None, params=None):
-        super().__init__(mission, action_scale, params)
-        self.gains = GeometricGains.thesis(self.mission.gains) if gains is None else gains
-
-    def forces(self, f):
-        return geometric_control_from_errors(
-            f["x"], f["Q"], f["v"], f["omega"], f["g"], f["nu_r"], f["Omega_r"], f["dnu_r"], f["dOmega_r"],
-            self.params, self.gains, self.attitude_only,
-        )  # fmt: skip
-
-
-class OpenLoopController(ObservationPolicy):
-    """Feed-forward inverse dynamics along the reference only (the thesis' open-loop control)."""
-
-    def forces(self, f):
-        g_r = np.einsum("nij,nj->ni", f["Q"], f["g"])  # R_r^T e3 = Q R^T e3
-        return inverse_dynamics(
-            f["nu_r"], f["Omega_r"], f["dnu_r"], f["dOmega_r"], g_r, self.params, self.attitude_only
-        )

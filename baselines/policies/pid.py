@@ -17,8 +17,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from auv_gym import so3
+from auv_gym.validation import nonnegative_number
 
-from .policies import ObservationPolicy
+from .base import ObservationPolicy
 
 
 @dataclass(frozen=True)
@@ -34,8 +35,7 @@ class PIDGains:
 
     def __post_init__(self):
         for key, value in asdict(self).items():
-            if not (np.isscalar(value) and np.isfinite(value) and value >= 0):
-                raise ValueError(f"{key} must be a finite number >= 0, got {value!r}")
+            nonnegative_number(value, key)
 
 
 class PIDController(ObservationPolicy):
@@ -59,7 +59,7 @@ class PIDController(ObservationPolicy):
 
     @classmethod
     def for_env(cls, env, **kwargs):
-        from .policies import env_core
+        from .base import env_core
 
         core = env_core(env)
         return cls(core.mission, action_scale=core.action_scale, control_dt=core.control_dt, **kwargs)

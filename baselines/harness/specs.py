@@ -1,0 +1,111 @@
+"""Policy specifications: the names by which ``evaluate``, ``compare`` and sweeps refer to policies.
+
+Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` sets the label):
+
+- ``open-loop``: feed-forward inverse dynamics; ``pid``: the tuned PID baseline;
+- ``geometric``: the thesis' geometric law with the thesis' gains; ``geometric-tuned``: with the
+  package's tuned gains (``auv_gym/tuned_gains.json``);
+- ``ppo:PATH`` (or ``sac:``, ``td3:``, or a bare PATH): trained run folder(s) or model file(s); a
+  glob (``runs/heave/ppo_s*``) pools the episodes of several training seeds. Runs trained in residual
+  mode are evaluated in residual mode (their ``config.json`` says so). A trained policy is labelled
+  ``ALGO:FOLDER`` (its run folder's name), so two runs of one algorithm stay apart in a table.
+
+Every specification of a command is resolved (:func:`resolve_specs`) before any episode runs, so a
+typo in the last one fails at once.
+"""
+
+from __future__ import annotations
+
+import glob
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from auv_gym.control import load_gains
+from auv_gym.envs.registry import env_id_of, mission_for
+from auv_gym.missions import get_mission
+
+from ..policies.geometric import GeometricController
+from ..policies.open_loop import OpenLoopController
+from ..policies.pid import PIDController
+from .evaluation import DEFAULT_EVAL_SEEDS, aggregate, run_episodes
+
+BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned")
+"""The controllers named by a word; anything else is a trained run."""
+
+
+@dataclass
+class ResolvedSpec:
+    """A policy specification resolved on one env: its label, its policies (one per model pooled) and
+    the env options its models were trained with (action mode, residual gains)."""
+
+    spec: str
+    label: str
+    policies: list
+    options: dict = field(default_factory=dict)
+
+
+def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
+    """Resolve one specification on ``env`` (``control_dt``: the env's control interval, which the
+    PID's integrals need). Raises ``ValueError`` naming the spec if it names no policy."""
+    from ..policies.rl import ALGOS, TrainedPolicy
+
+    if not isinstance(spec, str) or not spec.strip():
+        raise ValueError(f"policy spec must be a non-empty string, got {spec!r}")
+    label, _, body = spec.rpartition("=") if "=" in spec else ("", "", spec)
+    env_id = env_id_of(env)
+    mission = get_mission(mission_for(env_id))
+    builtins = {
+        "open-loop": lambda: OpenLoopController(mission),
+        "pid": lambda: PIDController(mission, control_dt=control_dt),
+        "geometric": lambda: GeometricController(mission),
+        "geometric-tuned": lambda: GeometricController(mission, gains=load_gains(mission.gains, "tuned")),
+    }
+    if body in builtins:
+        return ResolvedSpec(spec, label or body, [builtins[body]()])
+    prefix, sep, path = body.partition(":")
+    if not sep or prefix not in ALGOS:
+        prefix, path = "", body
+    paths = sorted(glob.glob(path)) or [path]
+    if not any(Path(p).exists() for p in paths):
+        raise ValueError(f"unknown policy {spec!r}: not one of {list(BUILTIN)} and no model at {path!r}")
+    policies = [TrainedPolicy(p) for p in paths]
+    for p in policies:
+        if p.env != env_id:
+            raise ValueError(f"model {paths[0]} was trained on {p.env}, not {env_id}")
+        if prefix and p.config["algo"] != prefix:
+            raise ValueError(f"model {paths[0]} is a {p.config['algo']} model, not {prefix}")
+    options = policies[0].env_options
+    folder = Path(path.rstrip("/"))
+    folder = folder.parent if folder.suffix == ".zip" else folder
+    default = f"{policies[0].config['algo']}:{folder.name}"
+    return ResolvedSpec(spec, label or default, policies, options)
+
+
+def resolve_specs(specs, env: str, extra_options: dict | None = None) -> list[ResolvedSpec]:
+    """Resolve every specification (all checked before anything is evaluated); labels must be unique."""
+    control_dt = (extra_options or {}).get("control_dt", 0.05)
+    resolved = [resolve(s, env, control_dt) for s in specs]
+    labels = [r.label for r in resolved]
+    duplicates = sorted({x for x in labels if labels.count(x) > 1})
+    if duplicates:
+        raise ValueError(f"policy labels must be unique, {duplicates} repeat; name them with LABEL=SPEC")
+    return resolved
+
+
+def evaluate_spec(spec, env: str, seeds=DEFAULT_EVAL_SEEDS, record=False, extra_options=None) -> dict:
+    """Evaluate a specification (a string or a :class:`ResolvedSpec`) on the seeds: pooled per-episode
+    metrics and their aggregates."""
+    if isinstance(spec, str):
+        spec = resolve(spec, env, (extra_options or {}).get("control_dt", 0.05))
+    # Evaluation conditions (e.g. disturbances) override those a model was trained under.
+    options = {k: v for k, v in spec.options.items() if k != "disturbances"}
+    runs = [run_episodes(p, env_id_of(env), seeds, {**options, **(extra_options or {})}, record=record)
+            for p in spec.policies]  # fmt: skip
+    pooled = {k: np.concatenate([r[k] for r in runs]) for k in runs[0] if k != "series"}
+    out = {"label": spec.label, "spec": spec.spec, "models": len(spec.policies), "episodes": pooled,
+           "summary": aggregate(pooled)}  # fmt: skip
+    if record:
+        out["series"] = {k: np.concatenate([r["series"][k] for r in runs], axis=1) for k in runs[0]["series"]}
+    return out

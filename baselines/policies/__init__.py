@@ -1,0 +1,14 @@
+"""Baseline policies with the stable-baselines3 ``predict`` API, acting on the env's observation alone.
+
+- :class:`GeometricController`: the thesis' almost-global geometric law (the reference baseline);
+- :class:`PIDController`: a body-frame PID, what a user would try first;
+- :class:`OpenLoopController`: feed-forward inverse dynamics along the reference;
+- :class:`~baselines.policies.rl.TrainedPolicy`: a trained stable-baselines3 agent (``rl`` extra).
+"""
+
+from .base import ObservationPolicy, env_core
+from .geometric import GeometricController
+from .open_loop import OpenLoopController
+from .pid import PIDController, PIDGains
+
+__all__ = ["GeometricController", "ObservationPolicy", "OpenLoopController", "PIDController", "PIDGains", "env_core"]

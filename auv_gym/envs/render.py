@@ -185,7 +185,7 @@ class _Glyphs:
     costs about 0.8 ms a string to lay out and draw, the paste of a dozen glyphs some 50 us. For the
     readout's numbers, which change every frame; :data:`CHARS` is all their formats can print."""
 
-    CHARS = "0123456789.- nafimsN\N{DEGREE SIGN}"
+    CHARS = "0123456789.- nafims\N{DEGREE SIGN}"  # digits, units, and the letters of nan and inf
 
     def __init__(self, fontsize: float):
         from matplotlib.backends.backend_agg import FigureCanvasAgg

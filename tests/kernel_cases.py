@@ -43,8 +43,8 @@ def initial_batch(seed=0, attitude_only=False):
     return b, R, nu, Om, 30.0 * rng.normal(size=(N, 3)), 5.0 * rng.normal(size=(N, 3))
 
 
-def run_cases() -> dict[str, np.ndarray]:
-    """Final packed states (N, 18) of each case, by name."""
+def run_cases(**simulator_options) -> dict[str, np.ndarray]:
+    """Final packed states (N, 18) of each case, by name (options: extra Simulator arguments)."""
     variants = param_variants()
     params = [variants[i % len(variants)] for i in range(N)]
     out = {}
@@ -52,13 +52,13 @@ def run_cases() -> dict[str, np.ndarray]:
     for name, attitude_only in plants:
         key = name + ("-attitude" if attitude_only and not INTEGRATORS[name].attitude_only else "")
         b, R, nu, Om, f, tq = initial_batch(attitude_only=attitude_only)
-        sim = Simulator(params, integrator=name, dt=DT, num_envs=N, attitude_only=attitude_only)
+        sim = Simulator(params, integrator=name, dt=DT, num_envs=N, attitude_only=attitude_only, **simulator_options)
         sim.reset(b, R, nu, Om)
         sim.step(f, tq, n_steps=25)  # per-vehicle held inputs
         sim.step(f[0], tq[0], n_steps=5)  # one input shared by all vehicles
         out[key + "/held"] = sim.get_state()
 
-        def control(t, b, R, nu, Om):
+        def control(t, b, R, nu, Om, f=f, tq=tq):
             # state- and time-dependent, so every stage sees a different input
             return f - 20.0 * nu + 3.0 * np.sin(t), tq - 4.0 * Om
 

@@ -117,7 +117,7 @@ def geometric_control(state: dict, ref: dict, params, gains: GeometricGains, att
     Args:
         state: dict b, R, nu, Omega (batched, leading axis).
         ref: reference dict b, R, nu, Omega, dnu, dOmega at the same time (batched alike).
-        params: the nominal :class:`~auv_gym.VehicleParams` the law is designed on.
+        params (VehicleParams): the nominal :class:`~auv_gym.VehicleParams` the law is designed on.
         gains: :class:`GeometricGains`.
         attitude_only: the SO(3) law (4.8) for the attitude-only plant (force returned as zero).
 

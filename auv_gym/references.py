@@ -180,9 +180,9 @@ class SegmentPath(Reference):
     """A chain of :class:`Translation` / :class:`Rotation` segments, each from rest to rest.
 
     Args:
-        segments: the segments, in order.
-        start_position: b at t = 0 (m).
-        start_attitude: R at t = 0 (a rotation matrix).
+        segments (Sequence[Translation | Rotation]): the segments, in order.
+        start_position (array_like): b at t = 0, (3,) (m).
+        start_attitude (array_like): R at t = 0, a (3, 3) rotation matrix.
 
     Example (the thesis' Mission 3)::
 

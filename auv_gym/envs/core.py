@@ -214,26 +214,27 @@ class TrackingCore:
     Every argument after ``mission`` is keyword-only.
 
     Args:
-        mission: a :class:`~auv_gym.missions.Mission` or its name.
-        num_envs: N, an integer >= 1.
-        control_dt: control interval (s); the action is held over it. A whole multiple of sim_dt.
-        sim_dt: integration step (s).
-        integrator: integrator name (default ``rkcg4``).
-        duration: the mission's length in seconds (default: the mission's); the ``phase`` field is
+        mission (Mission | str): a :class:`~auv_gym.missions.Mission` or its name.
+        num_envs (int): N, an integer >= 1.
+        control_dt (float): control interval (s); the action is held over it. A whole multiple of sim_dt.
+        sim_dt (float): integration step (s).
+        integrator (str): integrator name (default ``rkcg4``).
+        duration (float | None): the mission's length in seconds (default: the mission's); the ``phase`` field is
             ``min(t / duration, 1)`` and the reference holds its final pose after it.
-        max_episode_steps: truncate each episode after this many control steps (the native vector env
+        max_episode_steps (int | None): truncate each episode after this many control steps (the native vector env
             and the SB3 VecEnv, which have no TimeLimit wrapper); None (the single env): never truncate,
             Gymnasium's TimeLimit does.
-        action_mode: ``"direct"`` (actions are the normalised force/torque) or ``"residual"`` (actions
+        action_mode (str): ``"direct"`` (actions are the normalised force/torque) or ``"residual"`` (actions
             are added, times ``residual_scale``, to the geometric controller's normalised output, and the
             sum is saturated to [-1, 1]).
-        residual_scale: weight of the agent's action in residual mode, in (0, 2].
-        residual_gains: the geometric law's gains in residual mode: ``"tuned"`` (this package's tuned
-            gains for the mission), ``"thesis"``, a ``GeometricGains``, a dict of its fields (training
-            runs record the gains they used that way), or None (default): tuned where the package ships
-            them (the SE(3) missions), else the thesis'.
-        disturbances: None (the thesis' world), a preset name (``"nominal"``, ``"ocean"``,
-            ``"ocean-train"``), a dict of parts or an ``auv_gym.disturbances.Disturbances``.
+        residual_scale (float): weight of the agent's action in residual mode, in (0, 2].
+        residual_gains (str | GeometricGains | dict | None): the geometric law's gains in residual mode:
+            ``"tuned"`` (this package's tuned gains for the mission), ``"thesis"``, a ``GeometricGains``,
+            a dict of its fields (training runs record the gains they used that way), or None (default):
+            tuned where the package ships them (the SE(3) missions), else the thesis'.
+        disturbances (str | dict | Disturbances | None): None (the thesis' world), a preset name
+            (``"nominal"``, ``"ocean"``, ``"ocean-train"``), a dict of parts or an
+            ``auv_gym.disturbances.Disturbances``.
     """
 
     def __init__(self, mission, *, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,

@@ -231,7 +231,7 @@ class TrackingRenderer:
     built at the first frame, so an env that never renders pays only the recording.
 
     Args:
-        core: the batched core.
+        core (TrackingCore): the batched core.
         index: which vehicle to draw, in [0, N).
         mode: ``"rgb_array"`` (:meth:`render` returns a (480, 480, 3) uint8 array) or ``"human"``
             (:meth:`render` shows the frame in a tkinter window, at most ``fps`` frames a second, and

@@ -102,11 +102,12 @@ def run_mission(
     """Simulate ``mission`` under ``law`` from the given initial errors; returns a :class:`Rollout`.
 
     Args:
-        law: ``law(t, state, ref) -> (force, torque)`` (see :func:`feedback_law`, :func:`open_loop_law`).
-        errors: initial tracking errors (``"thesis"``, :class:`InitialErrors` or a batched dict).
+        law (Callable): ``law(t, state, ref) -> (force, torque)`` (see :func:`feedback_law`, :func:`open_loop_law`).
+        errors (str | InitialErrors | dict): initial tracking errors (``"thesis"``, :class:`InitialErrors`
+            or a batched dict).
         control_dt: control interval (s), a multiple of ``sim_dt``; ignored when ``continuous``.
         continuous: apply the law as a continuous-time input, evaluated at every integrator stage.
-        params: the simulated vehicle (default: the mission's, i.e. the model the laws assume).
+        params (VehicleParams | None): the simulated vehicle (default: the mission's, i.e. the model the laws assume).
         record_every: keep every k-th control step (and the last) in the rollout, for long batched runs.
     """
     mission = get_mission(mission)

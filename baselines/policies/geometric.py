@@ -23,10 +23,10 @@ class GeometricController(ObservationPolicy):
     """The thesis' geometric tracking law (5.7)-(5.8), or (4.8) on the attitude mission.
 
     Args:
-        mission: mission (or name) whose nominal model and thesis gains are used.
+        mission (Mission | str): mission (or name) whose nominal model and thesis gains are used.
         gains: :class:`GeometricGains` (default: the thesis' for the mission).
-        action_scale: actuator limits per action component (default: the env's).
-        params: the nominal model the law assumes (default: the mission's).
+        action_scale (array_like | None): actuator limits per action component (default: the env's).
+        params (VehicleParams | None): the nominal model the law assumes (default: the mission's).
     """
 
     def __init__(self, mission, gains: GeometricGains | None = None, action_scale=None, params=None):

@@ -42,9 +42,9 @@ class PIDController(ObservationPolicy):
     """Body-frame PID on the observation (see module docstring).
 
     Args:
-        mission: mission (or name).
+        mission (Mission | str): mission (or name).
         gains: :class:`PIDGains` (default: this package's tuned gains for the mission, if shipped).
-        control_dt: the env's control interval (s), for the integrals.
+        control_dt (float): the env's control interval (s), for the integrals.
     """
 
     def __init__(self, mission, gains: PIDGains | None = None, action_scale=None, params=None, control_dt=0.05):

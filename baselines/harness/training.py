@@ -73,8 +73,10 @@ def train(
     progress_bar: bool = True,
     eval_episodes: int = 5,
     n_evals: int = 10,
+    callbacks: list | None = None,
 ) -> dict:
-    """Train ``algo`` on ``env`` and write the run folder; returns its config dict."""
+    """Train ``algo`` on ``env`` and write the run folder; returns its config dict. ``callbacks``: extra SB3
+    callbacks run beside the periodic evaluation and checkpoints (e.g. ``tune-rl``'s reporting)."""
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -128,6 +130,7 @@ def train(
                      verbose=0),
         CheckpointCallback(save_freq=max(timesteps // (4 * n_envs), 1), save_path=str(out / "checkpoints"),
                            save_vecnormalize=normalize),
+        *(callbacks or []),
     ])  # fmt: skip
     kwargs = _model_kwargs(hp, venv.action_space.shape[0])
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,

@@ -54,7 +54,7 @@ class Current:
 
 @dataclass(frozen=True)
 class ExternalDisturbance:
-    """Bounded, time-varying body force and torque (phi_d, tau_d of MODEL.md).
+    """Bounded, time-varying body force and torque (phi_d, tau_d of docs/model.md).
 
     Per axis: a slow sinusoid (amplitude uniform in [0, amplitude], period uniform in
     [period_min, period_max] s, random phase) plus first-order filtered white noise (std

@@ -1,4 +1,4 @@
-"""The equations of motion and the integrators' compiled kernels (docs/model.md, MODEL.md Chapters 3, 4, 8).
+"""The equations of motion and the integrators' compiled kernels (docs/model.md; the thesis' Chapters 3, 4, 8).
 
 This module is the physics: one implementation, batched over vehicles and compiled by numba. The
 kernels work on *blocks* of vehicles in structure-of-arrays form: a 2-D array with one row per

@@ -1,4 +1,4 @@
-"""The integrators of MODEL.md (Chapter 8), one registry by name.
+"""The integrators of docs/model.md (the thesis' Chapter 8), one registry by name.
 
 Explicit methods are one table ``T`` (S+1, 1+n, S) for the single commutator-free kernel in
 :mod:`auv_gym.dynamics`: ``T[i, 0]`` are the vector-state coefficients of stage i (row S: the

@@ -27,7 +27,7 @@ Control = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], tupl
 
 
 class Simulator:
-    """A batch of ``num_envs`` vehicles advanced by one of the integrators of MODEL.md.
+    """A batch of ``num_envs`` vehicles advanced by one of the integrators of docs/model.md.
 
     Args:
         params: a :class:`VehicleParams` shared by all vehicles, or a sequence of ``num_envs`` of them

@@ -5,8 +5,8 @@ compiled with numba and are the single implementation used by the integrators (t
 applies them lane by lane: ``right_multiply_exp_lanes``); the public functions below wrap them for
 arrays of any leading shape ``(..., 3)`` or ``(..., 3, 3)``.
 
-Robust branches (see MODEL.md): ``exp`` switches to its Taylor series for small angles, where
-``sin(t)/t`` loses digits (MODEL.md's switch is 1e-4; a longer series allows 0.05, see
+Robust branches (see docs/model.md): ``exp`` switches to its Taylor series for small angles, where
+``sin(t)/t`` loses digits (below 0.05 rad, where a series to t^8 is exact to round-off, see
 exp_series); ``log`` reads the angle with ``atan2`` (never ``arccos``, which is ill-conditioned
 near 0 and pi) and, beyond 120 degrees, reads the axis from the symmetric part
 ``(R + R^T)/2 - cos(t) I = (1 - cos t) n n^T``, which stays accurate up to and including pi.

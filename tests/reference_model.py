@@ -25,7 +25,7 @@ def R_to_quat(R):
 
 
 def quaternion_rhs(params, force, torque):
-    """Right-hand side of MODEL.md's equations on (b, q, nu, Omega), written independently of the
+    """Right-hand side of docs/model.md's equations on (b, q, nu, Omega), written independently of the
     package (quaternion kinematics q' = q (0, Omega) / 2)."""
     M, J = params.M, params.J
     Dn, Do = params.D_nu, params.D_Omega

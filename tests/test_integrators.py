@@ -49,7 +49,7 @@ def test_order_attitude_plant(name, low, high):
 
 
 def test_reversed_exponentials_lose_the_fourth_order():
-    """MODEL.md: applying L before E in rkcg4's update drops the order to 2. Checks the test can
+    """docs/model.md: applying L before E in rkcg4's update drops the order to 2. Checks the test can
     tell the two apart (so that the order tests above would catch such a bug)."""
     from dataclasses import replace
 

@@ -102,7 +102,7 @@ def test_open_loop_tracks_its_own_reference(name):
 
 
 def test_feedback_matches_thesis_peaks():
-    """MODEL.md: the geometric law peaks at about 73 N (Mission 1) and 54 Nm (attitude, t = 0)."""
+    """docs/model.md: the geometric law peaks at about 73 N (Mission 1) and 54 Nm (attitude, t = 0)."""
     heave = run_mission("heave", feedback_law(MISSIONS["heave"]))
     assert np.abs(heave.force).max() == pytest.approx(73, abs=1.5)
     att = run_mission("attitude", feedback_law(MISSIONS["attitude"]), duration=1.0)

@@ -23,7 +23,7 @@ from ..so3 import log3
 from ..validation import choice, positive_int, positive_number
 from . import reward as reward_module
 
-FORCE_LIMIT = 150.0  # N per body axis (MODEL.md)
+FORCE_LIMIT = 150.0  # N per body axis (docs/model.md)
 TORQUE_LIMIT = 60.0  # Nm per body axis
 
 # Divergence bounds: beyond these an episode terminates (the controllers never get near them).

@@ -7,13 +7,24 @@ The names most users need are importable from here::
 """
 
 from .harness.rollout import Rollout, feedback_law, initial_state, open_loop_law, run_mission
-from .policies import GeometricController, ObservationPolicy, OpenLoopController, PIDController, PIDGains, env_core
+from .policies import (
+    GeometricController,
+    GeometricIntegralController,
+    GeometricIntegralGains,
+    ObservationPolicy,
+    OpenLoopController,
+    PIDController,
+    PIDGains,
+    env_core,
+)
 from .policies.geometric import THESIS_GAINS, GeometricGains, attitude_error, geometric_control, lyapunov
 
 __all__ = [
     "THESIS_GAINS",
     "GeometricController",
     "GeometricGains",
+    "GeometricIntegralController",
+    "GeometricIntegralGains",
     "ObservationPolicy",
     "OpenLoopController",
     "PIDController",

@@ -1,4 +1,4 @@
-"""One documented tuning procedure for the model-based baselines (geometric and PID gains).
+"""One documented tuning procedure for the model-based baselines (geometric, PID and geometric-integral gains).
 
 Procedure (the same for both): the cross-entropy method in log-gain space. The objective is the mean
 episode return of the env (the reward RL agents maximise, effort term included) over the *training*
@@ -12,12 +12,18 @@ Both searches have six dimensions. PID: its six gains. Geometric: one log-scale 
 (L_nu, L_Omega, N, K) applied to the thesis' matrices (which keeps their axis proportions), and the
 two ratios of K, parameterised as k2 = k1 (1 + exp r1), k3 = k2 (1 + exp r2) so that 0 < k1 < k2 < k3
 holds by construction; positivity holds by the log.
+
+Geometric-integral (:mod:`baselines.policies.geometric_integral`): the geometric vector plus the logs
+of two integral rates (1/s), K_ix = r_x N and K_iQ = r_Q I (the reciprocal integral times of the
+position and attitude springs); it starts from the *tuned* geometric gains and r_x = r_Q =
+``INTEGRAL_RATE0``, so its first candidate is the tuned geometric law with slow integral action.
 """
 
 from __future__ import annotations
 
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -27,6 +33,7 @@ from auv_gym.io import provenance, write_atomic
 from auv_gym.missions import get_mission
 
 from ..policies.geometric import GeometricController
+from ..policies.geometric_integral import GeometricIntegralController, GeometricIntegralGains
 from ..policies.pid import PIDController, PIDGains
 from .evaluation import run_episodes
 
@@ -49,6 +56,22 @@ def vector_to_geometric(z: np.ndarray, base: GeometricGains) -> GeometricGains:
     K = ratios * e[3] * (base.K * base.phi_slope).sum() / ratios.sum()
     # phi_slope is folded into K (only their product enters the law), so it is 1 here.
     return GeometricGains(L_nu=base.L_nu * e[0], L_Omega=base.L_Omega * e[1], N=base.N * e[2], K=K, phi_slope=1.0)
+
+
+INTEGRAL_RATE0 = 0.1
+"""Starting integral rate (1/s) of both springs: integral time 10 s, the PID defaults' ki/kp."""
+
+
+def geometric_integral_to_vector(g: GeometricIntegralGains, base: GeometricGains) -> np.ndarray:
+    """The geometric vector of ``g`` followed by (log r_x, log r_Q), r_x = tr K_ix / tr N, r_Q = tr K_iQ / 3."""
+    rates = np.log([np.trace(g.K_ix) / np.trace(g.N), np.trace(g.K_iQ) / 3])
+    return np.concatenate([geometric_to_vector(g, base), rates])
+
+
+def vector_to_geometric_integral(z: np.ndarray, base: GeometricGains) -> GeometricIntegralGains:
+    geometric = vector_to_geometric(z[:6], base)
+    r_x, r_Q = np.exp(z[6:8])
+    return GeometricIntegralGains.from_geometric(geometric, K_ix=r_x * geometric.N, K_iQ=r_Q * np.eye(3))
 
 
 def pid_to_vector(g: PIDGains) -> np.ndarray:
@@ -83,12 +106,28 @@ def cross_entropy(objective, z0, sigma0=1.5, population=16, elite=4, iterations=
     return best_z, best, history
 
 
-def tune_mission(mission_name: str, controller: str, iterations=16, population=16, progress=print) -> dict:
-    """Tune ``controller`` ("geometric" or "pid") for a mission on TRAIN_SEEDS; returns a result dict."""
+def tune_mission(mission_name: str, controller: str, iterations=16, population=16, progress=print,
+                 start_gains: dict | None = None) -> dict:  # fmt: skip
+    """Tune ``controller`` (one of ``CONTROLLERS``) for a mission on TRAIN_SEEDS; returns a result dict.
+
+    ``start_gains``: for "geometric-integral", the tuned geometric gains to start from (a
+    :class:`GeometricGains` keyword dict; default: the shipped ones, ``auv_gym/tuned_gains.json``)."""
     mission = get_mission(mission_name)
     env_id = ENV_IDS[mission.name]
     start = time.time()
-    if controller == "geometric":
+    if controller == "geometric-integral":
+        baseline = GeometricGains.thesis(mission.gains)
+        if start_gains is None:
+            start_gains = tuned_table().get("geometric", {}).get(mission.name, {}).get("gains")
+            if start_gains is None:
+                raise ValueError(f"geometric-integral starts from the tuned geometric gains: tune 'geometric' "
+                                 f"on {mission.name!r} first")  # fmt: skip
+        start_from = GeometricIntegralGains(**start_gains, K_ix=INTEGRAL_RATE0 * np.asarray(start_gains["N"]),
+                                            K_iQ=INTEGRAL_RATE0 * np.eye(3))  # fmt: skip
+        z0 = geometric_integral_to_vector(start_from, baseline)
+        decode = lambda z: vector_to_geometric_integral(z, baseline)  # noqa: E731
+        make = lambda z: GeometricIntegralController(mission, gains=decode(z))  # noqa: E731
+    elif controller == "geometric":
         baseline = GeometricGains.thesis(mission.gains)
         z0 = geometric_to_vector(baseline, baseline)
         make = lambda z: GeometricController(mission, gains=vector_to_geometric(z, baseline))  # noqa: E731
@@ -99,7 +138,7 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
         make = lambda z: PIDController(mission, gains=vector_to_pid(z))  # noqa: E731
         decode = vector_to_pid
     else:
-        raise ValueError(f"controller must be 'geometric' or 'pid', got {controller!r}")
+        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
 
     def objective(z):
         try:
@@ -110,7 +149,7 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
     progress(f"tuning {controller} gains on {env_id} ({len(TRAIN_SEEDS)} training seeds)")
     z, best, history = cross_entropy(objective, z0, population=population, iterations=iterations, progress=progress)
     gains = decode(z)
-    to_dict = gains.to_dict() if controller == "geometric" else {k: float(v) for k, v in vars(gains).items()}
+    to_dict = gains.to_dict() if controller != "pid" else {k: float(v) for k, v in vars(gains).items()}
     return {
         "gains": to_dict,
         "train_mean_return": best,
@@ -119,35 +158,48 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
         "train_seeds": list(TRAIN_SEEDS),
         "evaluations": 1 + iterations * population,
         "seconds": time.time() - start,
+        "provenance": provenance(seeds=list(TRAIN_SEEDS)),
     }
 
 
 TUNABLE_MISSIONS = ("heave", "surge", "survey")
-CONTROLLERS = ("geometric", "pid")
+CONTROLLERS = ("geometric", "pid", "geometric-integral")
 
 
 def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, population=16,
              out=TUNED_GAINS_FILE, progress=print) -> dict:  # fmt: skip
     """Tune each controller on each mission and write the table of gains to ``out`` (atomically, after
-    each mission, so an interrupted run keeps what it finished). About 6 minutes on 2 cores for the
-    defaults. Returns the table."""
+    each mission, so an interrupted run keeps what it finished). About 6 minutes on 2 cores for
+    geometric and PID. Returns the table.
+
+    Each write re-reads ``out`` (the package's table if ``out`` does not exist yet) and replaces only
+    the entry just tuned, so other controllers' tables, and runs of other missions in parallel, are
+    kept. Each entry carries its own provenance; the table's top-level ``provenance`` is the first
+    run's. "geometric-integral" starts from the "geometric" entry of ``out`` (or the package's)."""
     for name in missions:
         if name not in TUNABLE_MISSIONS:
             raise ValueError(f"missions: {name!r} is not tunable; choose from {list(TUNABLE_MISSIONS)}")
     for name in controllers:
         if name not in CONTROLLERS:
             raise ValueError(f"controllers: unknown {name!r}; choose from {list(CONTROLLERS)}")
-    table = tuned_table()
+    out = Path(out)
+
+    def current() -> dict:
+        return json.loads(out.read_text()) if out.exists() else tuned_table()
+
+    table = current()
     for controller in controllers:
         for mission in missions:
+            start_gains = table.get("geometric", {}).get(mission, {}).get("gains")
             result = tune_mission(mission, controller, iterations=iterations, population=population,
-                                  progress=progress)  # fmt: skip
+                                  progress=progress, start_gains=start_gains)  # fmt: skip
+            table = current()
             table.setdefault(controller, {})[mission] = result
             table["procedure"] = (
                 "cross-entropy method in log-gain space on the mean env return over training seeds "
                 f"{list(TRAIN_SEEDS)} (see baselines/harness/tuning.py)"
             )
-            table["provenance"] = provenance(seeds=list(TRAIN_SEEDS))
+            table.setdefault("provenance", result["provenance"])
             write_atomic(out, json.dumps(table, indent=2) + "\n")
             progress(f"{controller} {mission}: {result['start_mean_return']:.2f} -> {result['train_mean_return']:.2f}")
     return table

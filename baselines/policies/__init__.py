@@ -1,6 +1,7 @@
 """Baseline policies with the stable-baselines3 ``predict`` API, acting on the env's observation alone.
 
 - :class:`GeometricController`: the thesis' almost-global geometric law (the reference baseline);
+- :class:`GeometricIntegralController`: the thesis' law plus integral action with anti-windup;
 - :class:`PIDController`: a body-frame PID, what a user would try first;
 - :class:`OpenLoopController`: feed-forward inverse dynamics along the reference;
 - :class:`~baselines.policies.rl.TrainedPolicy`: a trained stable-baselines3 agent (``rl`` extra).
@@ -8,7 +9,17 @@
 
 from .base import ObservationPolicy, env_core
 from .geometric import GeometricController
+from .geometric_integral import GeometricIntegralController, GeometricIntegralGains
 from .open_loop import OpenLoopController
 from .pid import PIDController, PIDGains
 
-__all__ = ["GeometricController", "ObservationPolicy", "OpenLoopController", "PIDController", "PIDGains", "env_core"]
+__all__ = [
+    "GeometricController",
+    "GeometricIntegralController",
+    "GeometricIntegralGains",
+    "ObservationPolicy",
+    "OpenLoopController",
+    "PIDController",
+    "PIDGains",
+    "env_core",
+]

@@ -195,7 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "only) by the cross-entropy method of baselines/harness/tuning.py; about 6 minutes "
                        "on 2 cores with the defaults.")  # fmt: skip
     p.add_argument("--missions", default="heave,surge,survey", help="comma-separated (default heave,surge,survey)")
-    p.add_argument("--controllers", default="geometric,pid", help="comma-separated (default geometric,pid)")
+    p.add_argument("--controllers", default="geometric,pid",
+                   help="comma-separated, of geometric, pid, geometric-integral (default geometric,pid)")  # fmt: skip
     p.add_argument("--iterations", type=_positive_int, default=16, help="CEM iterations (default 16)")
     p.add_argument("--population", type=_positive_int, default=16, help="candidates per iteration (default 16)")
     p.add_argument("--out", help="gains file to write (default: the package's auv_gym/tuned_gains.json)")

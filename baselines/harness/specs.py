@@ -4,7 +4,8 @@ Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` set
 
 - ``open-loop``: feed-forward inverse dynamics; ``pid``: the tuned PID baseline;
 - ``geometric``: the thesis' geometric law with the thesis' gains; ``geometric-tuned``: with the
-  package's tuned gains (``auv_gym/tuned_gains.json``);
+  package's tuned gains (``auv_gym/tuned_gains.json``); ``geometric-integral``: the thesis' law plus
+  integral action with anti-windup, with its tuned gains (``baselines/policies/geometric_integral.py``);
 - ``ppo:PATH`` (or ``sac:``, ``td3:``, or a bare PATH): trained run folder(s) or model file(s); a
   glob (``runs/heave/ppo_s*``) pools the episodes of several training seeds. Runs trained in residual
   mode are evaluated in residual mode (their ``config.json`` says so). A trained policy is labelled
@@ -27,11 +28,12 @@ from auv_gym.envs.registry import env_id_of, mission_for
 from auv_gym.missions import get_mission
 
 from ..policies.geometric import GeometricController
+from ..policies.geometric_integral import GeometricIntegralController
 from ..policies.open_loop import OpenLoopController
 from ..policies.pid import PIDController
 from .evaluation import DEFAULT_EVAL_SEEDS, aggregate, run_episodes
 
-BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned")
+BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned", "geometric-integral")
 """The controllers named by a word; anything else is a trained run."""
 
 
@@ -61,6 +63,7 @@ def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
         "pid": lambda: PIDController(mission, control_dt=control_dt),
         "geometric": lambda: GeometricController(mission),
         "geometric-tuned": lambda: GeometricController(mission, gains=load_gains(mission.gains, "tuned")),
+        "geometric-integral": lambda: GeometricIntegralController.tuned(mission, control_dt=control_dt),
     }
     if body in builtins:
         return ResolvedSpec(spec, label or body, [builtins[body]()])

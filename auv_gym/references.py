@@ -144,36 +144,42 @@ def _quintic(tau):
 
 
 @njit(cache=True, error_model="numpy")
+def segment_row(t, table, n_seg, o):
+    """Write the packed reference (24,) at time ``t`` of the first ``n_seg`` rows of a segment table
+    (see :class:`SegmentPath`) into ``o``. The one evaluation of segment chains: SegmentPath and the
+    drawn references of :mod:`auv_gym.trajectories` both call it."""
+    k = 0  # the last segment started by t (the first one before it starts)
+    while k + 1 < n_seg and t >= table[k + 1, 0]:
+        k += 1
+    seg = table[k]
+    T = seg[1]
+    s, ds, dds = _quintic((t - seg[0]) / T)
+    rate, accel = ds / T, dds / (T * T)
+    for q in range(REF_SIZE):
+        o[q] = 0.0
+    for q in range(3):
+        o[q] = seg[3 + q]
+    for q in range(9):
+        o[3 + q] = seg[6 + q]
+    d0, d1, d2 = seg[15], seg[16], seg[17]
+    if seg[2] == _TRANSLATION:
+        o[0] += s * d0
+        o[1] += s * d1
+        o[2] += s * d2
+        for r in range(3):  # nu = R0^T b', nu' = R0^T b'' (constant attitude)
+            col = seg[6 + r] * d0 + seg[9 + r] * d1 + seg[12 + r] * d2
+            o[12 + r] = rate * col
+            o[18 + r] = accel * col
+    else:
+        right_multiply_exp(o, 3, s * d0, s * d1, s * d2)
+        o[15], o[16], o[17] = rate * d0, rate * d1, rate * d2
+        o[21], o[22], o[23] = accel * d0, accel * d1, accel * d2
+
+
+@njit(cache=True, error_model="numpy")
 def _segments_eval(t, table, out):
-    n_seg = table.shape[0]
     for n in range(t.shape[0]):
-        k = 0  # the last segment started by t (the first one before it starts)
-        while k + 1 < n_seg and t[n] >= table[k + 1, 0]:
-            k += 1
-        seg = table[k]
-        T = seg[1]
-        s, ds, dds = _quintic((t[n] - seg[0]) / T)
-        rate, accel = ds / T, dds / (T * T)
-        o = out[n]
-        for q in range(REF_SIZE):
-            o[q] = 0.0
-        for q in range(3):
-            o[q] = seg[3 + q]
-        for q in range(9):
-            o[3 + q] = seg[6 + q]
-        d0, d1, d2 = seg[15], seg[16], seg[17]
-        if seg[2] == _TRANSLATION:
-            o[0] += s * d0
-            o[1] += s * d1
-            o[2] += s * d2
-            for r in range(3):  # nu = R0^T b', nu' = R0^T b'' (constant attitude)
-                col = seg[6 + r] * d0 + seg[9 + r] * d1 + seg[12 + r] * d2
-                o[12 + r] = rate * col
-                o[18 + r] = accel * col
-        else:
-            right_multiply_exp(o, 3, s * d0, s * d1, s * d2)
-            o[15], o[16], o[17] = rate * d0, rate * d1, rate * d2
-            o[21], o[22], o[23] = accel * d0, accel * d1, accel * d2
+        segment_row(t[n], table, table.shape[0], out[n])
 
 
 class SegmentPath(Reference):
@@ -221,6 +227,12 @@ class SegmentPath(Reference):
         self.duration = t0
         self.end_position, self.end_attitude = b, R
         self._table = table
+
+    @property
+    def table(self) -> np.ndarray:
+        """The segment table (n_segments, 18), one row per segment: t0, T, kind (0 translation, 1
+        rotation), b0 (3), R0 (9, row-major), d (3: inertial displacement or body rotation vector); a copy."""
+        return self._table.copy()
 
     def evaluate_packed(self, t, out):
         _segments_eval(t, self._table, out)

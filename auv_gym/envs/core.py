@@ -14,13 +14,13 @@ import numpy as np
 from numba import njit
 
 from .. import so3
-from ..disturbances import DisturbanceState
+from ..disturbances import DisturbanceState, scaled
 from ..disturbances import resolve as resolve_disturbances
 from ..missions import Mission, get_mission, initial_state, parse_initial_errors
 from ..references import REF_SIZE, unpack
 from ..simulator import Simulator
 from ..so3 import log3
-from ..validation import choice, positive_int, positive_number
+from ..validation import choice, nonnegative_number, positive_int, positive_number
 from . import reward as reward_module
 
 FORCE_LIMIT = 150.0  # N per body axis (docs/model.md)
@@ -69,6 +69,37 @@ def field_slices(fields) -> dict:
         out[name] = slice(i, i + size)
         i += size
     return out
+
+
+PREVIEW_POSITION_BOUND = 10.0
+"""Bound (m) of the preview's relative positions; they are clipped to it (a reference more than 10 m
+away has long terminated the episode, at 5 m of position error)."""
+
+
+def preview_fields(horizons) -> tuple:
+    """The observation rows of a reference preview at the future ``horizons`` (s): for each h, the
+    reference's position and attitude relative to the vehicle, in the body frame."""
+    rows = []
+    for h in horizons:
+        where = f"at t + {h:g} s relative to the vehicle"
+        rows.append((f"b_r+{h:g}s", 3, PREVIEW_POSITION_BOUND, f"reference position {where}, R^T (b_r(t+h) - b), m"))
+        rows.append((f"R_r+{h:g}s", 9, 1.0, f"reference attitude {where}, R^T R_r(t+h), row-major"))
+    return tuple(rows)
+
+
+@njit(cache=True, error_model="numpy")
+def _preview(X, REF, offset, bound, obs):
+    """Write R^T (b_r - b) (clipped to +-bound) and R^T R_r (clipped to [-1, 1]) of every vehicle
+    (state X[n], reference row REF[n]) at obs[n, offset:offset + 12]."""
+    for n in range(X.shape[0]):
+        x, r, o = X[n], REF[n], obs[n]
+        d0, d1, d2 = r[0] - x[0], r[1] - x[1], r[2] - x[2]
+        for i in range(3):
+            p = x[3 + i] * d0 + x[6 + i] * d1 + x[9 + i] * d2
+            o[offset + i] = min(max(p, -bound), bound)
+            for j in range(3):
+                q = x[3 + i] * r[3 + j] + x[6 + i] * r[6 + j] + x[9 + i] * r[9 + j]
+                o[offset + 3 + 3 * i + j] = min(max(q, -1.0), 1.0)
 
 
 def observation_bounds(fields) -> tuple[np.ndarray, np.ndarray]:
@@ -235,11 +266,26 @@ class TrackingCore:
         disturbances (str | dict | Disturbances | None): None (the thesis' world), a preset name
             (``"nominal"``, ``"ocean"``, ``"ocean-train"``), a dict of parts or an
             ``auv_gym.disturbances.Disturbances``.
+        severity (float): every disturbance range times this (``auv_gym.disturbances.scaled``): 0 the
+            nominal world, 1 (default) the disturbances as given, 2 twice every range; a finite number
+            >= 0, and other than 1 only with ``disturbances``.
+        references (auv_gym.trajectories.ReferenceBatch | None): per-vehicle references, redrawn at
+            each reset (``mission`` is then ignored: each vehicle tracks its own; see
+            :mod:`auv_gym.envs.track`). Each episode lasts its reference's duration: the phase is
+            ``t / duration`` of that reference and the core truncates it at the first control step at or
+            after its end (or at ``max_episode_steps``, whichever comes first).
+        preview (tuple): future horizons (s) of a reference preview in the observation (see
+            :func:`preview_fields`), default none.
     """
 
     def __init__(self, mission, *, num_envs=1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
                  max_episode_steps=None, action_mode="direct", residual_scale=0.2, residual_gains=None,
-                 disturbances=None):  # fmt: skip
+                 disturbances=None, references=None, preview=(), severity=1.0):  # fmt: skip
+        self.references = references
+        if references is not None:
+            if references.num_envs != num_envs:
+                raise ValueError(f"references holds {references.num_envs} vehicles, not num_envs={num_envs}")
+            mission = references.missions[0]
         self.mission: Mission = get_mission(mission)
         self.num_envs = positive_int(num_envs, "num_envs")
         self.control_dt = positive_number(control_dt, "control_dt", "s")
@@ -257,6 +303,16 @@ class TrackingCore:
         self.sim = Simulator(self.mission.params, integrator=integrator, dt=self.sim_dt, num_envs=self.num_envs,
                              attitude_only=self.attitude_only)  # fmt: skip
         self.fields = SO3_FIELDS if self.attitude_only else SE3_FIELDS
+        self.preview = tuple(positive_number(h, "preview horizon", "s") for h in preview)
+        if self.preview:  # before the phase, which stays last
+            if self.attitude_only:
+                raise ValueError("preview: the attitude-only plant has no reference preview")
+            self.fields = self.fields[:-1] + preview_fields(self.preview) + self.fields[-1:]
+        self._preview_offsets = [field_slices(self.fields)[f"b_r+{h:g}s"].start for h in self.preview]
+        # Each vehicle's episode: the reference's duration (the phase's denominator) and the step count
+        # at which it is truncated (max_episode_steps, or sooner where a drawn reference ends sooner).
+        self.episode_duration = np.full(self.num_envs, self.duration)
+        self.truncate_at = np.full(self.num_envs, self.max_episode_steps or np.iinfo(np.int64).max, dtype=np.int64)
         self.obs_dim = sum(f[1] for f in self.fields)
         self.slices = field_slices(self.fields)
         self.obs_low, self.obs_high = observation_bounds(self.fields)
@@ -276,16 +332,22 @@ class TrackingCore:
         self.residual_gains = self._residual_gains(residual_gains) if action_mode == "residual" else None
         self.force = np.zeros((self.num_envs, 3))
         self.torque = np.zeros((self.num_envs, 3))
-        self.disturbances = resolve_disturbances(disturbances)
+        self.severity = nonnegative_number(severity, "severity")
+        if disturbances is None and self.severity != 1.0:
+            raise ValueError(f"severity={severity!r} scales the disturbances, but disturbances is None; pass e.g. "
+                             "disturbances='ocean'")  # fmt: skip
+        self.disturbances = resolve_disturbances(scaled(disturbances, self.severity))
         self.dist = None
         if self.disturbances is not None:
-            self.dist = DisturbanceState(self.disturbances, self.num_envs, self.mission.params, self.action_scale)
+            self.dist = DisturbanceState(self.disturbances, self.num_envs, self.mission.params, self.action_scale,
+                                         self.control_dt, self._offsets[:5], self.obs_low, self.obs_high)  # fmt: skip
         self.reset_reports = [{} for _ in range(self.num_envs)]
         self._action_shape = (self.num_envs, self.action_dim)
         self._ref = np.empty((self.num_envs, REF_SIZE))
         self.reward = reward_module.SO3_REWARD if self.attitude_only else reward_module.SE3_REWARD
         self._reward_weights, self._reward_scales = self.reward.arrays()
-        self._check_reference_bounds()
+        if references is None:  # drawn references are checked when drawn
+            self._check_reference_bounds()
 
     def _residual_gains(self, residual_gains):
         from ..control import GeometricGains, has_tuned_gains, load_gains
@@ -328,43 +390,64 @@ class TrackingCore:
         """The mission's length in control steps, ``duration / control_dt`` (at least 1)."""
         return max(1, int(round(self.duration / self.control_dt)))
 
-    def reference_rows(self, t) -> np.ndarray:
-        """The packed reference rows (M, 24) at the times ``t`` (s)."""
-        return self.mission.reference.packed(t)
+    def reference_rows(self, t, index: int = 0) -> np.ndarray:
+        """The packed reference rows (M, 24) of vehicle ``index`` at the times ``t`` (s)."""
+        if self.references is None:
+            return self.mission.reference.packed(t)
+        return self.references.missions[index].reference.packed(t)
+
+    def _evaluate_reference(self, t, out, index=None) -> None:
+        """out[m] = the packed reference at t[m] of every vehicle (index None) or of vehicle index[m]."""
+        if self.references is None:
+            self.mission.reference.evaluate_packed(t, out)
+        else:
+            self.references.evaluate_packed(t, out, index)
 
     # ------------------------------------------------------------------ reset
 
-    @staticmethod
-    def parse_reset_options(options) -> dict:
+    def parse_reset_options(self, options) -> dict:
         """The one parser of ``reset(options=...)``: a dict with the keys of :data:`RESET_OPTIONS` (or
-        None), returned as the keyword arguments of :meth:`reset_one`. Raises ``ValueError`` naming the
-        problem for anything else."""
+        None), and with per-vehicle references theirs (``split``, ``test_episode``), returned as the
+        keyword arguments of :meth:`reset_one`. Raises ``ValueError`` naming the problem for anything else."""
         if options is None:
-            return {}
+            options = {}
         if not isinstance(options, dict):
             raise ValueError(f"options must be a dict (or None), got {options!r}; e.g. {{'initial_error': 'thesis'}}")
-        unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
+        allowed = RESET_OPTIONS + (self.references.reset_options if self.references is not None else ())
+        unknown = sorted(set(options) - set(allowed), key=str)
         if unknown:
-            raise ValueError(f"unknown reset options {unknown}; allowed: {list(RESET_OPTIONS)}")
-        return dict(options)
+            raise ValueError(f"unknown reset options {unknown}; allowed: {list(allowed)}")
+        return dict(options) if self.references is None else self.references.parse_options(options)
 
-    def reset_one(self, index: int, initial_error="random") -> None:
+    def reset_one(self, index: int, initial_error="random", **episode) -> None:
         """Start a new episode for vehicle ``index`` with the given initial errors (``"random"``: drawn
-        with the vehicle's generator; else see :func:`~auv_gym.missions.parse_initial_errors`)."""
+        with the vehicle's generator; else see :func:`~auv_gym.missions.parse_initial_errors`).
+
+        With per-vehicle references, ``episode`` (``split``, ``test_episode``: see
+        :meth:`auv_gym.trajectories.ReferenceBatch.reset`) chooses the reference, drawn first; without
+        them (an autoreset) the vehicle goes on with its split."""
+        rng, mission = self.rngs[index], self.mission
+        if self.references is not None:  # on the test split the episode brings its own generator
+            rng = self.references.reset(index, rng, **episode)
+            mission = self.references.missions[index]
+            duration = self.references.drawn[index].duration
+            steps = int(np.ceil(duration / self.control_dt - 1e-9))  # the first step at or after its end
+            self.episode_duration[index] = duration
+            self.truncate_at[index] = min(steps, self.max_episode_steps or steps)
+        elif episode:
+            raise ValueError(f"unknown reset options {sorted(episode)}; allowed: {list(RESET_OPTIONS)}")
         if isinstance(initial_error, str) and initial_error == "random":
-            errors = self.sampler(self.rngs[index])
+            errors = self.sampler(rng)
         else:
-            errors = parse_initial_errors(initial_error, self.mission)
-        state = initial_state(self.mission, errors)
+            errors = parse_initial_errors(initial_error, mission)
+        state = initial_state(mission, errors)
         self.sim.reset(state["b"][0], state["R"][0], state["nu"][0], state["Omega"][0], index=index)
         if self.dist is not None:  # drawn after the initial errors: those match the undisturbed env's
             self.reset_reports[index] = self.dist.reset(index, self.rngs[index])
             if self.disturbances.mismatch is not None:
-                self.sim.set_params(self.dist.params[index], index=index)
+                self.sim.set_param_rows(self.dist.param_rows[index : index + 1], index=[index])
             if self.disturbances.current is not None:
-                current = self.sim.current
-                current[index] = self.dist.current[index]
-                self.sim.current = current
+                self.sim.current = self.dist.current
         self.steps[index] = 0
         self.force[index] = 0.0
         self.torque[index] = 0.0
@@ -412,19 +495,17 @@ class TrackingCore:
         reasons = np.empty(self.num_envs, dtype=np.int64)
         reward_module.rewards(self.err, a, self._reward_weights, self._reward_scales, self.reward.effort, rewards)
         _terminations(self.sim.state_array, self.err, reasons)
-        if self.max_episode_steps is None:
-            return rewards, reasons, np.zeros(self.num_envs, dtype=bool)
-        return rewards, reasons, self.steps >= self.max_episode_steps
+        return rewards, reasons, self.steps >= self.truncate_at
 
     def _disturbed_step(self) -> None:
-        """Thruster lag/saturation, external force/torque and current over one control interval."""
+        """Thruster lag/saturation, external force/torque and current over one control interval, for
+        all vehicles at once (auv_gym.disturbances.DisturbanceState)."""
         dist = self.dist
-        applied = dist.actuate(np.concatenate([self.force, self.torque], axis=1), self.control_dt)
-        self.force[:], self.torque[:] = applied[:, :3], applied[:, 3:]
+        force, torque = dist.load(self.force, self.torque)  # self.force / torque become the applied control
         if self.disturbances.current is not None:
             self.sim.current = dist.current
-        self.sim.step(self.force + dist.force, self.torque + dist.torque, n_steps=self.n_sub)
-        dist.advance(self.rngs, (self.steps + 1) * self.control_dt, self.control_dt)
+        self.sim.step(force, torque, n_steps=self.n_sub)
+        dist.advance()
 
     def geometric_actions(self) -> np.ndarray:
         """The geometric law's normalised, saturated output at the current state (N, dim) (residual mode)."""
@@ -437,25 +518,39 @@ class TrackingCore:
         u = torque if self.attitude_only else np.concatenate([force, torque], axis=1)
         return np.clip(u / self.action_scale, -1.0, 1.0)
 
-    def _phase(self, t) -> np.ndarray:
-        return np.minimum(t / self.duration, 1.0)
+    def _phase(self, t, index=None) -> np.ndarray:
+        duration = self.episode_duration if index is None else self.episode_duration[index]
+        return np.minimum(t / duration, 1.0)
+
+    def _observe_preview(self, t, X, obs, index=None) -> None:
+        """Write the preview fields of the vehicles (all, or those in ``index``) at times ``t``."""
+        if not self.preview:
+            return
+        rows = np.empty((t.shape[0], REF_SIZE))
+        for h, offset in zip(self.preview, self._preview_offsets, strict=True):
+            self._evaluate_reference(t + h, rows, index)
+            _preview(X, rows, offset, PREVIEW_POSITION_BOUND, obs)
 
     def observe(self, index=None) -> None:
         """Recompute observations and error norms (all vehicles, or those in ``index``)."""
         if index is None:
             t = self.steps * self.control_dt
-            self.mission.reference.evaluate_packed(t, self._ref)
+            self._evaluate_reference(t, self._ref)
             _observe(self.sim.state_array, self._ref, self._phase(t), self._offsets, self.obs, self.err)
-            if self.dist is not None and self.disturbances.sensor_noise is not None:
-                self.obs[:] = self.dist.noisy_observation(self.obs, self.slices, self.rngs)
+            self._observe_preview(t, self.sim.state_array, self.obs)
+            if self.dist is not None:
+                self.dist.add_sensor_noise(self.obs)
             return
         t = self.steps[index] * self.control_dt
-        ref = self.mission.reference.packed(t)
+        ref = np.empty((len(index), REF_SIZE))
+        self._evaluate_reference(t, ref, index)
         obs = np.empty((len(index), self.obs_dim), dtype=np.float32)
         err = np.empty((len(index), 4))
-        _observe(self.sim.state_array[index], ref, self._phase(t), self._offsets, obs, err)
-        if self.dist is not None and self.disturbances.sensor_noise is not None:
-            obs = self.dist.noisy_observation(obs, self.slices, [self.rngs[i] for i in index])
+        X = self.sim.state_array[index]
+        _observe(X, ref, self._phase(t, index), self._offsets, obs, err)
+        self._observe_preview(t, X, obs, index)
+        if self.dist is not None:
+            self.dist.add_sensor_noise(obs, index)
         self.obs[index], self.err[index], self._ref[index] = obs, err, ref
 
     # ------------------------------------------------------------------ views

@@ -1,7 +1,8 @@
 """The one registry of auv-gym's environment ids.
 
 Every part of the package that turns an env id into a mission, a class or an episode length reads
-this table; nothing else holds a list of ids.
+this table; nothing else holds a list of ids. The thesis envs each track one mission; an env without
+a mission (``AUVTrack-v0``) draws its references per episode and names its own entry points.
 """
 
 from __future__ import annotations
@@ -20,27 +21,50 @@ class EnvEntry:
 
     Attributes:
         env_id: the Gymnasium id, e.g. ``"AUVHeave-v0"``.
-        mission: the name of the mission it tracks (:data:`auv_gym.missions.MISSIONS`).
-        class_name: the single env's class in :mod:`auv_gym.envs.tracking`; the vector env's class
-            in :mod:`auv_gym.envs.vector` has ``Vector`` before ``Env``.
+        mission: the name of the mission it tracks (:data:`auv_gym.missions.MISSIONS`), or None for an
+            env that draws its references (it then gives ``max_duration`` and ``core_factory``).
+        class_name: the single env's class in ``module``; the vector env's class in ``vector_module``
+            has ``Vector`` before ``Env``.
+        module: the single env's module.
+        vector_module: the vector env's module.
+        max_duration: an env without a mission: its longest episode (s).
+        core_factory: an env without a mission: ``"module:function"`` building its
+            :class:`~auv_gym.envs.core.TrackingCore` from ``num_envs`` and the env's keyword arguments.
     """
 
     env_id: str
-    mission: str
+    mission: str | None
     class_name: str
+    module: str = "auv_gym.envs.tracking"
+    vector_module: str = "auv_gym.envs.vector"
+    max_duration: float | None = None
+    core_factory: str | None = None
 
     @property
     def duration(self) -> float:
-        """The mission's duration (s)."""
+        """The mission's duration, or the longest episode of an env without a mission (s)."""
         from ..missions import MISSIONS
 
-        return MISSIONS[self.mission].duration
+        return MISSIONS[self.mission].duration if self.mission is not None else self.max_duration
+
+    @property
+    def entry_point(self) -> str:
+        """The single env's entry point, ``"module:Class"``."""
+        return f"{self.module}:{self.class_name}"
+
+    @property
+    def vector_entry_point(self) -> str:
+        """The native vector env's entry point, ``"module:Class"``."""
+        return f"{self.vector_module}:{self.class_name.replace('Env', 'VectorEnv')}"
 
     @property
     def max_episode_steps(self) -> int:
         """Episode length in control steps, ``duration / DEFAULT_CONTROL_DT`` (Gymnasium's TimeLimit)."""
         return int(round(self.duration / DEFAULT_CONTROL_DT))
 
+
+_TRACK_MODULES = {"module": "auv_gym.envs.track", "vector_module": "auv_gym.envs.track",
+                  "core_factory": "auv_gym.envs.track:make_track_core"}  # fmt: skip
 
 ENVS: dict[str, EnvEntry] = {
     e.env_id: e
@@ -49,15 +73,16 @@ ENVS: dict[str, EnvEntry] = {
         EnvEntry("AUVHeave-v0", "heave", "AUVHeaveEnv"),
         EnvEntry("AUVSurge-v0", "surge", "AUVSurgeEnv"),
         EnvEntry("AUVSurvey-v0", "survey", "AUVSurveyEnv"),
+        EnvEntry("AUVTrack-v0", None, "AUVTrackEnv", max_duration=60.0, **_TRACK_MODULES),
     )
 }
 """Env id -> :class:`EnvEntry`, for every environment auv-gym registers."""
 
-ENV_IDS = {e.mission: e.env_id for e in ENVS.values()}
-"""Mission name -> env id."""
+ENV_IDS = {e.mission: e.env_id for e in ENVS.values() if e.mission is not None}
+"""Mission name -> env id (the envs that track a thesis mission)."""
 
-MISSION_OF_ID = {e.env_id: e.mission for e in ENVS.values()}
-"""Env id -> mission name."""
+MISSION_OF_ID = {e.env_id: e.mission for e in ENVS.values() if e.mission is not None}
+"""Env id -> mission name (the envs that track a thesis mission)."""
 
 
 def env_entry(env: str) -> EnvEntry:
@@ -76,8 +101,36 @@ def env_id_of(env: str) -> str:
 
 
 def mission_for(env: str) -> str:
-    """The mission name for an env id or a mission name; ``ValueError`` listing the ids otherwise."""
-    return env_entry(env).mission
+    """The mission name for an env id or a mission name; ``ValueError`` listing the ids otherwise, or
+    saying so for an env without a mission (``AUVTrack-v0``: use :func:`make_core`)."""
+    entry = env_entry(env)
+    if entry.mission is None:
+        raise ValueError(f"{entry.env_id} draws a new reference each episode and tracks no thesis mission; "
+                         f"envs with a mission: {sorted(MISSION_OF_ID)}")  # fmt: skip
+    return entry.mission
+
+
+def _load(target: str):
+    from importlib import import_module
+
+    module, _, name = target.partition(":")
+    return getattr(import_module(module), name)
+
+
+def make_core(env: str, num_envs: int = 1, **kwargs):
+    """The :class:`~auv_gym.envs.core.TrackingCore` of ``num_envs`` vehicles of an env id (or mission
+    name), built as that env builds it; ``kwargs`` are the env's (e.g. ``control_dt``, ``difficulty``)."""
+    entry = env_entry(env)
+    if entry.mission is None:
+        return _load(entry.core_factory)(num_envs=num_envs, **kwargs)
+    from .core import TrackingCore
+
+    return TrackingCore(entry.mission, num_envs=num_envs, **kwargs)
+
+
+def vector_env_class(env: str) -> type:
+    """The native vector env class of an env id (or mission name)."""
+    return _load(env_entry(env).vector_entry_point)
 
 
 def register_envs() -> None:
@@ -91,8 +144,8 @@ def register_envs() -> None:
             continue
         gym.register(
             id=entry.env_id,
-            entry_point=f"auv_gym.envs.tracking:{entry.class_name}",
-            vector_entry_point=f"auv_gym.envs.vector:{entry.class_name.replace('Env', 'VectorEnv')}",
+            entry_point=entry.entry_point,
+            vector_entry_point=entry.vector_entry_point,
             max_episode_steps=entry.max_episode_steps,
             kwargs={},
         )

@@ -9,8 +9,7 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .core import REASONS
-from .registry import env_id_of, mission_for
-from .vector import AUVVectorEnv
+from .registry import env_id_of, vector_env_class
 
 
 class InProcessVecEnv(VecEnv):
@@ -39,7 +38,9 @@ class AUVSB3VecEnv(InProcessVecEnv):
     """stable-baselines3 ``VecEnv`` over the same batched core (SB3 cannot consume a Gymnasium
     ``VectorEnv``). Autoreset is immediate, as SB3 expects: the observation returned for a finished
     env is the first of its next episode, and its ``info`` holds ``terminal_observation`` and
-    ``TimeLimit.truncated``. Usable as ``PPO("MlpPolicy", AUVSB3VecEnv("AUVHeave-v0", 8))``.
+    ``TimeLimit.truncated``. Usable as ``PPO("MlpPolicy", AUVSB3VecEnv("AUVHeave-v0", 8))``; the keyword
+    arguments are the env's (``AUVSB3VecEnv("AUVTrack-v0", 8, difficulty="smooth")``), reset options
+    come through ``set_options`` (``{"split": "test"}`` on AUVTrack-v0: env i plays test episode i).
 
     ``render_mode="rgb_array"`` draws env 0 (:mod:`auv_gym.envs.render`): ``render()`` returns its
     (480, 480, 3) uint8 frame, ``get_images()`` that frame then None for the other envs, and SB3's
@@ -47,7 +48,8 @@ class AUVSB3VecEnv(InProcessVecEnv):
     """
 
     def __init__(self, env: str = "AUVHeave-v0", num_envs: int = 1, render_mode: str | None = None, **env_kwargs):
-        self._vector = AUVVectorEnv(num_envs, mission=mission_for(env), render_mode=render_mode, **env_kwargs)
+        # The env's own vector class (the mission's, or AUVTrack's): same core, same episodes.
+        self._vector = vector_env_class(env)(num_envs, render_mode=render_mode, **env_kwargs)
         self.core = self._vector.core
         self._renderer = self._vector._renderer  # stepped here, not through the vector env: record here too
         self.render_mode = render_mode

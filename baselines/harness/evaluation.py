@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from gymnasium.utils import seeding
 
-from auv_gym.envs.core import TrackingCore
-from auv_gym.envs.registry import mission_for
+from auv_gym.envs.registry import make_core
+from auv_gym.trajectories import TEST_SET_SIZE
 
 # Success: final errors under these tolerances (and no divergence).
 SUCCESS_POSITION = 0.05  # m
@@ -27,15 +27,28 @@ DEFAULT_EVAL_SEEDS = tuple(range(1000, 1020))
 """The fixed evaluation seeds (20); training and tuning use other seeds."""
 
 
-def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random", record=False) -> dict:
+def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random", record=False,
+                 split=None) -> dict:  # fmt: skip
     """Run one episode per seed (batched) and return per-episode metric arrays (and, with ``record``,
-    the time series ``t``, ``position_error``, ``attitude_error``, ``force``, ``torque`` as (T, N, ...))."""
-    seeds = list(seeds)
-    core = TrackingCore(mission_for(env), num_envs=len(seeds), **(env_kwargs or {}))
+    the time series ``t``, ``position_error``, ``attitude_error``, ``force``, ``torque`` as (T, N, ...)).
+
+    ``split`` (envs that draw their references, AUVTrack-v0): ``"train"`` (the default there: each
+    seed draws a train reference, as ``reset(seed=seed)`` does) or ``"test"``: the seeds are then test
+    episodes (0-99), each played as ``reset(options={"split": "test", "test_episode": seed})`` plays it.
+    An episode ends at its termination or truncation (AUVTrack: its reference's end), else after the
+    mission's steps."""
+    seeds = [int(seed) for seed in seeds]
+    core = make_core(env, len(seeds), **(env_kwargs or {}))
     n_steps = core.mission_steps
+    # A ValueError for an unknown split, or a split on an env without one:
+    episode = {} if split is None else core.parse_reset_options({"split": split})
+    if split == "test" and not all(0 <= seed < TEST_SET_SIZE for seed in seeds):
+        raise ValueError(f"seeds: on the test split they are test episodes in [0, {TEST_SET_SIZE}), got {seeds}")
     for i, seed in enumerate(seeds):
-        core.rngs[i], _ = seeding.np_random(int(seed))
-        core.reset_one(i, initial_error)
+        core.rngs[i], _ = seeding.np_random(seed)
+        if split == "test":  # the core gives vehicle i test episode (test_episode + i): this one plays `seed`
+            episode["test_episode"] = (seed - i) % TEST_SET_SIZE
+        core.reset_one(i, initial_error, **episode)
     n, dt = len(seeds), core.control_dt
     alive = np.ones(n, dtype=bool)
     totals = {k: np.zeros(n) for k in ("return", "sq_pos", "sq_att", "energy", "steps", "peak_f", "peak_t")}
@@ -63,8 +76,8 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
                 series[key].append(np.where(alive[:, None] if value.ndim == 2 else alive, value, np.nan))
         newly = alive & (reasons > 0)
         terminated |= newly
-        alive &= ~newly
-        if not alive.any() or truncated.all():
+        alive &= ~newly & ~truncated
+        if not alive.any():
             break
     steps = np.maximum(totals["steps"], 1)
     out = {

@@ -29,13 +29,17 @@ def env_core(env):
 
 
 class ObservationPolicy:
-    """Base: parses observations into named fields and maps forces/torques to normalised actions."""
+    """Base: parses observations into named fields and maps forces/torques to normalised actions.
+
+    The observation layout is the mission's standard one (``SE3_FIELDS`` or ``SO3_FIELDS``) until
+    :meth:`set_layout` gives another; :meth:`for_env` gives the env's own (e.g. AUVTrack-v0's, which
+    adds a preview: the policies read the fields they need by name and ignore the others).
+    """
 
     def __init__(self, mission, action_scale=None, params=None):
         self.mission = get_mission(mission)
         self.attitude_only = self.mission.attitude_only
-        self.fields = field_slices(SO3_FIELDS if self.attitude_only else SE3_FIELDS)
-        self.obs_dim = max(s.stop for s in self.fields.values())
+        self.set_layout(SO3_FIELDS if self.attitude_only else SE3_FIELDS)
         self.params = self.mission.params if params is None else params
         if action_scale is None:
             from auv_gym.envs.core import FORCE_LIMIT, TORQUE_LIMIT
@@ -43,11 +47,26 @@ class ObservationPolicy:
             action_scale = [TORQUE_LIMIT] * 3 if self.attitude_only else [FORCE_LIMIT] * 3 + [TORQUE_LIMIT] * 3
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
 
+    def set_layout(self, fields) -> None:
+        """Read observations laid out by the field table ``fields`` (rows (name, size, bound, meaning), as
+        the core's ``fields``). Raises ``ValueError`` if a field the policies read is missing."""
+        needed = ("Q", "omega", "g", "Omega_r", "dOmega_r")
+        if not self.attitude_only:
+            needed += ("x", "v", "nu_r", "dnu_r")
+        slices = field_slices(fields)
+        missing = [name for name in needed if name not in slices]
+        if missing:
+            raise ValueError(f"fields: the observation layout lacks {missing}")
+        self.fields = slices
+        self.obs_dim = max(s.stop for s in slices.values())
+
     @classmethod
     def for_env(cls, env, **kwargs):
         """The policy for the mission, actuator limits and observation layout of ``env``."""
         core = env_core(env)
-        return cls(core.mission, action_scale=core.action_scale, **kwargs)
+        policy = cls(core.mission, action_scale=core.action_scale, **kwargs)
+        policy.set_layout(core.fields)
+        return policy
 
     def parse(self, obs: np.ndarray) -> dict:
         out = {name: obs[:, s] for name, s in self.fields.items()}

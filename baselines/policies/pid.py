@@ -61,8 +61,7 @@ class PIDController(ObservationPolicy):
     def for_env(cls, env, **kwargs):
         from .base import env_core
 
-        core = env_core(env)
-        return cls(core.mission, action_scale=core.action_scale, control_dt=core.control_dt, **kwargs)
+        return super().for_env(env, control_dt=env_core(env).control_dt, **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs, single = self.as_batch(observation)

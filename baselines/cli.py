@@ -1,4 +1,5 @@
-"""The ``auv-gym`` command line: train, evaluate, compare, tune, hyperparams, reproduce, quickstart.
+"""The ``auv-gym`` command line: train, evaluate, compare, tune, hyperparams, reproduce, quickstart, sweep,
+tune-rl.
 
 A short dispatcher: each subcommand parses and checks its arguments, then calls one function of
 :mod:`baselines.harness`. Every subcommand has ``--help``. Errors print one line
@@ -143,6 +144,32 @@ def cmd_quickstart(args) -> None:
     print(f"done in {time.time() - start:.0f} s; table, JSON and figures in {args.out}")
 
 
+def cmd_sweep(args) -> None:
+    """Run or resume a sweep (exit 1 if a job failed, 130 if interrupted)."""
+    from baselines.harness.sweep import run_sweep
+
+    report = run_sweep(args.spec, args.out, address=args.address, max_concurrent=args.max_concurrent,
+                       dry_run=args.dry_run, num_cpus=args.num_cpus, progress=not args.no_progress)  # fmt: skip
+    if report["interrupted"]:
+        raise SystemExit(130)
+    if report["failed"]:
+        raise SystemExit(1)
+
+
+def cmd_tune_rl(args) -> None:
+    """Search RL hyperparameters on Ray Tune (exit 1 if every trial failed)."""
+    from baselines.harness.tune_rl import tune_rl
+
+    try:
+        tune_rl(args.algo, args.env, args.trials, address=args.address, timesteps=args.timesteps, out=args.out,
+                action_mode=args.action_mode, disturbances=args.disturbances, hyperparams=args.hyperparams,
+                train_seed=args.train_seed, reports=args.reports, max_concurrent=args.max_concurrent, cpus=args.cpus,
+                num_cpus=args.num_cpus, seed=args.seed)  # fmt: skip
+    except RuntimeError as exc:
+        print(f"auv-gym: error: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -220,6 +247,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/quickstart")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=cmd_quickstart)
+
+    p = sub.add_parser("sweep", help="run a grid of training runs on Ray (resumable), then its results page",
+                       description="Run or resume the sweep of SPEC (YAML; keys in docs/sweeps.md) on a local Ray "
+                       "or a cluster: every run a Ray task, a folder per run under OUT, skipped when already done; "
+                       "then OUT/summary.json, OUT/results.md and learning curves.")  # fmt: skip
+    p.add_argument("spec", help="sweep spec (YAML), e.g. sweeps/smoke.yml")
+    p.add_argument("--out", required=True, help="output directory (run folders, summary.json, results.md)")
+    p.add_argument("--address", help="join a Ray cluster: auto, or ray://HOST:10001 (default: a local Ray)")
+    p.add_argument("--max-concurrent", type=_positive_int, help="runs in flight at once (default: as CPUs allow)")
+    p.add_argument("--num-cpus", type=_positive_int, help="CPUs of the local Ray (default: this machine's)")
+    p.add_argument("--dry-run", action="store_true", help="print the grid and each run's status, start nothing")
+    p.add_argument("--no-progress", action="store_true", help="no live progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("tune-rl", help="search RL hyperparameters on Ray Tune (Optuna sampler, ASHA)",
+                       description="Search an algorithm's hyperparameters on one env: Optuna's TPE sampler, ASHA "
+                       "early stopping, trials trained on a training seed and scored on validation seeds "
+                       "500-509 (disjoint from the evaluation seeds 1000-1019); writes the best in rl-zoo3's "
+                       "YAML format.")  # fmt: skip
+    p.add_argument("--algo", choices=ALGO_CHOICES, required=True)
+    p.add_argument("--env", required=True, help="env id, e.g. AUVHeave-v0")
+    p.add_argument("--trials", type=_positive_int, required=True, help="configurations to try")
+    p.add_argument("--address", help="join a Ray cluster: auto, or ray://HOST:10001 (default: a local Ray)")
+    p.add_argument("--timesteps", type=_positive_int, default=50_000, help="env steps per trial (default 50000)")
+    p.add_argument("--out", help="rl-zoo3 YAML to write or update (default runs/tune-rl/ALGO[-residual].yml)")
+    p.add_argument("--action-mode", choices=["direct", "residual"], default="direct")
+    p.add_argument("--disturbances", default=None, help="training (and validation) world, e.g. ocean-train")
+    p.add_argument("--hyperparams", help="rl-zoo3 YAML the search starts from (default: the shipped one)")
+    p.add_argument("--train-seed", type=_nonnegative_int, default=0, help="training seed of every trial (default 0)")
+    p.add_argument("--reports", type=_positive_int, default=5, help="validation scores per trial, ASHA's rungs (5)")
+    p.add_argument("--max-concurrent", type=_positive_int, help="trials at once (default: as CPUs allow)")
+    p.add_argument("--cpus", type=float, default=1.0, help="CPUs per trial (default 1)")
+    p.add_argument("--num-cpus", type=_positive_int, help="CPUs of the local Ray (default: this machine's)")
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="the sampler's seed (default 0)")
+    p.set_defaults(func=cmd_tune_rl)
     return parser
 
 

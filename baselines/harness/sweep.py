@@ -832,15 +832,25 @@ def _plot_curves(curves: list[dict], out: Path) -> list[str]:
     return names
 
 
-def aggregate(sweep: Sweep, out: Path, report: dict | None = None) -> dict:
+def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool = False) -> dict:
     """Write ``summary.json``, ``results.md`` and the learning curves of the sweep's done jobs into
-    ``out``; returns the summary."""
+    ``out``; returns the summary. Unless ``force``, nothing is rewritten when the summary already
+    describes the same done jobs (their hashes), failures and spec."""
     out = Path(out)
+    failed = (report or {}).get("failed", [])
+    done = sorted((j.path, j.hash) for j in sweep.jobs if job_status(out, j) == "done")
+    state = config_hash({"spec": sweep.spec_path, "done": done, "failed": failed, "reps": BOOTSTRAP_REPS})
+    if not force and (out / "results.md").exists():
+        try:
+            previous = json.loads((out / "summary.json").read_text())
+            if previous.get("state") == state:
+                return previous
+        except (OSError, ValueError):
+            pass
     entries, curves = _entries(sweep, out)
     figures = _plot_curves(curves, out) if curves else []
-    failed = (report or {}).get("failed", [])
     summary = {
-        "spec": sweep.spec_path, "description": sweep.description, "jobs": len(sweep.jobs),
+        "state": state, "spec": sweep.spec_path, "description": sweep.description, "jobs": len(sweep.jobs),
         "done": sum(job_status(out, j) == "done" for j in sweep.jobs), "failed": failed,
         "bootstrap": {"reps": BOOTSTRAP_REPS, "method": "percentile", "confidence": 0.95, "library": "rliable"},
         "entries": entries, "curves": curves, "figures": figures, "provenance": provenance(),

@@ -1,0 +1,316 @@
+"""Hyperparameter search for the RL agents on Ray Tune (``auv-gym tune-rl``): Optuna's TPE sampler
+proposes configurations, ASHA stops the poor ones early, and the best is written in rl-zoo3's YAML
+format, keyed by env id, ready for ``auv-gym train --hyperparams`` and a sweep's ``hyperparams``.
+
+Seeds (the partition of docs/sweeps.md): a trial trains with the training seed ``train_seed`` (the SB3
+VecEnv's envs get ``train_seed .. train_seed + n_envs - 1``) and is scored on the validation seeds
+:data:`VALIDATION_SEEDS` (500-509), disjoint from the evaluation seeds 1000-1019 that results publish
+and from the CEM's training seeds 0-7. The score is the mean return over the validation episodes of
+the deterministic policy, in the training world; it is reported ``reports`` times during training
+(an SB3 callback calls ``ray.tune.report``), which is what ASHA compares.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from auv_gym.disturbances import PRESETS
+from auv_gym.envs.registry import ENVS, env_id_of
+from auv_gym.io import write_atomic, write_json_atomic
+from auv_gym.validation import positive_int, positive_number
+
+from ..policies.rl import ALGOS
+from .evaluation import run_episodes
+
+VALIDATION_SEEDS = tuple(range(500, 510))
+"""The seeds trials are scored on (10): disjoint from training (0-7, 10000+) and evaluation (1000-1019)."""
+
+NET_ARCH = {
+    "ppo": {"small": {"pi": [64, 64], "vf": [64, 64]}, "medium": {"pi": [128, 128], "vf": [128, 128]},
+            "large": {"pi": [256, 256], "vf": [256, 256]}},
+    "sac": {"small": [64, 64], "medium": [128, 128], "large": [256, 256]},
+}  # fmt: skip
+NET_ARCH["td3"] = NET_ARCH["sac"]
+"""The network sizes the search chooses from, per algorithm (PPO: separate policy and value nets)."""
+
+
+def search_space(algo: str) -> dict:
+    """The Ray Tune search space of ``algo``: SB3 constructor arguments, plus ``net_arch`` (a size
+    name of :data:`NET_ARCH`) and ``log_std_init`` (PPO, SAC), which go into ``policy_kwargs``."""
+    from ray import tune
+
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+    common = {
+        "gamma": tune.choice([0.98, 0.99, 0.995, 0.999]),
+        "net_arch": tune.choice(["small", "medium", "large"]),
+    }
+    if algo == "ppo":
+        return {
+            **common,
+            "learning_rate": tune.loguniform(1e-5, 1e-3),
+            "n_steps": tune.choice([64, 128, 256, 512]),
+            "batch_size": tune.choice([128, 256, 512]),
+            "gae_lambda": tune.choice([0.9, 0.95, 0.98]),
+            "n_epochs": tune.choice([5, 10, 20]),
+            "clip_range": tune.choice([0.1, 0.2, 0.3]),
+            "ent_coef": tune.loguniform(1e-8, 1e-2),
+            "log_std_init": tune.uniform(-3.0, 0.0),
+        }
+    off_policy = {
+        **common,
+        "learning_rate": tune.loguniform(1e-4, 3e-3),
+        "batch_size": tune.choice([128, 256, 512]),
+        "tau": tune.choice([0.005, 0.01, 0.02]),
+        "train_freq": tune.choice([1, 4, 8]),
+        "gradient_steps": tune.choice([1, 4, 8]),  # with n_envs, sets the update-to-data ratio
+    }
+    if algo == "sac":
+        return {**off_policy, "log_std_init": tune.uniform(-3.0, -0.5)}
+    return {**off_policy, "noise_std": tune.uniform(0.05, 0.5)}
+
+
+def _native(value):
+    """A sampled value as a plain Python scalar (YAML and JSON safe)."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def to_entry(algo: str, base: dict, sample: dict) -> dict:
+    """The rl-zoo3 entry of a sampled configuration: ``base`` (the starting entry) with the sample's
+    keys replaced; ``net_arch`` and ``log_std_init`` go into the ``policy_kwargs`` string."""
+    entry = dict(base)
+    sample = {k: _native(v) for k, v in sample.items()}
+    kwargs = base.get("policy_kwargs") or {}
+    if isinstance(kwargs, str):
+        kwargs = eval(kwargs, {"dict": dict})  # rl-zoo3's own convention, as training.py reads it
+    kwargs = dict(kwargs)
+    if "net_arch" in sample:
+        kwargs["net_arch"] = NET_ARCH[algo][sample.pop("net_arch")]
+    if "log_std_init" in sample:
+        kwargs["log_std_init"] = float(sample.pop("log_std_init"))
+    entry.update(sample)
+    if kwargs:
+        entry["policy_kwargs"] = _python(kwargs)
+    return entry
+
+
+def _python(value) -> str:
+    """``value`` as Python source, dicts written ``dict(k=v)`` as in rl-zoo3's ``policy_kwargs``."""
+    if isinstance(value, dict):
+        return "dict(" + ", ".join(f"{k}={_python(v)}" for k, v in value.items()) + ")"
+    return repr(value)
+
+
+def _validation_callback(env_id: str, seeds, env_options: dict, every: int, reports: int, report):
+    """An SB3 callback that scores the current policy on ``seeds`` every ``every`` env steps and
+    passes ``{"val_return", "val_rms_position_error", "timesteps"}`` to ``report``, ``reports`` times."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    class LivePolicy:
+        """The model being trained, on raw observations (normalised as in training)."""
+
+        def __init__(self, model, venv):
+            self.model, self.norm = model, venv if isinstance(venv, VecNormalize) else None
+
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            obs = self.norm.normalize_obs(observation) if self.norm is not None else observation
+            return self.model.predict(np.asarray(obs, dtype=np.float32), state, episode_start, deterministic)
+
+    class ValidationReport(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.done = 0
+
+        def _score(self) -> None:
+            r = run_episodes(LivePolicy(self.model, self.training_env), env_id, seeds, env_options)
+            self.done += 1
+            report({"val_return": float(r["return"].mean()),
+                    "val_rms_position_error": float(r["rms_position_error"].mean()),
+                    "timesteps": int(self.num_timesteps)})  # fmt: skip
+
+        def _on_step(self) -> bool:
+            if self.done < reports and self.num_timesteps >= (self.done + 1) * every:
+                self._score()
+            return True
+
+        def _on_training_end(self) -> None:
+            while self.done < reports:  # training may stop a little short of the last multiple of ``every``
+                self._score()
+
+    return ValidationReport()
+
+
+def trial(config: dict, *, algo: str, env_id: str, timesteps: int, n_envs: int, env_options: dict, base: dict,
+          train_seed: int, val_seeds, reports: int, cpus: float) -> None:  # fmt: skip
+    """One Ray Tune trial: train ``algo`` with the sampled ``config`` and report validation returns."""
+    import yaml
+    from ray import tune
+
+    from .sweep import _limit_threads
+    from .training import train
+
+    _limit_threads(cpus)
+    with tempfile.TemporaryDirectory(prefix="auv-gym-trial-") as tmp:
+        hp_file = Path(tmp) / "hyperparams.yml"
+        hp_file.write_text(yaml.safe_dump({env_id: to_entry(algo, base, config)}, sort_keys=False))
+        callback = _validation_callback(env_id, list(val_seeds), env_options, timesteps // reports, reports,
+                                        tune.report)  # fmt: skip
+        train(algo, env_id, timesteps, train_seed, n_envs, Path(tmp) / "run", env_options, str(hp_file),
+              progress_bar=False, eval_episodes=1, n_evals=1, callbacks=[callback])  # fmt: skip
+
+
+def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 50_000, out=None,
+            action_mode: str = "direct", disturbances: str | None = None, hyperparams=None, train_seed: int = 0,
+            val_seeds=VALIDATION_SEEDS, reports: int = 5, max_concurrent: int | None = None, cpus: float = 1.0,
+            num_cpus: int | None = None, seed: int = 0, echo=print) -> dict:  # fmt: skip
+    """Search ``algo``'s hyperparameters on ``env`` with ``trials`` trials of ``timesteps`` env steps.
+
+    Args:
+        algo, env: the algorithm (:data:`~baselines.policies.rl.ALGOS`) and env id.
+        trials: configurations sampled (Optuna TPE, seeded by ``seed``).
+        address: None (a local Ray of ``num_cpus`` CPUs), ``"auto"`` or ``"ray://HOST:10001"``.
+        timesteps: env steps of a trial that ASHA never stops.
+        out: the rl-zoo3 YAML to write (default ``runs/tune-rl/ALGO[-residual].yml``); an existing file
+            keeps its other envs' entries. Beside it, ``STEM_ENV_trials.json``: every trial and the budget.
+        action_mode, disturbances: the training mode and world (validation runs in the same world).
+        hyperparams: the rl-zoo3 file whose entry the search starts from (default: the shipped one).
+        train_seed, val_seeds: the seeds trials train and are scored on.
+        reports: validation scores per trial (ASHA's time unit).
+        max_concurrent, cpus: trials at a time (default: as CPUs allow), CPUs per trial.
+
+    Returns:
+        ``{"best": entry, "best_val_return", "trials": [...], "budget": {...}, "out": path}``.
+    """
+    import yaml
+
+    from .sweep import check_address, init_ray
+    from .training import load_hyperparams
+
+    if algo not in ALGOS:
+        raise ValueError(f"--algo: unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+    env_id = env_id_of(env)
+    trials = positive_int(trials, "--trials")
+    timesteps = positive_int(timesteps, "--timesteps")
+    reports = positive_int(reports, "--reports")
+    cpus = positive_number(cpus, "--cpus")
+    if max_concurrent is not None:
+        max_concurrent = positive_int(max_concurrent, "--max-concurrent")
+    if action_mode not in ("direct", "residual"):
+        raise ValueError(f"--action-mode must be direct or residual, got {action_mode!r}")
+    if disturbances is not None and disturbances not in PRESETS:
+        raise ValueError(f"--disturbances: unknown world {disturbances!r}; choose from {sorted(PRESETS)}")
+    overlap = sorted(set(val_seeds) & set(range(1000, 1020)))
+    if overlap:
+        raise ValueError(f"validation seeds must be disjoint from the evaluation seeds 1000-1019, got {overlap}")
+    base = load_hyperparams(algo, env_id, hyperparams)
+    n_envs = int(base.get("n_envs", 8))
+    if timesteps < reports * n_envs:
+        raise ValueError(f"--timesteps must be >= reports x n_envs = {reports * n_envs}, got {timesteps}")
+    out = Path(out or f"runs/tune-rl/{algo}{'-residual' if action_mode == 'residual' else ''}.yml")
+    env_options = {}
+    if action_mode == "residual":
+        env_options["action_mode"] = "residual"
+    if disturbances not in (None, "nominal"):
+        env_options["disturbances"] = disturbances
+    if address is None and num_cpus is not None:
+        num_cpus = positive_int(num_cpus, "--num-cpus")
+    check_address(address)
+
+    started = init_ray(address, num_cpus)
+    storage = tempfile.mkdtemp(prefix="auv-gym-tune-", dir="/tmp")
+    try:
+        results = _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_seed, val_seeds,
+                          reports, max_concurrent, cpus, seed, storage)  # fmt: skip
+    finally:
+        shutil.rmtree(storage, ignore_errors=True)
+        if started:
+            import ray
+
+            ray.shutdown()
+
+    finished = [t for t in results if t["error"] is None and t["val_return"] is not None]
+    if not finished:
+        errors = {t["error"] for t in results if t["error"]}
+        raise RuntimeError(f"every trial failed; first error: {sorted(errors)[0] if errors else 'no score reported'}")
+    complete = [t for t in finished if t["reports"] == reports] or finished  # ASHA-stopped ones scored less far
+    best = max(complete, key=lambda t: t["val_return"])
+    entry = to_entry(algo, base, best["config"])
+    env_steps = int(sum(t["timesteps"] or 0 for t in results))
+    episode = ENVS[env_id].max_episode_steps
+    budget = {"trials": trials, "env_steps": env_steps, "train_episodes_approx": env_steps // episode,
+              "validation_episodes": int(sum(t["reports"] for t in results)) * len(val_seeds),
+              "timesteps_per_trial": timesteps, "reports_per_trial": reports}  # fmt: skip
+
+    table = {}
+    if out.exists():
+        table = yaml.safe_load(out.read_text()) or {}
+        if not isinstance(table, dict):
+            raise ValueError(f"--out {out}: not an rl-zoo3 hyperparameter file (a mapping of env ids)")
+    table[env_id] = entry
+    header = (
+        f"# {algo} hyperparameters tuned by auv-gym tune-rl (Optuna TPE sampler + ASHA on Ray Tune), rl-zoo3 format.\n"
+        f"# Each entry: the best of its search, scored on validation seeds {min(val_seeds)}-{max(val_seeds)}; every\n"
+        f"# trial and the budget in {out.stem}_ENV_trials.json.\n"
+    )
+    write_atomic(out, header + yaml.safe_dump(table, sort_keys=False, width=1000))
+    record = {"algo": algo, "env": env_id, "env_options": env_options, "train_seed": train_seed,
+              "validation_seeds": list(val_seeds), "sampler_seed": seed, "best": entry,
+              "best_val_return": best["val_return"], "budget": budget, "trials": results}  # fmt: skip
+    write_json_atomic(out.with_name(f"{out.stem}_{env_id}_trials.json"), record)
+    echo(f"best of {trials} trials: validation return {best['val_return']:.1f} ({best['reports']} reports); "
+         f"{env_steps} env steps in all; wrote {out}")  # fmt: skip
+    return {"best": entry, "best_val_return": best["val_return"], "trials": results, "budget": budget, "out": str(out)}
+
+
+def _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_seed, val_seeds, reports,
+            max_concurrent, cpus, seed, storage) -> list[dict]:  # fmt: skip
+    """Run the Tuner; every trial's sampled config, last scores and error."""
+    import optuna
+    from ray import tune
+    from ray.tune.schedulers import ASHAScheduler
+    from ray.tune.search.optuna import OptunaSearch
+
+    searcher = OptunaSearch(metric="val_return", mode="max", sampler=optuna.samplers.TPESampler(seed=seed))
+    scheduler = ASHAScheduler(
+        metric="val_return", mode="max", time_attr="training_iteration", max_t=reports,
+        grace_period=max(1, reports // 4), reduction_factor=3,
+    )  # fmt: skip
+    fixed = {
+        "algo": algo,
+        "env_id": env_id,
+        "timesteps": timesteps,
+        "n_envs": n_envs,
+        "env_options": env_options,
+        "base": base,
+        "train_seed": train_seed,
+        "val_seeds": tuple(val_seeds),
+        "reports": reports,
+        "cpus": cpus,
+    }
+    trainable = tune.with_resources(tune.with_parameters(trial, **fixed), {"cpu": cpus})
+    tuner = tune.Tuner(
+        trainable,
+        param_space=search_space(algo),
+        tune_config=tune.TuneConfig(
+            search_alg=searcher, scheduler=scheduler, num_samples=trials, max_concurrent_trials=max_concurrent
+        ),
+        run_config=tune.RunConfig(
+            name=f"{algo}-{env_id}", storage_path=storage, verbose=1, failure_config=tune.FailureConfig(max_failures=1)
+        ),
+    )
+    grid = tuner.fit()
+    results = []
+    for r in grid:
+        m = r.metrics or {}
+        results.append({
+            "config": {k: _native(v) for k, v in (r.config or {}).items()},
+            "val_return": m.get("val_return"), "val_rms_position_error": m.get("val_rms_position_error"),
+            "reports": int(m.get("training_iteration", 0) or 0), "timesteps": m.get("timesteps"),
+            "error": None if r.error is None else " ".join(str(r.error).split())[-300:],
+        })  # fmt: skip
+    return results

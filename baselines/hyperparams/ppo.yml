@@ -1,5 +1,6 @@
-# Default PPO hyperparameters per env, in the rl-zoo3 format (also read by `auv-gym train`):
-#   python -m rl_zoo3.train --algo ppo --env AUVHeave-v0 --gym-packages auv_gym --conf-file auv_gym/hyperparams/ppo.yml
+# Default PPO hyperparameters per env, in the rl-zoo3 format (also read by `auv-gym train`). Get a copy
+# with `auv-gym hyperparams ppo --out ppo.yml`, then:
+#   python -m rl_zoo3.train --algo ppo --env AUVHeave-v0 --gym-packages auv_gym --conf-file ppo.yml
 # Chosen for short, smooth-control episodes: a large batch per update (n_envs * n_steps), gamma close
 # to 1 (episodes last 160-940 steps), small initial log-std (actions are forces; wild exploration
 # saturates thrusters), observation and reward normalisation.

@@ -2,8 +2,13 @@
 
 A training run writes into its output folder: ``model.zip`` and ``vecnormalize.pkl`` (final),
 ``best_model.zip`` and ``best_vecnormalize.pkl`` (best periodic evaluation), ``checkpoints/``,
-``evaluations.npz`` and ``config.json`` (env, options, hyperparameters, seed, timing, provenance).
-Every file is written through a temporary name and a rename.
+``evaluations.npz`` and ``config.json`` (env, options, hyperparameters, seed, the steps that ran, timing,
+provenance). Every file is written through a temporary name and a rename. While it learns, a line per
+periodic evaluation reports the evaluation return and the recent training episodes' return, beside
+SB3's progress bar.
+
+Hyperparameters come in rl-zoo3's YAML format; its Python-literal strings (``policy_kwargs``,
+``normalize``) are read by :func:`baselines.policies.rl.parse_literal`, never evaluated.
 """
 
 from __future__ import annotations
@@ -18,11 +23,7 @@ import yaml
 from auv_gym.envs.registry import env_id_of
 from auv_gym.io import provenance, write_json_atomic
 
-from ..policies.rl import algo_class
-
-_ENV_OPTION_KEYS = (
-    "action_mode", "residual_scale", "residual_gains", "control_dt", "sim_dt", "integrator", "duration", "disturbances",
-)  # fmt: skip
+from ..policies.rl import ENV_OPTION_KEYS, algo_class, parse_literal
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = None) -> dict:
@@ -40,16 +41,53 @@ def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = No
 
 
 def _model_kwargs(hp: dict, action_dim: int) -> dict:
-    """Constructor keyword arguments from an rl-zoo3 entry (policy_kwargs string, noise keys)."""
+    """Constructor keyword arguments from an rl-zoo3 entry (policy_kwargs string, noise keys). A string
+    ``policy_kwargs`` is parsed as a literal (:func:`~baselines.policies.rl.parse_literal`): anything but
+    literals, ``dict(...)`` and the ``nn.`` activations raises ``ValueError`` naming the key."""
     kwargs = {k: v for k, v in hp.items() if k not in ("n_envs", "n_timesteps", "policy", "normalize")}
     if isinstance(kwargs.get("policy_kwargs"), str):
-        kwargs["policy_kwargs"] = eval(kwargs["policy_kwargs"], {"dict": dict})  # rl-zoo3's own convention
+        kwargs["policy_kwargs"] = parse_literal(kwargs["policy_kwargs"], "policy_kwargs")
+    if not isinstance(kwargs.get("policy_kwargs", {}), dict):
+        raise ValueError(f"policy_kwargs: expected a dict, got {kwargs['policy_kwargs']!r}")
     noise_type, noise_std = kwargs.pop("noise_type", None), kwargs.pop("noise_std", None)
     if noise_type == "normal":
         from stable_baselines3.common.noise import NormalActionNoise
 
         kwargs["action_noise"] = NormalActionNoise(np.zeros(action_dim), noise_std * np.ones(action_dim))
     return kwargs
+
+
+def normalize_kwargs(hp: dict) -> dict | None:
+    """VecNormalize keyword arguments of an rl-zoo3 entry's ``normalize`` (default true): None when false,
+    ``{}`` when true, the dict (or dict-literal string, e.g. ``"dict(norm_obs=True, norm_reward=False)"``)."""
+    entry = hp.get("normalize", True)
+    if isinstance(entry, str):
+        entry = parse_literal(entry, "normalize")
+    if entry is False or entry is None:
+        return None
+    if entry is True:
+        return {}
+    if not isinstance(entry, dict):
+        raise ValueError(f"normalize: expected a bool or a dict of VecNormalize arguments, got {entry!r}")
+    return dict(entry)
+
+
+def _progress_callback(progress):
+    """An SB3 callback for EvalCallback's ``callback_after_eval``: one line per evaluation (steps so far,
+    evaluation return mean and std, best so far, mean return of the last training episodes)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EvalProgress(BaseCallback):
+        def _on_step(self) -> bool:
+            ev = self.parent
+            returns = ev.evaluations_results[-1] if ev.evaluations_results else [ev.last_mean_reward]
+            episodes = [info["r"] for info in (self.model.ep_info_buffer or [])]
+            train = f"{np.mean(episodes):.2f} (last {len(episodes)} episodes)" if episodes else "no episode ended yet"
+            progress(f"  {self.num_timesteps} steps: evaluation return {np.mean(returns):.2f} ± {np.std(returns):.2f} "
+                     f"(best {ev.best_mean_reward:.2f}), training episode return {train}")  # fmt: skip
+            return True
+
+    return EvalProgress()
 
 
 def _save_atomic(obj, path: Path) -> None:
@@ -74,9 +112,15 @@ def train(
     eval_episodes: int = 5,
     n_evals: int = 10,
     callbacks: list | None = None,
+    progress=print,
 ) -> dict:
     """Train ``algo`` on ``env`` and write the run folder; returns its config dict. ``callbacks``: extra SB3
-    callbacks run beside the periodic evaluation and checkpoints (e.g. ``tune-rl``'s reporting)."""
+    callbacks run beside the periodic evaluation and checkpoints (e.g. ``tune-rl``'s reporting).
+    ``progress``: called with a line per periodic evaluation (``None``: silent); ``progress_bar``: SB3's bar.
+
+    SB3 collects whole rollouts, so more steps than ``timesteps`` may run (PPO: a multiple of
+    ``n_steps * n_envs``); the config's ``timesteps`` is the number that ran, ``requested_timesteps`` the
+    number asked for."""
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -92,9 +136,11 @@ def train(
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     env_options = dict(env_options or {})
-    unknown = set(env_options) - set(_ENV_OPTION_KEYS)
+    unknown = set(env_options) - set(ENV_OPTION_KEYS)
     if unknown:
-        raise ValueError(f"unknown env options {sorted(unknown)}; allowed {list(_ENV_OPTION_KEYS)}")
+        raise ValueError(f"unknown env options {sorted(unknown)}; allowed {list(ENV_OPTION_KEYS)}")
+    norm_kwargs = normalize_kwargs(hp)
+    _model_kwargs(hp, 1)  # the hyperparameters checked before any file is written
     if tensorboard:
         import importlib.util
 
@@ -109,9 +155,9 @@ def train(
     venv.seed(seed)
     venv = VecMonitor(venv)
     gamma = hp.get("gamma", 0.99)
-    normalize = bool(hp.get("normalize", True))
+    normalize = norm_kwargs is not None
     if normalize:
-        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=gamma)
+        venv = VecNormalize(venv, **{"norm_obs": True, "norm_reward": True, "gamma": gamma, **norm_kwargs})
     eval_env = VecMonitor(AUVSB3VecEnv(env_id, min(eval_episodes, 5), **env_options))
     eval_env.seed(seed + 10_000)
     if normalize:
@@ -127,7 +173,7 @@ def train(
     callbacks = CallbackList([
         EvalCallback(eval_env, callback_on_new_best=SaveNormalization(), best_model_save_path=str(out),
                      log_path=str(out), eval_freq=eval_freq, n_eval_episodes=eval_episodes, deterministic=True,
-                     verbose=0),
+                     verbose=0, callback_after_eval=_progress_callback(progress) if progress else None),
         CheckpointCallback(save_freq=max(timesteps // (4 * n_envs), 1), save_path=str(out / "checkpoints"),
                            save_vecnormalize=normalize),
         *(callbacks or []),
@@ -145,13 +191,15 @@ def train(
         "algo": algo,
         "env": env_id,
         "env_options": env_options,
-        "timesteps": timesteps,
+        "timesteps": int(model.num_timesteps),
+        "requested_timesteps": timesteps,
         "n_envs": n_envs,
         "seed": seed,
         "normalize": normalize,
+        "normalize_kwargs": norm_kwargs or {},
         "hyperparams": {k: (str(v) if k == "policy_kwargs" else v) for k, v in hp.items()},
         "wall_time_s": wall,
-        "steps_per_s": timesteps / wall,
+        "steps_per_s": model.num_timesteps / wall,
         "provenance": provenance(seeds=[seed]),
     }
     write_json_atomic(out / "config.json", config)

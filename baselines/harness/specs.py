@@ -6,10 +6,16 @@ Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` set
 - ``geometric``: the thesis' geometric law with the thesis' gains; ``geometric-tuned``: with the
   package's tuned gains (``auv_gym/tuned_gains.json``); ``geometric-integral``: the thesis' law plus
   integral action with anti-windup, with its tuned gains (``baselines/policies/geometric_integral.py``);
-- ``ppo:PATH`` (or ``sac:``, ``td3:``, or a bare PATH): trained run folder(s) or model file(s); a
-  glob (``runs/heave/ppo_s*``) pools the episodes of several training seeds. Runs trained in residual
-  mode are evaluated in residual mode (their ``config.json`` says so). A trained policy is labelled
-  ``ALGO:FOLDER`` (its run folder's name), so two runs of one algorithm stay apart in a table.
+- ``ppo:PATH`` (or ``sac:``, ``td3:``, or a bare PATH): trained run folder(s) or model file(s), of
+  ``auv-gym train`` or of ``python -m rl_zoo3.train`` (``logs/ppo/AUVHeave-v0_1``; see
+  :mod:`baselines.policies.rl`); a glob (``runs/heave/ppo_s*``) pools the episodes of several training
+  seeds, which must share their algorithm, env and env options. Runs trained in residual mode are
+  evaluated in residual mode (their ``config.json``, or rl-zoo3's ``env_kwargs``, says so).
+
+Labels: a trained policy is labelled ``ALGO:FOLDER`` (its run folder's name; a model file other than
+the run's final one adds its name, ``ppo:s0/best_model``), a glob ``ALGO:PARENT/PATTERN``
+(``ppo:heave/ppo_s*``), so two runs of one algorithm stay apart in a table; ``LABEL=SPEC`` names it
+(``fast=ppo:runs/a``).
 
 Every specification of a command is resolved (:func:`resolve_specs`) before any episode runs, so a
 typo in the last one fails at once.
@@ -55,7 +61,7 @@ def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
 
     if not isinstance(spec, str) or not spec.strip():
         raise ValueError(f"policy spec must be a non-empty string, got {spec!r}")
-    label, _, body = spec.rpartition("=") if "=" in spec else ("", "", spec)
+    label, body = _split_label(spec)
     env_id = env_id_of(env)
     mission = get_mission(mission_for(env_id))
     builtins = {
@@ -70,20 +76,46 @@ def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
     prefix, sep, path = body.partition(":")
     if not sep or prefix not in ALGOS:
         prefix, path = "", body
-    paths = sorted(glob.glob(path)) or [path]
-    if not any(Path(p).exists() for p in paths):
-        raise ValueError(f"unknown policy {spec!r}: not one of {list(BUILTIN)} and no model at {path!r}")
-    policies = [TrainedPolicy(p) for p in paths]
-    for p in policies:
+    pattern = glob.has_magic(path)
+    paths = sorted(glob.glob(path)) if pattern else [path]
+    if not paths or not Path(paths[0]).exists():
+        where = f"no model matches {path!r}" if pattern else f"no model at {path!r}"
+        raise ValueError(f"unknown policy {spec!r}: not one of {list(BUILTIN)} and {where}")
+    try:
+        policies = [TrainedPolicy(p, algo=prefix or None) for p in paths]
+    except ValueError as exc:
+        raise ValueError(f"policy {spec!r}: {exc}") from None
+    first = policies[0]
+    for p, where in zip(policies, paths, strict=True):
         if p.env != env_id:
-            raise ValueError(f"model {paths[0]} was trained on {p.env}, not {env_id}")
-        if prefix and p.config["algo"] != prefix:
-            raise ValueError(f"model {paths[0]} is a {p.config['algo']} model, not {prefix}")
-    options = policies[0].env_options
-    folder = Path(path.rstrip("/"))
-    folder = folder.parent if folder.suffix == ".zip" else folder
-    default = f"{policies[0].config['algo']}:{folder.name}"
-    return ResolvedSpec(spec, label or default, policies, options)
+            raise ValueError(f"policy {spec!r}: model {where} was trained on {p.env}, not {env_id}")
+        if (p.algo, p.env_options) != (first.algo, first.env_options):
+            raise ValueError(f"policy {spec!r}: pooled models differ ({paths[0]}: {first.algo} {first.env_options}, "
+                             f"{where}: {p.algo} {p.env_options}); give them separately")  # fmt: skip
+    return ResolvedSpec(spec, label or _default_label(first, path, pattern), policies, first.env_options)
+
+
+def _split_label(spec: str) -> tuple[str, str]:
+    """(label, body) of ``LABEL=SPEC``; ("", spec) when the text before the first ``=`` is no label (it
+    holds a ``/`` or ``:``: the ``=`` belongs to a path, ``ppo:runs/lr=3e-4``)."""
+    label, sep, body = spec.partition("=")
+    if not sep or "/" in label or ":" in label or "\\" in label:
+        return "", spec
+    if not label.strip() or not body.strip():
+        raise ValueError(f"policy spec {spec!r}: LABEL=SPEC needs both a label and a spec")
+    return label.strip(), body.strip()
+
+
+def _default_label(policy, path: str, pattern: bool) -> str:
+    """``ALGO:FOLDER`` of a run (``ALGO:FOLDER/MODEL`` for a model file other than its final one), or
+    ``ALGO:PARENT/PATTERN`` of a glob (the pattern, not its first match, names the pool)."""
+    p = Path(path.rstrip("/\\"))
+    if pattern:
+        return f"{policy.algo}:{p.parent.name}/{p.name}" if p.parent.name else f"{policy.algo}:{p.name}"
+    if p.is_file():
+        final = p.name in ("model.zip", f"{policy.env}.zip")  # auv-gym's final model, rl-zoo3's
+        return f"{policy.algo}:{p.parent.name}" if final else f"{policy.algo}:{p.parent.name}/{p.stem}"
+    return f"{policy.algo}:{p.name}"
 
 
 def resolve_specs(specs, env: str, extra_options: dict | None = None) -> list[ResolvedSpec]:

@@ -2,9 +2,14 @@
 
 Episodes run batched, one vehicle per seed, on the envs' own core, so the numbers are those a user
 gets from ``gym.make`` with the same seeds. A policy is anything with the SB3 ``predict`` signature.
+
+:data:`METRICS` is the one table of the metrics' names, units and definitions: ``auv-gym evaluate``'s
+printout and JSON and ``auv-gym compare``'s table and JSON all take theirs from it.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -16,12 +21,64 @@ from auv_gym.trajectories import TEST_SET_SIZE
 SUCCESS_POSITION = 0.05  # m
 SUCCESS_ATTITUDE = 0.05  # rad (2.9 deg)
 
+
+@dataclass(frozen=True)
+class Metric:
+    """One per-episode metric.
+
+    ``key``: its name in :func:`run_episodes`' output and :func:`aggregate`'s summary (``{key}_rate`` for
+    a rate); ``name`` and ``unit``: as printed and tabled (``unit`` is that of the stored value, SI; a
+    rate is stored as a fraction and shown in %); ``fmt``: the format of its printed values;
+    ``higher_is_better``: which tail is the worst 10% (CVaR); ``rate``: a 0/1 per-episode flag,
+    summarised by its mean.
+    """
+
+    key: str
+    name: str
+    unit: str
+    definition: str
+    fmt: str = ".3g"
+    higher_is_better: bool = False
+    rate: bool = False
+
+    @property
+    def heading(self) -> str:
+        """``name (unit)``, the unit as shown (% for a rate)."""
+        unit = "%" if self.rate else self.unit
+        return f"{self.name} ({unit})" if unit else self.name
+
+    @property
+    def summary_key(self) -> str:
+        """Its key in :func:`aggregate`'s summary."""
+        return f"{self.key}_rate" if self.rate else self.key
+
+    def format(self, value: float) -> str:
+        """``value`` (as stored: SI, or a fraction for a rate) as shown."""
+        return f"{100 * value:.0f}" if self.rate else f"{value:{self.fmt}}"
+
+
 METRICS = (
-    "return", "rms_position_error", "final_position_error", "rms_attitude_error", "final_attitude_error",
-    "control_energy", "peak_force", "peak_torque", "success", "terminated",
+    Metric("return", "return", "", "sum of the env's rewards over the episode", ".2f", higher_is_better=True),
+    Metric("rms_position_error", "RMS position error", "m",
+           "root mean square over the control steps of |x| = |b - b_r| (docs/model.md)"),
+    Metric("final_position_error", "final position error", "m", "|x| at the episode's last step"),
+    Metric("rms_attitude_error", "RMS attitude error", "rad",
+           "root mean square over the control steps of the rotation angle |log(Q)| of Q = R_r^T R (docs/model.md)"),
+    Metric("final_attitude_error", "final attitude error", "rad", "the rotation angle at the episode's last step"),
+    Metric("control_energy", "control energy", "N^2 s",
+           "integral over the episode of |phi|^2 + |tau|^2 (torque terms in (Nm)^2 s, summed with the force's)",
+           ".0f"),
+    Metric("peak_force", "peak force", "N", "largest |phi_i| over the episode and the three axes", ".1f"),
+    Metric("peak_torque", "peak torque", "Nm", "largest |tau_i| over the episode and the three axes", ".1f"),
+    Metric("success", "success", "",
+           f"final position error < {SUCCESS_POSITION} m and attitude error < {SUCCESS_ATTITUDE} rad "
+           "(attitude only on attitude missions), without divergence", higher_is_better=True, rate=True),
+    Metric("terminated", "diverged", "", "ended early by a divergence termination", rate=True),
 )  # fmt: skip
-"""Per-episode metrics: errors in m / rad, control energy = integral of |phi|^2 + |tau|^2 (N^2 s + Nm^2 s),
-peak |phi_i| (N) and |tau_i| (Nm) over the episode."""
+"""The per-episode metrics, in table order (see :class:`Metric`)."""
+
+METRIC_BY_KEY = {m.key: m for m in METRICS}
+""":data:`METRICS` by key."""
 
 DEFAULT_EVAL_SEEDS = tuple(range(1000, 1020))
 """The fixed evaluation seeds (20); training and tuning use other seeds."""
@@ -115,17 +172,41 @@ def cvar(values, fraction=0.1, worst="high") -> float:
 
 
 def aggregate(episodes: dict) -> dict:
-    """Mean, std and worst-10% mean (CVaR) of each metric; success rate."""
+    """The summary of per-episode metrics: for each metric of :data:`METRICS`, ``{"mean", "std",
+    "cvar10"}`` (cvar10: the mean of the worst 10% of episodes), or for a rate ``{key}_rate`` (a
+    fraction); and ``episodes``, their number."""
     out = {}
-    for key in METRICS:
-        v = np.asarray(episodes[key], dtype=float)
-        if key in ("success", "terminated"):
-            out[f"{key}_rate"] = float(v.mean())
+    for m in METRICS:
+        v = np.asarray(episodes[m.key], dtype=float)
+        if m.rate:
+            out[m.summary_key] = float(v.mean())
             continue
-        out[key] = {
+        out[m.key] = {
             "mean": float(v.mean()),
             "std": float(v.std()),
-            "cvar10": cvar(v, worst="low" if key == "return" else "high"),
+            "cvar10": cvar(v, worst="low" if m.higher_is_better else "high"),
         }
     out["episodes"] = int(len(episodes["seed"]))
     return out
+
+
+def metric_definitions() -> dict:
+    """The metrics' definitions for a results JSON: ``{key: {"name", "unit", "definition", "summary"}}``
+    (``summary``: the metric's key in the summary; a rate's ``unit`` is ``"fraction"``)."""
+    return {m.key: {"name": m.name, "unit": "fraction" if m.rate else m.unit, "definition": m.definition,
+                    "summary": m.summary_key} for m in METRICS}  # fmt: skip
+
+
+def summary_lines(summary: dict) -> list[str]:
+    """The summary as ``auv-gym evaluate`` prints it: a line per metric, its heading and, in its
+    unit, mean ± std and the worst-10% mean (a rate: its percentage)."""
+    width = max(len(m.heading) for m in METRICS)
+    lines = []
+    for m in METRICS:
+        if m.rate:
+            lines.append(f"  {m.heading:{width}s}  {m.format(summary[m.summary_key])}")
+        else:
+            s = summary[m.key]
+            lines.append(f"  {m.heading:{width}s}  {m.format(s['mean'])} ± {m.format(s['std'])}"
+                         f"   worst 10%: {m.format(s['cvar10'])}")  # fmt: skip
+    return lines

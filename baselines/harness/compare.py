@@ -12,34 +12,37 @@ import numpy as np
 from auv_gym.envs.registry import env_id_of
 from auv_gym.io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 
-from .evaluation import DEFAULT_EVAL_SEEDS, SUCCESS_ATTITUDE, SUCCESS_POSITION
+from .evaluation import DEFAULT_EVAL_SEEDS, METRIC_BY_KEY, METRICS, metric_definitions
 from .specs import evaluate_spec, resolve_specs
+
+WORST_10 = "rms_position_error"
+"""The metric whose worst-10% mean (CVaR) gets its own column of the table."""
 
 
 def markdown_table(results: list[dict]) -> str:
-    head = (
-        "| policy | return | RMS pos. (m) | final pos. (m) | RMS att. (rad) | final att. (rad) | "
-        "energy (kN^2 s) | peak |phi| (N) | peak |tau| (Nm) | success | worst-10% RMS pos. |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|"
-    )
-    rows = []
+    """The comparison as a markdown table: a row per policy (its label), a column per metric of
+    :data:`~baselines.harness.evaluation.METRICS` headed with its name and unit (those ``auv-gym
+    evaluate`` prints), mean ± std over the episodes (a rate: its percentage), then the worst-10% mean of
+    the RMS position error; and a note on the episodes and the success criterion."""
+    worst = METRIC_BY_KEY[WORST_10]
+    headings = ["policy"] + [m.heading for m in METRICS] + [f"worst 10% {worst.heading}"]
+    lines = ["| " + " | ".join(headings) + " |", "|" + "---|" * len(headings)]
     for r in results:
         s = r["summary"]
-
-        def f(k, scale=1.0, fmt=".3f", s=s):
-            return f"{s[k]['mean'] * scale:{fmt}} ± {s[k]['std'] * scale:{fmt}}"
-
-        rows.append(
-            f"| {r['label']} | {f('return', fmt='.1f')} | {f('rms_position_error')} | {f('final_position_error')} | "
-            f"{f('rms_attitude_error')} | {f('final_attitude_error')} | {f('control_energy', 1e-3, '.1f')} | "
-            f"{s['peak_force']['mean']:.0f} | {s['peak_torque']['mean']:.0f} | {100 * s['success_rate']:.0f}% | "
-            f"{s['rms_position_error']['cvar10']:.3f} |"
-        )
+        cells = [r["label"].replace("|", "\\|").replace("*", "\\*")]  # a glob's * is no emphasis
+        for m in METRICS:
+            v = s[m.summary_key]
+            cells.append(m.format(v) if m.rate else f"{m.format(v['mean'])} ± {m.format(v['std'])}")
+        cells.append(worst.format(s[WORST_10]["cvar10"]))
+        lines.append("| " + " | ".join(cells) + " |")
+    episodes = sorted({r["summary"]["episodes"] for r in results})
     note = (
-        f"\nMean ± std over {results[0]['summary']['episodes']} episodes per model (fixed seeds); success: final "
-        f"position error < {SUCCESS_POSITION} m and attitude error < {SUCCESS_ATTITUDE} rad without divergence."
+        f"\nMean ± std over {'/'.join(map(str, episodes))} episodes per policy (fixed seeds; a policy pooling "
+        f"several models counts the episodes of all); {METRIC_BY_KEY['success'].name}: "
+        f"{METRIC_BY_KEY['success'].definition}; {METRIC_BY_KEY['terminated'].name}: "
+        f"{METRIC_BY_KEY['terminated'].definition}."
     )
-    return head + "\n" + "\n".join(rows) + "\n" + note + "\n"
+    return "\n".join(lines) + "\n" + note + "\n"
 
 
 def _plot(results, env_id, out_dir: Path) -> list[str]:
@@ -99,6 +102,7 @@ def compare(env: str, specs: list[str], seeds=DEFAULT_EVAL_SEEDS, out_dir="runs/
         "env": env_id,
         "seeds": list(map(int, seeds)),
         "extra_options": extra_options or {},
+        "metrics": metric_definitions(),
         "policies": [{"label": r["label"], "spec": r["spec"], "models": r["models"], "summary": r["summary"],
                       "episodes": {k: v.tolist() for k, v in r["episodes"].items()}} for r in results],
         "figures": figures,

@@ -15,6 +15,7 @@ from auv_gym.envs.core import FORCE_LIMIT, TrackingCore
 from auv_gym.missions import get_mission
 from baselines.harness import tuning
 from baselines.harness.evaluation import run_episodes
+from baselines.harness.specs import resolve
 from baselines.policies.geometric import GeometricController
 from baselines.policies.geometric_integral import (
     GeometricIntegralController,
@@ -154,9 +155,10 @@ def test_tuning_vector_round_trip():
     np.testing.assert_allclose(back.K * back.phi_slope, geo.K * geo.phi_slope, rtol=1e-12)
 
 
-def test_tune_all_adds_the_table_and_keeps_the_others(tmp_path):
+def test_tune_all_adds_the_table_and_keeps_the_others(tmp_path, monkeypatch):
     """One tiny CEM run (1 iteration of 2) writes a geometric-integral entry that starts from the tuned geometric
     law, and leaves the geometric and PID tables as they were."""
+    monkeypatch.setattr(tuning, "provenance", lambda seeds: {"seeds": seeds})  # skips importing torch for versions
     out = tmp_path / "gains.json"
     table = tuning.tune_all(("heave",), ("geometric-integral",), iterations=1, population=2, out=out,
                             progress=lambda _: None)  # fmt: skip
@@ -165,7 +167,7 @@ def test_tune_all_adds_the_table_and_keeps_the_others(tmp_path):
     assert written["geometric"] == shipped["geometric"] and written["pid"] == shipped["pid"]
     entry = written["geometric-integral"]["heave"]
     assert entry == json.loads(json.dumps(table["geometric-integral"]["heave"]))
-    assert entry["evaluations"] == 3 and entry["train_seeds"] == list(tuning.TRAIN_SEEDS)
+    assert entry["evaluations"] == 3 and entry["train_seeds"] == list(tuning.TRAIN_SEEDS) and "world" not in entry
     assert entry["train_mean_return"] >= entry["start_mean_return"]
     geo = shipped["geometric"]["heave"]["gains"]
     start = GeometricIntegralGains(**geo, K_ix=0.1 * np.asarray(geo["N"]), K_iQ=0.1 * np.eye(3))
@@ -176,3 +178,32 @@ def test_tune_all_adds_the_table_and_keeps_the_others(tmp_path):
     GeometricIntegralController("heave", gains=GeometricIntegralGains(**entry["gains"]))
     with pytest.raises(ValueError, match="controllers: unknown"):
         tuning.tune_all(("heave",), ("lqr",), out=out)
+
+
+def test_tuning_world_reaches_every_episode(monkeypatch):
+    """``disturbances`` is passed to every objective evaluation and recorded as the entry's world (the
+    objective is stubbed: this checks the plumbing, not the physics)."""
+    seen = []
+
+    def fake_return(policy, env_id, seeds, env_kwargs=None):
+        seen.append(env_kwargs)
+        return -float(np.sum(policy.gains.K_ix))
+
+    monkeypatch.setattr(tuning, "mean_return", fake_return)
+    monkeypatch.setattr(tuning, "provenance", lambda seeds: {"seeds": seeds})
+    entry = tuning.tune_mission("surge", "geometric-integral", iterations=2, population=3, progress=lambda _: None,
+                                disturbances="ocean-train")  # fmt: skip
+    assert seen == [{"disturbances": "ocean-train"}] * 7 and entry["world"] == "ocean-train"
+    assert entry["train_mean_return"] == max(entry["history"])
+
+
+def test_builtin_spec_uses_the_tuned_gains():
+    """``geometric-integral`` in a policy spec is the controller with the shipped gains and the env's control_dt;
+    a mission without tuned gains is refused by name."""
+    resolved = resolve("geometric-integral", "AUVHeave-v0", control_dt=0.1)
+    (policy,) = resolved.policies
+    shipped = GeometricIntegralGains(**tuned_table()["geometric-integral"]["heave"]["gains"])
+    assert isinstance(policy, GeometricIntegralController) and policy.control_dt == 0.1
+    assert all(np.array_equal(getattr(policy.gains, k), getattr(shipped, k)) for k in shipped.to_dict())
+    with pytest.raises(ValueError, match="no tuned geometric-integral gains for 'attitude'"):
+        resolve("geometric-integral", "AUVAttitude-v0")

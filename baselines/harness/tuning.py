@@ -107,11 +107,14 @@ def cross_entropy(objective, z0, sigma0=1.5, population=16, elite=4, iterations=
 
 
 def tune_mission(mission_name: str, controller: str, iterations=16, population=16, progress=print,
-                 start_gains: dict | None = None) -> dict:  # fmt: skip
+                 start_gains: dict | None = None, disturbances: str | None = None) -> dict:  # fmt: skip
     """Tune ``controller`` (one of ``CONTROLLERS``) for a mission on TRAIN_SEEDS; returns a result dict.
 
     ``start_gains``: for "geometric-integral", the tuned geometric gains to start from (a
-    :class:`GeometricGains` keyword dict; default: the shipped ones, ``auv_gym/tuned_gains.json``)."""
+    :class:`GeometricGains` keyword dict; default: the shipped ones, ``auv_gym/tuned_gains.json``).
+    ``disturbances``: the world the objective's episodes run in, a preset name of
+    :mod:`auv_gym.disturbances` (default: the nominal world, in which the shipped gains are tuned);
+    recorded as the result's ``"world"``."""
     mission = get_mission(mission_name)
     env_id = ENV_IDS[mission.name]
     start = time.time()
@@ -142,15 +145,17 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
 
     def objective(z):
         try:
-            return mean_return(make(z), env_id, TRAIN_SEEDS)
+            return mean_return(make(z), env_id, TRAIN_SEEDS, env_kwargs)
         except ValueError:  # a gain vector outside the valid set (e.g. overflow): worst score
             return -np.inf
 
-    progress(f"tuning {controller} gains on {env_id} ({len(TRAIN_SEEDS)} training seeds)")
+    env_kwargs = {"disturbances": disturbances} if disturbances is not None else None
+    world = f" in the {disturbances!r} world" if disturbances is not None else ""
+    progress(f"tuning {controller} gains on {env_id}{world} ({len(TRAIN_SEEDS)} training seeds)")
     z, best, history = cross_entropy(objective, z0, population=population, iterations=iterations, progress=progress)
     gains = decode(z)
     to_dict = gains.to_dict() if controller != "pid" else {k: float(v) for k, v in vars(gains).items()}
-    return {
+    result = {
         "gains": to_dict,
         "train_mean_return": best,
         "start_mean_return": history[0],
@@ -160,6 +165,9 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
         "seconds": time.time() - start,
         "provenance": provenance(seeds=list(TRAIN_SEEDS)),
     }
+    if disturbances is not None:
+        result["world"] = disturbances
+    return result
 
 
 TUNABLE_MISSIONS = ("heave", "surge", "survey")
@@ -167,7 +175,7 @@ CONTROLLERS = ("geometric", "pid", "geometric-integral")
 
 
 def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, population=16,
-             out=TUNED_GAINS_FILE, progress=print) -> dict:  # fmt: skip
+             out=TUNED_GAINS_FILE, progress=print, disturbances=None) -> dict:  # fmt: skip
     """Tune each controller on each mission and write the table of gains to ``out`` (atomically, after
     each mission, so an interrupted run keeps what it finished). About 6 minutes on 2 cores for
     geometric and PID. Returns the table.
@@ -175,7 +183,8 @@ def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, 
     Each write re-reads ``out`` (the package's table if ``out`` does not exist yet) and replaces only
     the entry just tuned, so other controllers' tables, and runs of other missions in parallel, are
     kept. Each entry carries its own provenance; the table's top-level ``provenance`` is the first
-    run's. "geometric-integral" starts from the "geometric" entry of ``out`` (or the package's)."""
+    run's. "geometric-integral" starts from the "geometric" entry of ``out`` (or the package's).
+    ``disturbances``: the tuning world (see :func:`tune_mission`); the shipped table is the nominal one's."""
     for name in missions:
         if name not in TUNABLE_MISSIONS:
             raise ValueError(f"missions: {name!r} is not tunable; choose from {list(TUNABLE_MISSIONS)}")
@@ -192,7 +201,7 @@ def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, 
         for mission in missions:
             start_gains = table.get("geometric", {}).get(mission, {}).get("gains")
             result = tune_mission(mission, controller, iterations=iterations, population=population,
-                                  progress=progress, start_gains=start_gains)  # fmt: skip
+                                  progress=progress, start_gains=start_gains, disturbances=disturbances)  # fmt: skip
             table = current()
             table.setdefault(controller, {})[mission] = result
             table["procedure"] = (

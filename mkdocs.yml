@@ -17,7 +17,7 @@ nav:
       - auv_gym.params: api/params.md
       - auv_gym.simulator: api/simulator.md
       - auv_gym.integrators: api/integrators.md
-      - auv_gym.references: api/references.md
+      - auv_gym.references, trajectories: api/references.md
       - auv_gym.missions: api/missions.md
       - auv_gym.control: api/control.md
       - auv_gym.disturbances: api/disturbances.md

@@ -543,14 +543,14 @@ def run_sweep(spec_path, out, *, address=None, max_concurrent=None, dry_run=Fals
     """Run (or resume) the sweep of ``spec_path`` into ``out``, then aggregate it.
 
     Args:
-        spec_path: the YAML spec (:data:`SPEC_KEYS`).
-        out: output directory: job folders, ``summary.json``, ``results.md``, ``figures/``.
-        address: None (a local Ray, started in-process), ``"auto"`` or ``"ray://HOST:10001"``.
-        max_concurrent: at most this many jobs in flight (default: as many as Ray's CPUs allow).
-        dry_run: print the grid and each job's status, start nothing.
-        num_cpus: CPUs of the local Ray (default: this machine's); ignored with ``address``.
-        progress: show the live bar.
-        echo: where lines go.
+        spec_path (str | os.PathLike): the YAML spec (:data:`SPEC_KEYS`).
+        out (str | os.PathLike): output directory: job folders, ``summary.json``, ``results.md``, ``figures/``.
+        address (str | None): None (a local Ray, started in-process), ``"auto"`` or ``"ray://HOST:10001"``.
+        max_concurrent (int | None): at most this many jobs in flight (default: as many as Ray's CPUs allow).
+        dry_run (bool): print the grid and each job's status, start nothing.
+        num_cpus (int | None): CPUs of the local Ray (default: this machine's); ignored with ``address``.
+        progress (bool): show the live bar.
+        echo (Callable[[str], None]): where lines go.
 
     Returns:
         ``{"jobs", "done", "skipped", "failed": [[path, error], ...], "interrupted", "wall_time_s"}``.

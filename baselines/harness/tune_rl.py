@@ -171,17 +171,23 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     """Search ``algo``'s hyperparameters on ``env`` with ``trials`` trials of ``timesteps`` env steps.
 
     Args:
-        algo, env: the algorithm (:data:`~baselines.policies.rl.ALGOS`) and env id.
+        algo (str): the algorithm (:data:`~baselines.policies.rl.ALGOS`).
+        env (str): the env id.
         trials: configurations sampled (Optuna TPE, seeded by ``seed``).
-        address: None (a local Ray of ``num_cpus`` CPUs), ``"auto"`` or ``"ray://HOST:10001"``.
+        address (str | None): None (a local Ray of ``num_cpus`` CPUs), ``"auto"`` or ``"ray://HOST:10001"``.
         timesteps: env steps of a trial that ASHA never stops.
-        out: the rl-zoo3 YAML to write (default ``runs/tune-rl/ALGO[-residual].yml``); an existing file
-            keeps its other envs' entries. Beside it, ``STEM_ENV_trials.json``: every trial and the budget.
-        action_mode, disturbances: the training mode and world (validation runs in the same world).
-        hyperparams: the rl-zoo3 file whose entry the search starts from (default: the shipped one).
-        train_seed, val_seeds: the seeds trials train and are scored on.
+        out (str | os.PathLike | None): the rl-zoo3 YAML to write (default
+            ``runs/tune-rl/ALGO[-residual].yml``); an existing file keeps its other envs' entries. Beside
+            it, ``STEM_ENV_trials.json``: every trial and the budget.
+        action_mode (str): the training mode (validation runs in the same mode).
+        disturbances (str | None): the training world (validation runs in the same world).
+        hyperparams (str | os.PathLike | None): the rl-zoo3 file whose entry the search starts from
+            (default: the shipped one).
+        train_seed (int): the seed trials train with.
+        val_seeds (Sequence[int]): the seeds trials are scored on.
         reports: validation scores per trial (ASHA's time unit).
-        max_concurrent, cpus: trials at a time (default: as CPUs allow), CPUs per trial.
+        max_concurrent (int | None): trials at a time (default: as CPUs allow).
+        cpus (float): CPUs per trial.
 
     Returns:
         ``{"best": entry, "best_val_return", "trials": [...], "budget": {...}, "out": path}``.

@@ -82,13 +82,13 @@ class GeometricIntegralController(GeometricController):
     """The geometric law plus integral action with anti-windup (see the module docstring).
 
     Args:
-        mission: mission (or name) whose nominal model is used.
+        mission (Mission | str): mission (or name) whose nominal model is used.
         gains: :class:`GeometricIntegralGains` (default: this package's tuned ``geometric-integral``
             gains for the mission if shipped, else the thesis' gains with zero integral gains).
-        action_scale: actuator limits per action component (default: the env's); the anti-windup
+        action_scale (array_like | None): actuator limits per action component (default: the env's); the anti-windup
             treats a command at or beyond them as saturated.
-        params: the nominal model the law assumes (default: the mission's).
-        control_dt: the env's control interval (s), for the integrals.
+        params (VehicleParams | None): the nominal model the law assumes (default: the mission's).
+        control_dt (float): the env's control interval (s), for the integrals.
 
     ``predict``'s ``state`` is the (6,) or (N, 6) array (a_x, a_Q) of integral actions; pass back what it returns.
     """

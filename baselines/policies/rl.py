@@ -224,9 +224,13 @@ class TrainedPolicy:
             ``args.yml`` outside ``logs/ALGO/``); checked against the recorded one otherwise.
 
     Attributes:
-        model: the SB3 model; ``algo``, ``env`` (the env id it was trained on), ``env_options`` (the env
-        constructor options it was trained with, e.g. ``action_mode``), ``model_file``, ``source``
-        (``"auv-gym"`` or ``"rl-zoo3"``) and ``config`` (the run's record, with those keys).
+        model: the SB3 model.
+        algo: its algorithm.
+        env: the env id it was trained on.
+        env_options: the env constructor options it was trained with, e.g. ``action_mode``.
+        model_file: the model file loaded.
+        source: ``"auv-gym"`` or ``"rl-zoo3"``, the tool that trained it.
+        config: the run's record, with those keys.
 
     Raises ``ValueError`` naming the file for a missing or corrupt model, configuration or normalisation.
     """

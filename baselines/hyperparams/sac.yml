@@ -18,3 +18,5 @@ AUVSurvey-v0:
   <<: *se3
 AUVAttitude-v0:
   <<: *se3
+AUVTrack-v0:
+  <<: *se3

@@ -20,3 +20,5 @@ AUVSurvey-v0:
   <<: *se3
 AUVAttitude-v0:
   <<: *se3
+AUVTrack-v0:
+  <<: *se3

@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from auv_gym.envs.core import SE3_FIELDS, SO3_FIELDS, field_slices
+from auv_gym.envs.core import SE3_FIELDS, SO3_FIELDS, TrackingCore, field_slices
 from auv_gym.missions import get_mission
 
 
 def env_core(env):
     """The :class:`~auv_gym.envs.core.TrackingCore` behind a single env, vector env or SB3 VecEnv
-    (through wrappers such as ``VecNormalize``)."""
+    (through wrappers such as ``VecNormalize``), or the core itself."""
+    if isinstance(env, TrackingCore):
+        return env
     seen = env
     for _ in range(10):
         for candidate in (getattr(seen, "core", None), getattr(getattr(seen, "unwrapped", None), "core", None)):

@@ -17,11 +17,14 @@ from __future__ import annotations
 import importlib
 import inspect
 import re
+import sys
+from pathlib import Path
 
 from griffe import Docstring, Extension, NameResolutionError, Object
 
 _ROLE = re.compile(r":(?:class|func|meth|mod|data|attr|obj|exc):`(~?)([\w.]+)`")
 _LITERAL_MARKER = re.compile(r"(?<=\S)::[ \t]*$", flags=re.MULTILINE)
+_SOURCES = Path(__file__).resolve().parent.parent  # the repository: mkdocs.yml documents its packages
 
 
 def _target(obj: Object, name: str, collection) -> str:
@@ -63,6 +66,8 @@ class SphinxRoles(Extension):
 
     @staticmethod
     def _runtime_docstring(obj: Object, loader) -> None:
+        if str(_SOURCES) not in sys.path:  # import the tree being documented, not an installed copy
+            sys.path.insert(0, str(_SOURCES))
         try:
             runtime = getattr(importlib.import_module(obj.module.path), obj.name)
         except Exception:  # not importable here: leave the object undocumented, as static analysis found it

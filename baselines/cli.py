@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -23,6 +24,26 @@ class OneLineErrorParser(argparse.ArgumentParser):
 
     def error(self, message):
         self.exit(2, f"auv-gym: error: {message} (see {self.prog} --help)\n")
+
+    def format_help(self):
+        """The help, its descriptions (docstrings among them) without reStructuredText markup."""
+        return plain_text(super().format_help())
+
+
+_RST_MARKUP = re.compile(r":[a-z]+:`(~?)([^`]+)`|``([^`]+)``|`([^`]+)`")
+
+
+def plain_text(text: str) -> str:
+    """``text`` without reStructuredText inline markup, which argparse would show raw: double-backquoted
+    literals and roles (``:mod:``, ``:func:``, ``:class:``...) keep their text; a ``~`` target its last name."""
+
+    def strip(m):
+        tilde, target, literal, single = m.groups()
+        if target is not None:
+            return target.rsplit(".", 1)[-1] if tilde else target
+        return literal if literal is not None else single
+
+    return _RST_MARKUP.sub(strip, text)
 
 
 def _seeds(first: int, episodes: int) -> list[int]:
@@ -67,25 +88,25 @@ def cmd_train(args) -> None:
     out = args.out or f"runs/{args.env}_{args.algo}{'_residual' if args.action_mode == 'residual' else ''}_s{args.seed}"
     config = train(args.algo, args.env, args.timesteps, args.seed, args.n_envs, out, options, args.hyperparams,
                    args.tensorboard, progress_bar=not args.no_progress)  # fmt: skip
-    print(f"trained {config['algo']} on {config['env']} for {config['timesteps']} steps in "
+    asked = f" ({config['requested_timesteps']} asked; SB3 runs whole rollouts)"
+    asked = asked if config["requested_timesteps"] != config["timesteps"] else ""
+    print(f"trained {config['algo']} on {config['env']} for {config['timesteps']} steps{asked} in "
           f"{config['wall_time_s']:.0f} s ({config['steps_per_s']:.0f} steps/s): {out}")  # fmt: skip
 
 
 def cmd_evaluate(args) -> None:
     from auv_gym.io import provenance, write_json_atomic
+    from baselines.harness.evaluation import metric_definitions, summary_lines
     from baselines.harness.specs import evaluate_spec
 
     seeds = _seeds(args.seed, args.episodes)
     result = evaluate_spec(args.policy, args.env, seeds, extra_options=_disturbance_options(args))
     s = result["summary"]
-    print(f"{result['label']} on {args.env}, {s['episodes']} episodes:")
-    for key, value in s.items():
-        if isinstance(value, dict):
-            print(f"  {key:22s} mean {value['mean']:.4g}  std {value['std']:.4g}  worst-10% {value['cvar10']:.4g}")
-        elif key != "episodes":
-            print(f"  {key:22s} {value:.3f}")
+    print(f"{result['label']} on {args.env}, {s['episodes']} episodes (mean ± std, worst 10% mean):")
+    print("\n".join(summary_lines(s)))
     if args.json:
-        payload = {"env": args.env, "policy": args.policy, "label": result["label"], "seeds": seeds, "summary": s,
+        payload = {"env": args.env, "policy": args.policy, "label": result["label"], "seeds": seeds,
+                   "metrics": metric_definitions(), "summary": s,
                    "episodes": {k: v.tolist() for k, v in result["episodes"].items()},
                    "provenance": provenance(seeds)}  # fmt: skip
         write_json_atomic(args.json, payload)

@@ -23,6 +23,7 @@ curves under ``figures/``.
 
 from __future__ import annotations
 
+import fnmatch
 import hashlib
 import inspect
 import itertools
@@ -69,8 +70,8 @@ SPEC_KEYS = {
     "retries": "retries of a failing run (default 2)",
     "n_evals": "periodic evaluations during training, the learning curve's points (default 10)",
     "checkpoints": "keep the training checkpoints in the run folders (default false)",
-    "_fail_once": "tests only: every run raises on its first attempt",
-    "_crash_once": "tests only: every run kills its worker on its first attempt (needs a shared file system)",
+    "_fail_once": "tests only: true or job-folder patterns: those jobs raise on their first attempt",
+    "_crash_once": "tests only: true or patterns: those jobs kill their worker once (needs a shared file system)",
 }
 """Every key a sweep spec may hold, with what it means."""
 
@@ -349,7 +350,13 @@ def build_sweep(spec: dict, spec_path: str = "<spec>", base_dir: str | os.PathLi
         jobs.append(Job("controller", f"controllers/{name}/{env}", config))
     if not jobs:
         raise SpecError("the grid is empty: exclude removes every run and no controllers are named")
-    inject = {k: bool(spec[k]) for k in ("_fail_once", "_crash_once") if spec.get(k)}
+    inject = {}
+    for key in ("_fail_once", "_crash_once"):
+        value = spec.get(key, False)
+        if value is True or (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+            inject[key[1:]] = ["*"] if value is True else value
+        elif value is not False:
+            raise SpecError(f"{key} must be true, false or a list of job-folder patterns, got {value!r}")
     return Sweep(spec_path, str(spec.get("description", "")), jobs, cpus, retries, checkpoints, inject)
 
 
@@ -617,8 +624,9 @@ def _drive(sweep: Sweep, todo: list[Job], out: Path, max_concurrent, report: dic
     say = bar.write if progress else echo
 
     def submit(job: Job, attempt: int) -> None:
-        inject = dict(sweep.inject)
-        if inject.get("crash_once"):
+        matches = lambda key: any(fnmatch.fnmatch(job.path, p) for p in sweep.inject.get(key, []))  # noqa: E731
+        inject = {"fail_once": matches("fail_once")}
+        if matches("crash_once"):  # the flag file tells the retry that the first attempt crashed
             inject["crash_once"] = str((out / f".crash_once-{job.hash[:16]}").resolve())
         cpus = sweep.cpus if job.kind == "train" else min(sweep.cpus, 1.0)
         ref = remote.options(num_cpus=cpus, max_retries=sweep.retries, retry_exceptions=False).remote(

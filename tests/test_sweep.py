@@ -1,0 +1,310 @@
+"""Sweeps on Ray (auv-gym sweep) and the hyperparameter search (auv-gym tune-rl), on a local Ray of 2 CPUs:
+a 4-run grid completes, a failing run is retried, a worker death is retried, a re-run skips everything in
+seconds, Ctrl-C keeps finished runs, and every bad input is a one-line error with exit 2 before Ray starts."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from baselines.cli import main
+from baselines.harness import sweep as sw
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "sweeps" / "smoke.yml"
+SMOKE_RUNS = [f"ppo/{m}/AUVHeave-v0/nominal/seed{s}" for m in ("direct", "residual") for s in (0, 1)]
+
+
+def write_spec(tmp_path, name="spec.yml", **spec) -> Path:
+    base = {"algos": ["ppo"], "envs": ["AUVHeave-v0"], "seeds": [0], "timesteps": 1024, "n_envs": 4, "n_evals": 1,
+            "evaluate": {"episodes": 2}}  # fmt: skip
+    base.update(spec)
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump({k: v for k, v in base.items() if v is not None}))
+    return path
+
+
+# --------------------------------------------------------------------------- no Ray needed
+
+
+@pytest.fixture
+def no_ray(monkeypatch):
+    """Fail the test if anything tries to start or join Ray."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("Ray was started")
+
+    monkeypatch.setattr(sw, "init_ray", refuse)
+
+
+BAD_SPECS = [
+    ({"algoz": ["ppo"]}, "unknown key 'algoz'"),
+    ({"algos": []}, "algos must be a non-empty list"),
+    ({"exclude": [{"algo": "ppo"}]}, "the grid is empty"),
+    ({"timesteps": 0}, "timesteps must be an integer >= 1"),
+    ({"timesteps": {"ppo": -5}}, "timesteps.ppo must be an integer >= 1"),
+    ({"resources": {"cpus": 0}}, "resources.cpus must be a finite number > 0"),
+    ({"resources": {"gpus": 1}}, "unknown key resources.gpus"),
+    ({"algos": ["a2c"]}, "algos: unknown algorithm 'a2c'"),
+    ({"envs": ["AUVFoo-v0"]}, "envs: unknown environment 'AUVFoo-v0'"),
+    ({"modes": ["hybrid"]}, "modes: unknown mode 'hybrid'"),
+    ({"worlds": ["mars"]}, "worlds: unknown world 'mars'"),
+    ({"evaluate": {"episodes": 0}}, "evaluate.episodes must be an integer >= 1"),
+    ({"hyperparams": {"ppo": {"learning_rat": 1e-3}}}, "unknown key hyperparams.ppo.learning_rat"),
+    ({"hyperparams": {"ppo": "missing.yml"}}, "hyperparams.ppo: no file"),
+    ({"retries": -1}, "retries must be an integer >= 0"),
+]
+
+
+@pytest.mark.parametrize(("spec", "message"), BAD_SPECS, ids=[m.split(" ")[0] for _, m in BAD_SPECS])
+def test_bad_spec_is_one_line_exit_2_nothing_started(tmp_path, capsys, no_ray, spec, message):
+    out = tmp_path / "out"
+    rc = main(["sweep", str(write_spec(tmp_path, **spec)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.count("\n") == 1 and err.startswith("auv-gym: error: ") and message in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--address", "ray://127.0.0.1:1"], "--address ray://127.0.0.1:1: unreachable"),
+        (["--address", "nonsense"], "--address must be auto, HOST:PORT or ray://HOST:PORT"),
+        (["--num-cpus", "1"], "resources.cpus = 2 exceeds the 1 CPUs"),
+        (["--max-concurrent", "0"], "--max-concurrent: must be > 0"),
+    ],
+)
+def test_bad_arguments_are_one_line_exit_2(tmp_path, capsys, no_ray, args, message):
+    out = tmp_path / "out"
+    spec = write_spec(tmp_path, resources={"cpus": 2})
+    assert main(["sweep", str(spec), "--out", str(out), "--no-progress", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not out.exists()
+
+
+def test_missing_and_invalid_yaml(tmp_path, capsys, no_ray):
+    assert main(["sweep", str(tmp_path / "none.yml"), "--out", str(tmp_path / "o")]) == 2
+    assert "no sweep spec at" in capsys.readouterr().err
+    bad = tmp_path / "bad.yml"
+    bad.write_text("algos: [ppo\n")
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not valid YAML" in err
+
+
+def test_dry_run_prints_the_grid_and_starts_nothing(tmp_path, capsys, no_ray):
+    assert main(["sweep", str(SMOKE), "--out", str(tmp_path / "o"), "--dry-run"]) == 0
+    text = capsys.readouterr().out
+    assert all(run in text for run in SMOKE_RUNS) and "5 jobs: 0 done, 0 stale (rerun), 5 to run" in text
+    assert not (tmp_path / "o").exists()
+
+
+def test_benchmark_spec_is_the_grid_of_the_comparison():
+    s = sw.load_sweep(ROOT / "sweeps" / "benchmark.yml")
+    train = [j.config for j in s.jobs if j.kind == "train"]
+    # direct: 3 algos x 4 envs; residual: ppo, sac x 3 SE(3) envs; x 2 training worlds x 5 seeds
+    assert len(train) == (3 * 4 + 2 * 3) * 2 * 5
+    assert not any(c["mode"] == "residual" and (c["algo"] == "td3" or c["env"] == "AUVAttitude-v0") for c in train)
+    assert sum(j.kind == "controller" for j in s.jobs) == 4 * 4
+    assert {c["seed"] for c in train} == set(range(5)) and {c["world"] for c in train} == {"nominal", "ocean-train"}
+    assert train[0]["evaluate"] == {"episodes": 20, "seed": 1000, "worlds": ["nominal", "ocean"]}
+
+
+def test_config_hash_is_canonical_and_markers_decide_the_status(tmp_path):
+    assert sw.config_hash({"a": 1, "b": [1, 2]}) == sw.config_hash({"b": [1, 2], "a": 1})
+    assert sw.config_hash({"a": 1}) != sw.config_hash({"a": 2})
+    job = sw.load_sweep(write_spec(tmp_path)).jobs[0]
+    assert sw.job_status(tmp_path, job) == "todo"
+    (tmp_path / job.path).mkdir(parents=True)
+    (tmp_path / job.path / sw.MARKER).write_text(json.dumps({"config_hash": job.hash}))
+    assert sw.job_status(tmp_path, job) == "done"
+    (tmp_path / job.path / sw.MARKER).write_text(json.dumps({"config_hash": "0" * 64}))
+    assert sw.job_status(tmp_path, job) == "stale"
+    (tmp_path / job.path / sw.MARKER).write_text("{trunc")
+    assert sw.job_status(tmp_path, job) == "stale"
+
+
+def test_hyperparams_file_and_overrides_enter_the_config(tmp_path):
+    (tmp_path / "hp.yml").write_text(yaml.safe_dump({"AUVHeave-v0": {"n_envs": 2, "learning_rate": 1e-4}}))
+    s = sw.load_sweep(write_spec(tmp_path, modes=["direct", "residual"], n_envs=None,
+                                 hyperparams={"ppo": "hp.yml", "ppo/residual": {"gamma": 0.95}}))  # fmt: skip
+    direct, residual = (j.config for j in s.jobs)
+    assert direct["hyperparams"] == {"n_envs": 2, "learning_rate": 1e-4} and direct["n_envs"] == 2
+    assert residual["hyperparams"]["gamma"] == 0.95 and residual["n_envs"] == 16  # shipped entry + override
+
+
+def test_iqm_is_rliables_and_the_ci_is_reproducible():
+    from rliable import metrics
+
+    rng = np.random.default_rng(0)
+    for n in range(1, 12):
+        x = rng.normal(size=(n, 1))
+        # same trimmed values, summed in another order: equal to rounding (1e-12)
+        assert abs(sw._iqm(x) - metrics.aggregate_iqm(x)) < 1e-12
+    scores = [10.0, 12.0, 11.0, 30.0, 9.0]
+    point, ci = sw.iqm_ci(scores)
+    assert point == pytest.approx(11.0, abs=1e-12)  # trims 9 and 30: mean of 10, 11, 12
+    assert ci[0] <= point <= ci[1] and (point, ci) == sw.iqm_ci(scores)
+
+
+# --------------------------------------------------------------------------- on a local Ray of 2 CPUs
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """One local Ray of 2 CPUs for the module (sweeps reuse an initialised Ray and leave it running)."""
+    import logging
+
+    import ray
+
+    sw._ray_env()
+    ray.init(address="local", num_cpus=2, include_dashboard=False, _temp_dir=sw.RAY_TEMP_DIR, log_to_driver=False,
+             logging_level=logging.WARNING)  # fmt: skip
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def smoke_out(local_ray, tmp_path_factory):
+    out = tmp_path_factory.mktemp("smoke")
+    start = time.time()
+    assert main(["sweep", str(SMOKE), "--out", str(out), "--no-progress"]) == 0
+    print(f"smoke sweep: {time.time() - start:.0f} s")
+    return out
+
+
+def test_grid_of_four_runs_completes(smoke_out):
+    s = sw.load_sweep(SMOKE)
+    for job in s.jobs:
+        folder = smoke_out / job.path
+        assert json.loads((folder / sw.MARKER).read_text())["config_hash"] == job.hash
+        assert (folder / "evaluation.json").exists()
+    for run in SMOKE_RUNS:
+        folder = smoke_out / run
+        assert (folder / "model.zip").exists() and (folder / "config.json").exists()
+        assert not (folder / "checkpoints").exists()  # dropped unless the spec keeps them
+        assert json.loads((folder / "config.json").read_text())["timesteps"] == 2048
+    summary = json.loads((smoke_out / "summary.json").read_text())
+    by_policy = {e["policy"]: e for e in summary["entries"]}
+    assert set(by_policy) == {"ppo", "ppo-residual", "geometric-tuned"}
+    ppo = by_policy["ppo"]
+    assert ppo["train_seeds"] == [0, 1] and ppo["eval_seeds"] == [1000, 1001, 1002] and len(ppo["per_seed_return"]) == 2
+    assert ppo["agents"] == SMOKE_RUNS[:2] and ppo["ci95_return"][0] <= ppo["iqm_return"] <= ppo["ci95_return"][1]
+    assert by_policy["geometric-tuned"]["algo"] is None and by_policy["geometric-tuned"]["train_seeds"] is None
+    for key in ("iqm_rms_position_error", "ci95_rms_attitude_error", "per_seed_rms_attitude_error"):
+        assert key in ppo
+    text = (smoke_out / "results.md").read_text()
+    assert "| ppo-residual | nominal | 2 |" in text and "figures/AUVHeave-v0_learning_curves.png" in text
+    assert (smoke_out / "figures" / "AUVHeave-v0_learning_curves.png").exists()
+
+
+def test_rerun_skips_everything_in_seconds(smoke_out, monkeypatch, capsys):
+    monkeypatch.setattr(sw, "init_ray", lambda *a: pytest.fail("a re-run started Ray"))
+    start = time.time()
+    report = sw.run_sweep(SMOKE, smoke_out, progress=False)
+    wall = time.time() - start
+    assert report["done"] == 0 and report["skipped"] == 5 and not report["failed"]
+    assert wall < 10, wall  # nothing trains, and the unchanged results are not recomputed
+    assert "5 skipped" in capsys.readouterr().out
+
+
+def test_failing_run_is_retried_then_completes(local_ray, tmp_path):
+    spec = write_spec(tmp_path, controllers=["geometric"], retries=1, _fail_once=["ppo/*"])
+    report = sw.run_sweep(spec, tmp_path / "out", progress=False)
+    assert report["done"] == 2 and not report["failed"]
+    marker = json.loads((tmp_path / "out/ppo/direct/AUVHeave-v0/nominal/seed0" / sw.MARKER).read_text())
+    assert marker["attempts"] == 2
+    assert json.loads((tmp_path / "out/controllers/geometric/AUVHeave-v0" / sw.MARKER).read_text())["attempts"] == 1
+
+
+def test_run_failing_past_its_retries_is_reported_and_the_others_finish(local_ray, tmp_path, capsys):
+    spec = write_spec(tmp_path, algos=None, controllers=["geometric", "pid"], retries=0,
+                      _fail_once=["controllers/pid/*"])  # fmt: skip
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exc:  # exit 1: the sweep ran, a job failed
+        main(["sweep", str(spec), "--out", str(out), "--no-progress"])
+    assert exc.value.code == 1
+    assert "failed: controllers/pid/AUVHeave-v0: RuntimeError: injected failure" in capsys.readouterr().out
+    assert (out / "controllers/geometric/AUVHeave-v0" / sw.MARKER).exists()
+    assert not (out / "controllers/pid/AUVHeave-v0").exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert [e["policy"] for e in summary["entries"]] == ["geometric"] and summary["failed"][0][0].startswith("contr")
+
+
+def test_worker_death_is_retried_by_ray(local_ray, tmp_path):
+    spec = write_spec(tmp_path, algos=None, controllers=["geometric"], retries=1, _crash_once=True)
+    report = sw.run_sweep(spec, tmp_path / "out", progress=False)
+    assert report["done"] == 1 and not report["failed"]
+    assert list((tmp_path / "out").glob(".crash_once-*"))  # the first attempt did die
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
+    spec = write_spec(tmp_path, seeds=[0, 1], timesteps=1024, controllers=["geometric"])
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "baselines.cli", "sweep", str(spec), "--out", str(out), "--no-progress",
+           "--max-concurrent", "1", "--num-cpus", "1"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    first = out / "ppo/direct/AUVHeave-v0/nominal/seed0" / sw.MARKER
+    deadline = time.time() + 240
+    while not first.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.2)
+    assert first.exists(), proc.stdout.read() if proc.poll() is not None else "first run not done in 240 s"
+    proc.send_signal(signal.SIGINT)
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, output
+    assert "interrupted" in output and "run the same command again to resume" in output
+    statuses = {j.path: sw.job_status(out, j) for j in sw.load_sweep(spec).jobs}
+    assert statuses["ppo/direct/AUVHeave-v0/nominal/seed0"] == "done"
+    assert statuses["ppo/direct/AUVHeave-v0/nominal/seed1"] == "todo"  # cancelled, not half-written
+    assert not list(out.rglob("*.partial"))
+
+
+# --------------------------------------------------------------------------- tune-rl
+
+
+def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, capsys):
+    from baselines.harness.training import _model_kwargs, load_hyperparams
+
+    out = tmp_path / "ppo.yml"
+    out.write_text(yaml.safe_dump({"AUVSurge-v0": {"n_envs": 8}}))  # another env's entry is kept
+    rc = main(["tune-rl", "--algo", "ppo", "--env", "AUVHeave-v0", "--trials", "2", "--timesteps", "2048",
+               "--reports", "2", "--out", str(out)])  # fmt: skip
+    assert rc == 0
+    table = yaml.safe_load(out.read_text())
+    assert set(table) == {"AUVHeave-v0", "AUVSurge-v0"}
+    hp = load_hyperparams("ppo", "AUVHeave-v0", out)
+    assert hp["n_envs"] == 16 and "learning_rate" in hp
+    assert "net_arch" in _model_kwargs(hp, 6)["policy_kwargs"]
+    record = json.loads((tmp_path / "ppo_AUVHeave-v0_trials.json").read_text())
+    assert record["validation_seeds"] == list(range(500, 510)) and len(record["trials"]) == 2
+    assert record["budget"]["env_steps"] > 0 and record["budget"]["validation_episodes"] >= 10
+    assert record["best"] == table["AUVHeave-v0"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--trials", "0"], "--trials: must be > 0"),
+        (["--env", "AUVFoo-v0"], "unknown environment 'AUVFoo-v0'"),
+        (["--address", "ray://127.0.0.1:1"], "--address ray://127.0.0.1:1: unreachable"),
+        (["--timesteps", "10"], "--timesteps must be >= reports x n_envs"),
+        (["--disturbances", "mars"], "--disturbances: unknown world 'mars'"),
+    ],
+)
+def test_tune_rl_bad_input(tmp_path, capsys, monkeypatch, args, message):
+    monkeypatch.setattr(sw, "init_ray", lambda *a: pytest.fail("Ray was started"))
+    base = {"--algo": "ppo", "--env": "AUVHeave-v0", "--trials": "2", "--out": str(tmp_path / "x.yml")}
+    for flag, value in zip(args[::2], args[1::2], strict=True):
+        base[flag] = value
+    assert main(["tune-rl", *[x for kv in base.items() for x in kv]]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "x.yml").exists()

@@ -99,3 +99,14 @@ def test_model_page_lists_every_integrator_with_its_order():
     text = (DOCS / "model.md").read_text()
     rows = dict(re.findall(r"^\| `([\w-]+)`(?: \(default\))? \|[^|]*\|[^|]*\| (\d) \|", text, flags=re.MULTILINE))
     assert rows == {name: str(method.order) for name, method in INTEGRATORS.items()}
+
+
+def test_readme_opens_with_the_setup_commands():
+    """The README's first two code blocks: the main job (quickstart) and the test set-up, the latter
+    exactly what .ci/run runs."""
+    blocks = re.findall(r"```bash\n(.*?)\n```", (ROOT / "README.md").read_text(), flags=re.DOTALL)
+    main_job, tests = blocks[0].strip(), blocks[1].strip()
+    assert main_job.startswith("python3 -m venv .venv && ") and main_job.endswith("auv-gym quickstart")
+    ci_lines = (ROOT / ".ci/run").read_text().splitlines()
+    ci = [line for line in ci_lines if line and not line.startswith(("#", "set ", "cd "))]
+    assert ci == [tests]

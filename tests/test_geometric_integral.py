@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils import seeding
@@ -125,6 +126,16 @@ def test_state_reset_and_batching():
         assert np.array_equal(a, actions[i]) and np.array_equal(s, state[i])
     with pytest.raises(ValueError, match="state must have shape"):
         policy.predict(obs, state=np.zeros(6))
+
+
+def test_for_env_takes_the_envs_limits_and_control_interval():
+    env = gym.make("AUVSurge-v0", control_dt=0.1)
+    policy = GeometricIntegralController.for_env(env)
+    assert policy.control_dt == 0.1 and np.array_equal(policy.action_scale, env.unwrapped.core.action_scale)
+    obs, _ = env.reset(seed=0)
+    action, state = policy.predict(obs)
+    assert env.action_space.contains(action) and state.shape == (6,)
+    env.close()
 
 
 def test_gains_validation_names_the_parameter():

@@ -128,8 +128,7 @@ class GeometricIntegralController(GeometricController):
     def for_env(cls, env, **kwargs):
         from .base import env_core
 
-        core = env_core(env)
-        return cls(core.mission, action_scale=core.action_scale, control_dt=core.control_dt, **kwargs)
+        return super().for_env(env, control_dt=env_core(env).control_dt, **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Normalised actions and the new integral state for one observation (dim,) or a batch (N, dim)."""

@@ -1,43 +1,75 @@
 """Disturbances, model mismatch, sensor noise and actuator dynamics: the world beyond the thesis.
 
 The thesis assumes a perfectly known vehicle in still water and leaves bounded, time-varying
-disturbances to future work (Chapter 11). Each part here is optional, seeded through the env's
-``np_random`` (one generator per vehicle) and composable; all are off by default. Baseline
-controllers keep the *nominal* model: only the simulated vehicle changes.
+disturbances to future work (Chapter 11). Each part here is optional and composable; all are off by
+default. Baseline controllers keep the *nominal* model: only the simulated vehicle changes. Where
+each preset's ranges come from is in docs/disturbances.md.
 
-Parts (see each dataclass): :class:`Current`, :class:`ExternalDisturbance`, :class:`ModelMismatch`,
-:class:`SensorNoise`, :class:`Actuators`, bundled by :class:`Disturbances`. Presets (:data:`PRESETS`):
+Parts (see each dataclass): :class:`Current`, :class:`ExternalDisturbance`, :class:`ModelMismatch`
+(inertia, drag, trim, centre of buoyancy), :class:`SensorNoise`, :class:`Actuators`, bundled by
+:class:`Disturbances`. Presets (:data:`PRESETS`):
 
 - ``"nominal"``: the thesis' world; identical, to the last bit, to passing no disturbances.
 - ``"ocean"``: a realistic mix of everything (the *evaluation* distribution).
 - ``"ocean-train"``: the same parts, milder (the *training* distribution), so agents can be trained
   on one distribution and evaluated on a harder, partly unseen one.
+
+:func:`scaled` multiplies every range of a world by a severity (0: nominal, 1: the preset, 2: twice
+every range), for robustness curves.
+
+Random numbers. Every vehicle draws from its own two streams (xoshiro256++, Blackman & Vigna,
+"Scrambled linear pseudorandom number generators", ACM TOMS 2021): a *world* stream (the episode's
+draws, then the current's and the external disturbance's noise at each step) and a *sensor* stream.
+Both are seeded afresh at every reset with 512 bits drawn from the env's ``np_random``, after the
+initial errors. So a vehicle's episode depends only on its env's seed: not on N, not on its
+neighbours, not on steps taken after the episode ended (the vector env's ignored autoreset step
+draws from the finished episode's streams, which the reset then replaces), and turning sensor noise
+on or off leaves the world's draws unchanged. Normals come from the 256-layer ziggurat of Marsaglia &
+Tsang (2000), the algorithm of numpy's ``standard_normal``. The per-step path draws for all vehicles
+at once in compiled code, vectorised across vehicles.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit, uint64
 
-from .params import VehicleParams
-from .validation import nonnegative_number
+from . import so3
+from .params import P_B as P_BUOYANCY
+from .params import P_DRAG, P_J, P_JINV, P_M, P_MINV, P_RCB, P_SIZE, P_W, VehicleParams
+from .validation import nonnegative_number, positive_number
 
 
 def _check_nonneg(obj, *names):
     for name in names:
-        nonnegative_number(getattr(obj, name), f"{type(obj).__name__}.{name}")
+        object.__setattr__(obj, name, nonnegative_number(getattr(obj, name), f"{type(obj).__name__}.{name}"))
+
+
+def _check_relative(obj, *names):
+    """Relative ranges r in [0, 1): a factor 1 + U(-r, r) stays positive."""
+    for name in names:
+        if getattr(obj, name) >= 1:
+            raise ValueError(f"{type(obj).__name__}.{name} must be in [0, 1) (a relative range), "
+                             f"got {getattr(obj, name)!r}")  # fmt: skip
+
+
+# --------------------------------------------------------------------------- the parts
 
 
 @dataclass(frozen=True)
 class Current:
-    """Inertial water velocity: a mean drawn per episode plus first-order Gauss-Markov variation.
+    """Inertial water velocity: a mean drawn per episode plus first-order Gauss-Markov variation
+    (Fossen 2011, Sec. 8.3).
 
     The mean's horizontal direction is uniform, its speed uniform in [0, mean_speed] (m/s), its
     vertical component uniform in [-vertical, vertical]. Each control step the deviation d follows
-    d <- d exp(-dt / tau) + sigma sqrt(1 - exp(-2 dt / tau)) xi (xi standard normal per axis), and the
-    total current is scaled back onto the ball |c| <= bound whenever it leaves it.
+    d <- d exp(-dt / tau) + sigma sqrt(1 - exp(-2 dt / tau)) xi (xi standard normal per axis, so sigma
+    is the stationary standard deviation, m/s), and the total current is scaled back onto the ball
+    |c| <= bound whenever it leaves it. Ranges (scaled by :func:`scaled`): mean_speed, vertical,
+    sigma, bound; tau (s) is a time constant.
     """
 
     mean_speed: float = 0.2
@@ -46,10 +78,11 @@ class Current:
     tau: float = 20.0
     bound: float = 0.35
 
+    RANGES = ("mean_speed", "vertical", "sigma", "bound")
+
     def __post_init__(self):
-        _check_nonneg(self, "mean_speed", "vertical", "sigma", "bound")
-        if not (np.isfinite(self.tau) and self.tau > 0):
-            raise ValueError(f"Current.tau must be a finite number > 0 (s), got {self.tau!r}")
+        _check_nonneg(self, *self.RANGES)
+        object.__setattr__(self, "tau", positive_number(self.tau, "Current.tau", "s"))
 
 
 @dataclass(frozen=True)
@@ -57,9 +90,10 @@ class ExternalDisturbance:
     """Bounded, time-varying body force and torque (phi_d, tau_d of docs/model.md).
 
     Per axis: a slow sinusoid (amplitude uniform in [0, amplitude], period uniform in
-    [period_min, period_max] s, random phase) plus first-order filtered white noise (std
-    ``noise``, time constant ``tau``), the sum saturated at ``force_bound`` / ``torque_bound``.
-    Force quantities in N, torque quantities are ``torque_ratio`` times them in Nm.
+    [period_min, period_max] s, random phase) plus first-order filtered white noise (stationary std
+    ``noise``, time constant ``tau`` s), the sum saturated at ``force_bound``. Force quantities in N;
+    torque quantities are ``torque_ratio`` times them, in Nm. Ranges (scaled by :func:`scaled`):
+    amplitude, noise, force_bound.
     """
 
     amplitude: float = 8.0
@@ -70,55 +104,76 @@ class ExternalDisturbance:
     force_bound: float = 15.0
     torque_ratio: float = 0.25
 
+    RANGES = ("amplitude", "noise", "force_bound")
+
     @property
     def torque_bound(self) -> float:
+        """Saturation of each torque axis (Nm)."""
         return self.force_bound * self.torque_ratio
 
     def __post_init__(self):
-        _check_nonneg(self, "amplitude", "noise", "force_bound", "torque_ratio")
-        if not (self.tau > 0 and 0 < self.period_min <= self.period_max):
-            raise ValueError("ExternalDisturbance needs tau > 0 and 0 < period_min <= period_max")
+        _check_nonneg(self, *self.RANGES, "torque_ratio")
+        for name in ("tau", "period_min", "period_max"):
+            object.__setattr__(self, name, positive_number(getattr(self, name), f"ExternalDisturbance.{name}", "s"))
+        if self.period_min > self.period_max:
+            raise ValueError(f"ExternalDisturbance needs period_min <= period_max, got {self.period_min!r} > "
+                             f"{self.period_max!r}")  # fmt: skip
 
 
 @dataclass(frozen=True)
 class ModelMismatch:
-    """Per-episode relative perturbation of the simulated vehicle (uniform in [-r, r] per quantity).
+    """Per-episode perturbation of the simulated vehicle; each quantity uniform in [-r, r] (relative
+    unless a unit is given), drawn independently:
 
-    mass (weight follows, W = m g), added mass and inertia (per axis), drag (per coefficient),
-    buoyancy (relative to the nominal B) and the centre of buoyancy (``r_cb_offset``, metres per axis).
+    - ``mass``: the rigid-body (inertial) mass m. The vehicle stays trimmed: the weight follows the
+      mass (W = m g) and the buoyancy with it, so W - B does not change (the trim does that).
+    - ``added_mass``: the added mass M_A, per axis (a full matrix: one factor), and the added inertia J_A.
+    - ``inertia``: the rigid-body inertia J_b, per axis (a full matrix: one factor).
+    - ``drag``: each quadratic drag coefficient.
+    - ``trim``: the net buoyancy error, as a fraction of the nominal weight: W - B is the nominal
+      W - B plus U(-trim, trim) W_nominal (N).
+    - ``r_cb_offset``: the centre of buoyancy, metres per axis (absolute).
+
+    All six are ranges (scaled by :func:`scaled`). Relative ranges must stay below 1 so that masses,
+    inertias and drag keep their signs; the env checks at construction that the trim and mass ranges
+    keep the buoyancy positive and |W - B| within the actuators' force limit.
     """
 
     mass: float = 0.05
     added_mass: float = 0.2
     inertia: float = 0.1
     drag: float = 0.3
-    buoyancy: float = 0.002
+    trim: float = 0.01
     r_cb_offset: float = 0.003
 
+    RANGES = ("mass", "added_mass", "inertia", "drag", "trim", "r_cb_offset")
+
     def __post_init__(self):
-        _check_nonneg(self, *(f.name for f in fields(self)))
-        for name in ("mass", "added_mass", "inertia", "drag"):
-            if getattr(self, name) >= 1:
-                raise ValueError(f"ModelMismatch.{name} must be < 1 (a relative range), got {getattr(self, name)}")
+        _check_nonneg(self, *self.RANGES)
+        _check_relative(self, "mass", "added_mass", "inertia", "drag", "trim")
+
+    def check(self, nominal: VehicleParams, force_limit: float) -> None:
+        """Raise ``ValueError`` if a draw around ``nominal`` could make the buoyancy non-positive or
+        |W - B| exceed ``force_limit`` (N; the weakest force axis, as the vehicle may be tilted)."""
+        W, B = nominal.weight, nominal.buoyancy
+        if B - (self.mass + self.trim) * W <= 0:
+            raise ValueError(f"ModelMismatch: mass={self.mass:g} and trim={self.trim:g} can make the buoyancy "
+                             f"non-positive ({B:g} - ({self.mass:g} + {self.trim:g}) x {W:g} N <= 0)")  # fmt: skip
+        worst = abs(W - B) + self.trim * W
+        if worst > force_limit:
+            room = max(0.0, (force_limit - abs(W - B)) / W)
+            raise ValueError(f"ModelMismatch.trim={self.trim:g} lets |W - B| reach {worst:.1f} N, over the actuator "
+                             f"force limit {force_limit:g} N (the vehicle could not hold its depth); "
+                             f"allowed: trim <= {room:.4g}")  # fmt: skip
 
     def sample(self, nominal: VehicleParams, rng: np.random.Generator) -> VehicleParams:
-        """A perturbed copy of ``nominal`` (diagonal matrices per axis, full ones by one factor)."""
-
-        def scaled(value, r):
-            a = np.asarray(value, dtype=float)
-            return a * (1.0 + rng.uniform(-r, r, size=3)) if a.ndim == 1 else a * (1.0 + rng.uniform(-r, r))
-
-        g = nominal.weight / nominal.mass
-        mass = nominal.mass * (1.0 + rng.uniform(-self.mass, self.mass))
-        return nominal.replace(
-            mass=mass,
-            weight=mass * g,
-            added_mass=scaled(nominal.added_mass, self.added_mass),
-            inertia=scaled(nominal.inertia, self.inertia),
-            drag=np.asarray(nominal.drag) * (1.0 + rng.uniform(-self.drag, self.drag, size=6)),
-            buoyancy=nominal.buoyancy * (1.0 + rng.uniform(-self.buoyancy, self.buoyancy)),
-            r_cb=np.asarray(nominal.r_cb) + rng.uniform(-self.r_cb_offset, self.r_cb_offset, size=3),
-        )
+        """One perturbed copy of ``nominal`` (uniforms from ``rng``); the envs draw the same way from
+        each vehicle's world stream."""
+        f = _mismatch_fields(_nominal_arrays(nominal), self, rng.random((1, _MISMATCH_UNIFORMS)))
+        return nominal.replace(mass=float(f["mass"][0]), weight=float(f["weight"][0]),
+                               buoyancy=float(f["buoyancy"][0]), r_cb=f["r_cb"][0], added_mass=f["added_mass"][0],
+                               inertia=f["inertia"][0], added_inertia=f["added_inertia"][0],
+                               drag=f["drag"][0])  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -126,7 +181,8 @@ class SensorNoise:
     """Gaussian noise on the observation (the info's errors stay true). Standard deviations:
     position error ``position`` (m), attitude error ``attitude`` (rad, applied as Q exp(hat(n)), so Q
     stays a rotation), ``velocity`` (m/s), ``angular_velocity`` (rad/s), gravity direction ``gravity``
-    (renormalised). Reference terms and the phase are exact (the reference is known)."""
+    (renormalised). Reference terms and the phase are exact (the reference is known). All five are
+    ranges (scaled by :func:`scaled`); noisy entries are kept inside the observation space."""
 
     position: float = 0.02
     attitude: float = 0.01
@@ -134,31 +190,45 @@ class SensorNoise:
     angular_velocity: float = 0.005
     gravity: float = 0.005
 
+    RANGES = ("position", "attitude", "velocity", "angular_velocity", "gravity")
+
     def __post_init__(self):
-        _check_nonneg(self, *(f.name for f in fields(self)))
+        _check_nonneg(self, *self.RANGES)
 
 
 @dataclass(frozen=True)
 class Actuators:
     """Thrusters: first-order lag (time constant ``tau`` s; 0 = instantaneous) and per-axis
-    saturation ``limits`` (3 force limits in N then 3 torque limits in Nm; None = the env's limits)."""
+    saturation ``limits`` (3 force limits in N then 3 torque limits in Nm; None = the env's limits).
+    ``tau`` is a range (scaled by :func:`scaled`); the limits are not."""
 
     tau: float = 0.15
     limits: tuple | None = None
 
+    RANGES = ("tau",)
+
     def __post_init__(self):
         _check_nonneg(self, "tau")
         if self.limits is not None:
-            lim = np.asarray(self.limits, dtype=float)
-            if lim.shape != (6,) or not np.all(np.isfinite(lim)) or np.any(lim <= 0):
+            try:
+                lim = np.asarray(self.limits, dtype=float)
+            except (TypeError, ValueError):
+                lim = None
+            if lim is None or lim.shape != (6,) or not np.all(np.isfinite(lim)) or np.any(lim <= 0):
                 raise ValueError(
                     f"Actuators.limits must be 6 finite numbers > 0 (N, N, N, Nm, Nm, Nm), got {self.limits!r}"
                 )
+            object.__setattr__(self, "limits", tuple(lim.tolist()))
+
+
+_PART_TYPES = {"current": Current, "external": ExternalDisturbance, "mismatch": ModelMismatch,
+               "sensor_noise": SensorNoise, "actuators": Actuators}  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Disturbances:
-    """The composable bundle; each part None (off) or its dataclass."""
+    """The composable bundle; each part None (off) or its dataclass. ``name`` and ``severity`` (the
+    factor :func:`scaled` applied to the named world's ranges) describe it and do not compare."""
 
     current: Current | None = None
     external: ExternalDisturbance | None = None
@@ -166,10 +236,20 @@ class Disturbances:
     sensor_noise: SensorNoise | None = None
     actuators: Actuators | None = None
     name: str = field(default="custom", compare=False)
+    severity: float = field(default=1.0, compare=False)
+
+    def __post_init__(self):
+        for part, cls in _PART_TYPES.items():
+            value = getattr(self, part)
+            if value is not None and not isinstance(value, cls):
+                raise ValueError(f"disturbances part {part!r} must be an auv_gym.disturbances.{cls.__name__} or "
+                                 f"None, got {type(value).__name__} {value!r}; e.g. {part}={cls.__name__}("
+                                 f"{cls.RANGES[0]}=...)")  # fmt: skip
 
     @property
     def active(self) -> bool:
-        return any(getattr(self, f.name) is not None for f in fields(self) if f.name != "name")
+        """Whether any part is on."""
+        return any(getattr(self, part) is not None for part in _PART_TYPES)
 
 
 PRESETS = {
@@ -178,18 +258,19 @@ PRESETS = {
     "ocean-train": Disturbances(
         Current(mean_speed=0.12, sigma=0.02, bound=0.25),
         ExternalDisturbance(amplitude=5.0, noise=2.0, force_bound=10.0),
-        ModelMismatch(mass=0.03, added_mass=0.1, inertia=0.05, drag=0.15, buoyancy=0.001, r_cb_offset=0.002),
+        ModelMismatch(mass=0.03, added_mass=0.1, inertia=0.05, drag=0.15, trim=0.005, r_cb_offset=0.002),
         SensorNoise(position=0.01, attitude=0.005, velocity=0.005, angular_velocity=0.003, gravity=0.003),
         Actuators(tau=0.1),
         "ocean-train",
     ),
 }
+"""The named worlds; docs/disturbances.md gives the source of every range."""
 
 
 def resolve(disturbances) -> Disturbances | None:
     """A :class:`Disturbances` (or None when nothing is active) from a preset name, a
     ``Disturbances``, a dict of part overrides on top of ``"ocean"`` (``{"current": None}`` turns a
-    part off), or None."""
+    part off; each value a part's dataclass or None), or None."""
     if disturbances is None:
         return None
     if isinstance(disturbances, str):
@@ -199,120 +280,536 @@ def resolve(disturbances) -> Disturbances | None:
     elif isinstance(disturbances, Disturbances):
         d = disturbances
     elif isinstance(disturbances, dict):
-        allowed = {f.name for f in fields(Disturbances)} - {"name"}
-        unknown = set(disturbances) - allowed
+        unknown = sorted(set(disturbances) - set(_PART_TYPES), key=str)
         if unknown:
-            raise ValueError(f"disturbances: unknown parts {sorted(unknown)}; allowed {sorted(allowed)}")
+            raise ValueError(f"disturbances: unknown parts {unknown}; allowed {sorted(_PART_TYPES)}")
         d = replace(PRESETS["ocean"], name="custom", **disturbances)
     else:
         raise ValueError(f"disturbances must be None, a preset name, a dict or a Disturbances, got {disturbances!r}")
     return d if d.active else None
 
 
-class DisturbanceState:
-    """Per-vehicle disturbance state for a batch (updated once per control step)."""
+def scaled(disturbances, severity) -> Disturbances | None:
+    """``disturbances`` (a preset name, a ``Disturbances``, a dict of parts, or None) with every range
+    multiplied by ``severity`` (a finite number >= 0; see each part's docstring for its ranges: time
+    constants other than the thrusters' lag, periods, ratios and saturation limits are not ranges).
 
-    def __init__(self, config: Disturbances, num_envs: int, nominal: VehicleParams, action_scale: np.ndarray):
-        self.config, self.n, self.nominal = config, num_envs, nominal
-        self.current = np.zeros((num_envs, 3))
-        self.current_mean = np.zeros((num_envs, 3))
-        self.force = np.zeros((num_envs, 3))
-        self.torque = np.zeros((num_envs, 3))
-        self._noise = np.zeros((num_envs, 6))  # filtered-noise part of the external disturbance
-        self._sin = np.zeros((num_envs, 3, 6))  # amplitude, angular frequency, phase per axis
-        self.applied = np.zeros((num_envs, 6))  # thruster output (lag state)
+    A part whose ranges all become zero is dropped, so severity 0 is the nominal world, bit for bit
+    (for the presets; a custom ``Actuators.limits`` stays). Severity 1 returns the world unchanged.
+    Raises ``ValueError`` naming ``severity`` if a scaled range leaves its allowed interval."""
+    s = nonnegative_number(severity, "severity")
+    d = resolve(disturbances)
+    if d is None or s == 1.0:
+        return d
+    parts = {}
+    for part in _PART_TYPES:
+        value = getattr(d, part)
+        if value is None:
+            continue
+        changes = {name: getattr(value, name) * s for name in value.RANGES}
+        if all(v == 0 for v in changes.values()) and not (part == "actuators" and value.limits is not None):
+            continue
+        try:
+            parts[part] = replace(value, **changes)
+        except ValueError as exc:
+            raise ValueError(f"severity={s:g} scales {d.name!r} out of range: {exc}") from None
+    return Disturbances(**parts, name=d.name, severity=d.severity * s)
+
+
+# --------------------------------------------------------------------------- random streams (compiled)
+
+_U1, _U8, _U9, _U11, _U17 = uint64(1), uint64(8), uint64(9), uint64(11), uint64(17)
+_LOW8 = uint64(0xFF)
+_LOW52 = uint64(0x000FFFFFFFFFFFFF)
+_TO_DOUBLE = 1.0 / 9007199254740992.0  # 2^-53
+
+
+def _ziggurat_tables():
+    """The 256-layer ziggurat of Marsaglia & Tsang (2000) for 52-bit magnitudes, as numpy builds it:
+    layer edges x_i (wi = x_i / 2^52), acceptance thresholds ki, densities fi = exp(-x_i^2 / 2)."""
+    r, v, m1 = 3.6541528853610088, 0.00492867323399, 2.0**52
+    ki, wi, fi = np.zeros(256, np.uint64), np.zeros(256), np.zeros(256)
+    dn = tn = r
+    q = v / math.exp(-0.5 * dn * dn)
+    ki[0], ki[1] = np.uint64((dn / q) * m1), 0
+    wi[0], wi[255] = q / m1, dn / m1
+    fi[0], fi[255] = 1.0, math.exp(-0.5 * dn * dn)
+    for i in range(254, 0, -1):
+        dn = math.sqrt(-2.0 * math.log(v / dn + math.exp(-0.5 * dn * dn)))
+        ki[i + 1] = np.uint64((dn / tn) * m1)
+        tn = dn
+        fi[i] = math.exp(-0.5 * dn * dn)
+        wi[i] = dn / m1
+    return ki, wi, fi, r
+
+
+_ZIG_K, _ZIG_W, _ZIG_F, _ZIG_R = _ziggurat_tables()
+_ZIG_INV_R = 1.0 / _ZIG_R
+
+
+@njit(cache=True, inline="always")
+def _rotl(x, k):
+    return (x << uint64(k)) | (x >> uint64(64 - k))
+
+
+@njit(cache=True, inline="always")
+def _xoshiro(s0, s1, s2, s3):
+    """One xoshiro256++ step: (output, new state)."""
+    out = _rotl(s0 + s3, 23) + s0
+    t = s1 << _U17
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    return out, s0, s1, s2, _rotl(s3, 45)
+
+
+@njit(cache=True)
+def _next_raw(S, i):
+    """The next 64-bit output of stream i of the block S (4, n) (scalar)."""
+    out, S[0, i], S[1, i], S[2, i], S[3, i] = _xoshiro(S[0, i], S[1, i], S[2, i], S[3, i])
+    return out
+
+
+@njit(cache=True)
+def _next_double(S, i):
+    return np.float64(_next_raw(S, i) >> _U11) * _TO_DOUBLE
+
+
+@njit(cache=True, error_model="numpy")
+def _finish_normal(S, i, r):
+    """The ziggurat's slow path for a draw r that missed its layer's rectangle (about 1 in 100):
+    numpy's wedge and tail tests, then fresh draws from stream i until one is accepted."""
+    while True:
+        idx = r & _LOW8
+        rabs = (r >> _U9) & _LOW52
+        x = np.float64(rabs) * _ZIG_W[idx]
+        if (r >> _U8) & _U1:
+            x = -x
+        if rabs < _ZIG_K[idx]:
+            return x
+        if idx == 0:  # the tail beyond r: Marsaglia's exponential method
+            while True:
+                xx = -_ZIG_INV_R * math.log1p(-_next_double(S, i))
+                yy = -math.log1p(-_next_double(S, i))
+                if yy + yy > xx * xx:
+                    return -(_ZIG_R + xx) if (rabs >> _U8) & _U1 else _ZIG_R + xx
+        if (_ZIG_F[idx - 1] - _ZIG_F[idx]) * _next_double(S, i) + _ZIG_F[idx] < math.exp(-0.5 * x * x):
+            return x
+        r = _next_raw(S, i)
+
+
+@njit(cache=True, error_model="numpy")
+def fill_normals(S, out, raw):
+    """Standard normals into ``out`` (M, n), row j then row j + 1, each entry from stream i of the
+    block ``S`` (4, n) of xoshiro256++ states (advanced in place); ``raw`` (M, n) uint64 is scratch.
+
+    Row by row, every stream draws one 64-bit number in a loop over streams that vectorises (the
+    ziggurat's fast path: 99 % of draws); the rest are finished afterwards, stream by stream, with
+    further draws from their own stream. A stream's numbers therefore depend on nothing but its state.
+    """
+    M, n = out.shape
+    s0, s1, s2, s3 = S[0], S[1], S[2], S[3]
+    missed = 0
+    for j in range(M):
+        o, rw = out[j], raw[j]
+        for i in range(n):
+            r, s0[i], s1[i], s2[i], s3[i] = _xoshiro(s0[i], s1[i], s2[i], s3[i])
+            idx = r & _LOW8
+            rabs = (r >> _U9) & _LOW52
+            x = np.float64(rabs) * _ZIG_W[idx]
+            x = -x if (r >> _U8) & _U1 else x
+            hit = rabs < _ZIG_K[idx]
+            o[i] = x if hit else np.nan
+            rw[i] = r
+            missed += not hit
+    if missed:
+        for j in range(M):
+            for i in range(n):
+                if out[j, i] != out[j, i]:
+                    out[j, i] = _finish_normal(S, i, raw[j, i])
+
+
+@njit(cache=True, error_model="numpy")
+def fill_uniforms(S, out):
+    """Uniforms in [0, 1) (53 bits) into ``out`` (M, n), entry (j, i) from stream i of ``S`` (4, n)."""
+    M, n = out.shape
+    for j in range(M):
+        for i in range(n):
+            r, S[0, i], S[1, i], S[2, i], S[3, i] = _xoshiro(S[0, i], S[1, i], S[2, i], S[3, i])
+            out[j, i] = np.float64(r >> _U11) * _TO_DOUBLE
+
+
+def seed_streams(rng: np.random.Generator, count: int) -> np.ndarray:
+    """``count`` fresh xoshiro256++ states (4, count) from 256 bits of ``rng`` each (the all-zero
+    state, which xoshiro cannot leave, is replaced; it has probability 2^-256)."""
+    S = rng.integers(0, 2**64, size=(count, 4), dtype=np.uint64, endpoint=False).T.copy()
+    S[0, ~S.any(axis=0)] = 1
+    return S
+
+
+# --------------------------------------------------------------------------- episode draws
+
+# Uniforms drawn from the world stream at each reset, whatever parts are on (so turning one part off
+# leaves the others' draws unchanged): the mismatch's, the current's mean, the sinusoids.
+_MISMATCH_UNIFORMS = 1 + 3 + 3 + 3 + 6 + 1 + 3  # mass, added mass, added inertia, inertia, drag, trim, r_cb
+_CURRENT_UNIFORMS = 3  # heading, speed, vertical
+_EXTERNAL_UNIFORMS = 18  # amplitude, period, phase per axis
+_EPISODE_UNIFORMS = _MISMATCH_UNIFORMS + _CURRENT_UNIFORMS + _EXTERNAL_UNIFORMS
+_STEP_NORMALS = 9  # world stream, per step: current (3), external noise (6)
+_SENSOR_NORMALS = 15  # sensor stream, per observation: x, Q, v, omega, g (3 each, in that order)
+
+
+def _nominal_arrays(nominal: VehicleParams) -> dict:
+    """The nominal quantities the mismatch perturbs, as arrays (matrices 3x3) with their 'diagonal' flags."""
+    out = {"mass": nominal.mass, "weight": nominal.weight, "buoyancy": nominal.buoyancy,
+           "r_cb": np.asarray(nominal.r_cb, dtype=float), "drag": np.asarray(nominal.drag, dtype=float)}  # fmt: skip
+    for name in ("added_mass", "inertia", "added_inertia"):
+        a = np.asarray(getattr(nominal, name), dtype=float)
+        out[name] = (a, a.ndim == 1)
+    return out
+
+
+def _mismatch_fields(nom: dict, m: ModelMismatch, U: np.ndarray) -> dict:
+    """The perturbed quantities of k vehicles from their uniforms U (k, _MISMATCH_UNIFORMS) in [0, 1):
+    mass (k,), weight, buoyancy, trim (N), r_cb (k, 3), drag (k, 6), and added_mass, inertia,
+    added_inertia each (k, 3) (diagonal nominal) or (k, 3, 3)."""
+    k = U.shape[0]
+    sym = 2.0 * U - 1.0  # U(-1, 1)
+
+    def matrix(name, r, cols):
+        a, diagonal = nom[name]
+        if diagonal:
+            return a * (1.0 + r * sym[:, cols])
+        return a * (1.0 + r * sym[:, cols.start])[:, None, None]
+
+    factor = 1.0 + m.mass * sym[:, 0]
+    weight = nom["weight"] * factor
+    trim = m.trim * nom["weight"] * sym[:, 16]
+    return {
+        "mass": nom["mass"] * factor,
+        "weight": weight,
+        "buoyancy": nom["buoyancy"] + (weight - nom["weight"]) - trim,  # W - B moves by the trim only
+        "trim": trim,
+        "added_mass": matrix("added_mass", m.added_mass, slice(1, 4)),
+        "added_inertia": matrix("added_inertia", m.added_mass, slice(4, 7)),
+        "inertia": matrix("inertia", m.inertia, slice(7, 10)),
+        "drag": nom["drag"] * (1.0 + m.drag * sym[:, 10:16]),
+        "r_cb": nom["r_cb"] + m.r_cb_offset * sym[:, 17:20],
+        "count": k,
+    }
+
+
+def _as_matrices(a):
+    return a if a.ndim == 3 else a[:, :, None] * np.eye(3)
+
+
+def _packed_rows(f: dict) -> np.ndarray:
+    """Packed parameter rows (k, P_SIZE), laid out and computed as :meth:`VehicleParams.packed` does
+    (so identical quantities give identical rows, bit for bit), without building a VehicleParams."""
+    k = f["count"]
+    M = f["mass"][:, None, None] * np.eye(3) + _as_matrices(f["added_mass"])
+    J = _as_matrices(f["inertia"]) + _as_matrices(f["added_inertia"])
+    rows = np.empty((k, P_SIZE))
+    rows[:, P_M : P_M + 9] = M.reshape(k, 9)
+    rows[:, P_MINV : P_MINV + 9] = np.linalg.inv(M).reshape(k, 9)
+    rows[:, P_J : P_J + 9] = J.reshape(k, 9)
+    rows[:, P_JINV : P_JINV + 9] = np.linalg.inv(J).reshape(k, 9)
+    rows[:, P_DRAG : P_DRAG + 6] = f["drag"]
+    rows[:, P_W], rows[:, P_BUOYANCY] = f["weight"], f["buoyancy"]
+    rows[:, P_RCB : P_RCB + 3] = f["r_cb"]
+    return rows
+
+
+# --------------------------------------------------------------------------- per-step kernels
+
+# Rows of the world state block (rows, N), one column per vehicle.
+_CUR, _MEAN, _NOISE, _SIN, _COS, _ROT_C, _ROT_S, _AMP, _EXT, _APPLIED = 0, 3, 6, 12, 18, 24, 30, 36, 42, 48
+_WORLD_ROWS = 54
+# Constants vector of the kernels.
+(_C_CURRENT, _C_A, _C_S, _C_BOUND, _C_EXTERNAL, _C_AE, _C_SE, _C_EBOUND, _C_ACTUATORS, _C_LAG, _C_LIMITS) = (
+    0, 1, 2, 3, 4, 5, 6, 12, 18, 19, 20)  # fmt: skip
+_C_SIZE = 26
+
+
+@njit(cache=True, error_model="numpy")
+def _load(F, c, force, torque, total_force, total_torque):
+    """Before a step: the thrusters' output from the commanded force and torque (N, 3) (first-order
+    lag, then saturation; written back into force and torque, the applied control), and the total
+    body load, applied plus the external disturbance, into total_force / total_torque (N, 3)."""
+    n = F.shape[1]
+    actuators, k = c[_C_ACTUATORS] > 0, c[_C_LAG]
+    for i in range(n):
+        for a in range(6):
+            u = force[i, a] if a < 3 else torque[i, a - 3]
+            if actuators:
+                if k < 1.0:
+                    u = F[_APPLIED + a, i] + k * (u - F[_APPLIED + a, i])
+                u = min(max(u, -c[_C_LIMITS + a]), c[_C_LIMITS + a])
+                F[_APPLIED + a, i] = u
+            if a < 3:
+                force[i, a] = u
+                total_force[i, a] = u + F[_EXT + a, i]
+            else:
+                torque[i, a - 3] = u
+                total_torque[i, a - 3] = u + F[_EXT + a, i]
+
+
+@njit(cache=True, error_model="numpy")
+def _external_now(F, c, i):
+    """The external force and torque of vehicle i from its sinusoid and filtered noise, saturated."""
+    for a in range(6):
+        total = F[_AMP + a, i] * F[_SIN + a, i] + F[_NOISE + a, i]
+        F[_EXT + a, i] = min(max(total, -c[_C_EBOUND + a]), c[_C_EBOUND + a])
+
+
+@njit(cache=True, error_model="numpy")
+def _advance(F, c, S, Z, raw):
+    """After a step: the current's Gauss-Markov deviation and the external disturbance's sinusoid and
+    filtered noise advance by one control interval, for every vehicle (normals Z (9, N) from the
+    world streams S (4, N)). The sinusoid turns its (sin, cos) pair by the fixed angle omega dt: no
+    sin call per step. Loops run over vehicles innermost, on rows of F, so that they vectorise."""
+    fill_normals(S, Z, raw)
+    n = F.shape[1]
+    if c[_C_CURRENT] > 0:
+        a, s, bound = c[_C_A], c[_C_S], c[_C_BOUND]
+        m0, m1, m2, c0, c1, c2 = F[_MEAN], F[_MEAN + 1], F[_MEAN + 2], F[_CUR], F[_CUR + 1], F[_CUR + 2]
+        z0, z1, z2 = Z[0], Z[1], Z[2]
+        for i in range(n):
+            v0 = m0[i] + (c0[i] - m0[i]) * a + s * z0[i]
+            v1 = m1[i] + (c1[i] - m1[i]) * a + s * z1[i]
+            v2 = m2[i] + (c2[i] - m2[i]) * a + s * z2[i]
+            norm = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+            f = bound / norm if norm > bound else 1.0
+            c0[i], c1[i], c2[i] = v0 * f, v1 * f, v2 * f
+    if c[_C_EXTERNAL] > 0:
+        a = c[_C_AE]
+        for k in range(6):
+            sn, cs, rc, rs = F[_SIN + k], F[_COS + k], F[_ROT_C + k], F[_ROT_S + k]
+            noise, amp, ext, z = F[_NOISE + k], F[_AMP + k], F[_EXT + k], Z[3 + k]
+            se, bound = c[_C_SE + k], c[_C_EBOUND + k]
+            for i in range(n):
+                s0, c0 = sn[i], cs[i]
+                sn[i] = s0 * rc[i] + c0 * rs[i]
+                cs[i] = c0 * rc[i] - s0 * rs[i]
+                noise[i] = noise[i] * a + se * z[i]
+                ext[i] = min(max(amp[i] * sn[i] + noise[i], -bound), bound)
+
+
+@njit(cache=True, error_model="numpy")
+def _sensor_noise(obs, offsets, sigma, low, high, S, Z, raw, W):
+    """In place on the float32 observation rows (k, D): Gaussian noise on the fields at ``offsets``
+    (x, Q, v, omega, g; -1: absent) with standard deviations ``sigma`` (5,), normals Z (15, k) from
+    the sensor streams S (4, k) (W (3, k): scratch). Q becomes Q exp(hat(n)), g is renormalised; every entry is kept in
+    [low, high] (the observation space)."""
+    fill_normals(S, Z, raw)
+    k = obs.shape[0]
+    for f in (0, 2, 3):  # x, v, omega: additive
+        at = offsets[f]
+        if at < 0:
+            continue
+        for j in range(3):
+            z, sd, lo, hi = Z[3 * f + j], sigma[f], low[at + j], high[at + j]
+            for i in range(k):
+                obs[i, at + j] = min(max(np.float64(obs[i, at + j]) + sd * z[i], lo), hi)
+    # Q exp(hat(w)), w = sd n: the exp's coefficients for every vehicle in a loop that vectorises (the
+    # branch-free series; the rare |w| >= 0.05 redone with sin/cos), then the products.
+    at, sd = offsets[1], sigma[1]
+    z3, z4, z5, wa, wb, wt = Z[3], Z[4], Z[5], W[0], W[1], W[2]
+    large = False
+    for i in range(k):
+        w0, w1, w2 = sd * z3[i], sd * z4[i], sd * z5[i]
+        t2 = w0 * w0 + w1 * w1 + w2 * w2
+        wa[i], wb[i] = so3.exp_series(t2)
+        wt[i] = t2
+        large |= t2 >= so3.SERIES_ANGLE2
+    if large:
+        for i in range(k):
+            if wt[i] >= so3.SERIES_ANGLE2:
+                wa[i], wb[i] = so3.exp_coefficients(wt[i])
+    for i in range(k):
+        e = so3.exp_entries_from(sd * z3[i], sd * z4[i], sd * z5[i], wt[i], wa[i], wb[i])
+        for r in range(3):
+            q = at + 3 * r
+            q0, q1, q2 = np.float64(obs[i, q]), np.float64(obs[i, q + 1]), np.float64(obs[i, q + 2])
+            obs[i, q] = min(max(q0 * e[0] + q1 * e[3] + q2 * e[6], -1.0), 1.0)
+            obs[i, q + 1] = min(max(q0 * e[1] + q1 * e[4] + q2 * e[7], -1.0), 1.0)
+            obs[i, q + 2] = min(max(q0 * e[2] + q1 * e[5] + q2 * e[8], -1.0), 1.0)
+    at, sd = offsets[4], sigma[4]
+    for i in range(k):
+        g0 = np.float64(obs[i, at]) + sd * Z[12, i]
+        g1 = np.float64(obs[i, at + 1]) + sd * Z[13, i]
+        g2 = np.float64(obs[i, at + 2]) + sd * Z[14, i]
+        norm = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+        obs[i, at] = min(max(g0 / norm, -1.0), 1.0)
+        obs[i, at + 1] = min(max(g1 / norm, -1.0), 1.0)
+        obs[i, at + 2] = min(max(g2 / norm, -1.0), 1.0)
+
+
+# --------------------------------------------------------------------------- the batched state
+
+
+class DisturbanceState:
+    """Every vehicle's disturbance state, advanced for the whole batch at once.
+
+    Args:
+        config: the active :class:`Disturbances`.
+        num_envs: N.
+        nominal: the mission's vehicle (the mismatch perturbs it).
+        action_scale: the env's actuator limits, (6,) forces then torques, or (3,) torques (the
+            attitude mission, whose translation is locked).
+        control_dt: the control interval (s), over which each step's disturbance is held.
+        offsets: where the observation rows hold x, Q, v, omega, g (-1: absent), (5,) int.
+        obs_low, obs_high: the observation space's bounds (D,).
+
+    Raises ``ValueError`` at construction for a mismatch that could make the buoyancy non-positive or
+    |W - B| exceed the force limit (SE(3) missions).
+    """
+
+    def __init__(self, config: Disturbances, num_envs: int, nominal: VehicleParams, action_scale: np.ndarray,
+                 control_dt: float, offsets, obs_low, obs_high):  # fmt: skip
+        self.config, self.n, self.nominal, self.dt = config, num_envs, nominal, float(control_dt)
         # Saturation per axis (force then torque); the attitude env's action only has torques, whose
         # limits it gives, while its force limits are unused (translation is locked).
-        env_limits = action_scale if action_scale.size == 6 else np.concatenate([np.full(3, np.inf), action_scale])
-        lim = config.actuators.limits if config.actuators is not None else None
-        self.limits = np.asarray(lim, dtype=float) if lim is not None else env_limits
-        self.params: list[VehicleParams] = [nominal] * num_envs
+        translation = action_scale.size == 6
+        env_limits = action_scale if translation else np.concatenate([np.full(3, np.inf), action_scale])
+        act = config.actuators
+        self.limits = np.asarray(act.limits, dtype=float) if act is not None and act.limits is not None else env_limits
+        if config.mismatch is not None and translation:
+            try:
+                config.mismatch.check(nominal, float(self.limits[:3].min()))
+            except ValueError as exc:
+                scale = f" at severity={config.severity:g}" if config.severity != 1.0 else ""
+                raise ValueError(f"disturbances {config.name!r}{scale}: {exc}") from None
+        self._nominal = _nominal_arrays(nominal)
+        self._c = self._constants()
+        self._F = np.zeros((_WORLD_ROWS, num_envs))
+        self._F[_COS : _COS + 6] = 1.0
+        self._world = np.zeros((4, num_envs), np.uint64)
+        self._sensor = np.zeros((4, num_envs), np.uint64)
+        self._Z = np.empty((_SENSOR_NORMALS, num_envs))
+        self._raw = np.empty((_SENSOR_NORMALS, num_envs), np.uint64)
+        self._W = np.empty((3, num_envs))
+        self._total_force = np.zeros((num_envs, 3))
+        self._total_torque = np.zeros((num_envs, 3))
+        self._steps_world = config.current is not None or config.external is not None
+        noise = config.sensor_noise
+        self._sigma = None if noise is None else np.array([getattr(noise, k) for k in SensorNoise.RANGES])
+        self._offsets = np.asarray(offsets, dtype=np.int64)
+        self._low, self._high = np.asarray(obs_low, dtype=float), np.asarray(obs_high, dtype=float)
+        self.param_rows = np.repeat(nominal.packed()[None], num_envs, axis=0)
 
-    def reset(self, i: int, rng: np.random.Generator) -> dict:
-        """Draw vehicle i's episode: parameters, current mean, disturbance sinusoids. Returns a report."""
-        c = self.config
-        report = {}
+    def _constants(self) -> np.ndarray:
+        c, dt = np.zeros(_C_SIZE), self.dt
+        cur, ext, act = self.config.current, self.config.external, self.config.actuators
+        if cur is not None:
+            a = math.exp(-dt / cur.tau)
+            c[_C_CURRENT], c[_C_A], c[_C_S], c[_C_BOUND] = 1.0, a, cur.sigma * math.sqrt(1 - a * a), cur.bound
+        if ext is not None:
+            a = math.exp(-dt / ext.tau)
+            ratio = np.r_[np.ones(3), np.full(3, ext.torque_ratio)]
+            c[_C_EXTERNAL], c[_C_AE] = 1.0, a
+            c[_C_SE : _C_SE + 6] = ext.noise * math.sqrt(1 - a * a) * ratio
+            c[_C_EBOUND : _C_EBOUND + 6] = ext.force_bound * ratio
+        if act is not None:
+            c[_C_ACTUATORS] = 1.0
+            c[_C_LAG] = 1.0 - math.exp(-dt / act.tau) if act.tau > 0 else 1.0
+            c[_C_LIMITS : _C_LIMITS + 6] = self.limits
+        return c
+
+    # ------------------------------------------------------------------ views
+
+    @property
+    def current(self) -> np.ndarray:
+        """Each vehicle's water velocity now (N, 3), m/s (a view)."""
+        return self._F[_CUR : _CUR + 3].T
+
+    @property
+    def force(self) -> np.ndarray:
+        """Each vehicle's external body force now (N, 3), N (a view)."""
+        return self._F[_EXT : _EXT + 3].T
+
+    @property
+    def torque(self) -> np.ndarray:
+        """Each vehicle's external body torque now (N, 3), Nm (a view)."""
+        return self._F[_EXT + 3 : _EXT + 6].T
+
+    # ------------------------------------------------------------------ reset
+
+    def reset(self, index: int, rng: np.random.Generator) -> dict:
+        """Start vehicle ``index``'s episode: new streams from ``rng`` (the env's np_random), then its
+        draws (parameters into :attr:`param_rows`, current mean, sinusoids), in a fixed order.
+        Returns the report of what was drawn (``info["disturbance"]``)."""
+        c, i = self.config, index
+        streams = seed_streams(rng, 2)
+        self._world[:, i], self._sensor[:, i] = streams[:, 0], streams[:, 1]
+        S = self._world[:, i : i + 1].copy()
+        U = np.empty((_EPISODE_UNIFORMS, 1))
+        fill_uniforms(S, U)
+        self._world[:, i] = S[:, 0]
+        U = U[:, 0]
+        F, report = self._F, {}
         if c.mismatch is not None:
-            self.params[i] = c.mismatch.sample(self.nominal, rng)
-            p = self.params[i]
-            report["params"] = {"mass": p.mass, "weight": p.weight, "buoyancy": p.buoyancy, "r_cb": list(p.r_cb),
-                                "added_mass": list(np.diag(p.M) - p.mass), "inertia": list(np.diag(p.J)),
-                                "drag": list(p.drag)}  # fmt: skip
+            f = _mismatch_fields(self._nominal, c.mismatch, U[None, :_MISMATCH_UNIFORMS])
+            self.param_rows[i] = _packed_rows(f)[0]
+            row = self.param_rows[i]
+            report["params"] = {
+                "mass": float(f["mass"][0]), "weight": float(row[P_W]), "buoyancy": float(row[P_BUOYANCY]),
+                "trim": float(f["trim"][0]), "r_cb": row[P_RCB : P_RCB + 3].tolist(),
+                "added_mass": (np.diag(row[P_M : P_M + 9].reshape(3, 3)) - f["mass"][0]).tolist(),
+                "inertia": np.diag(row[P_J : P_J + 9].reshape(3, 3)).tolist(),
+                "drag": row[P_DRAG : P_DRAG + 6].tolist(),
+            }  # fmt: skip
+        u = U[_MISMATCH_UNIFORMS:]
         if c.current is not None:
-            heading = rng.uniform(0, 2 * np.pi)
-            speed = rng.uniform(0, c.current.mean_speed)
-            self.current_mean[i] = [speed * math.cos(heading), speed * math.sin(heading),
-                                    rng.uniform(-c.current.vertical, c.current.vertical)]  # fmt: skip
-            self.current[i] = self._bounded(self.current_mean[i], c.current.bound)
-            report["current_mean"] = self.current_mean[i].tolist()
+            heading, speed = 2 * np.pi * u[0], c.current.mean_speed * u[1]
+            mean = np.array([speed * math.cos(heading), speed * math.sin(heading), c.current.vertical * (2 * u[2] - 1)])
+            norm = math.sqrt(mean @ mean)
+            F[_MEAN : _MEAN + 3, i] = mean
+            F[_CUR : _CUR + 3, i] = mean * (c.current.bound / norm) if norm > c.current.bound else mean
+            report["current_mean"] = mean.tolist()
+        u = u[_CURRENT_UNIFORMS:]
         if c.external is not None:
             e = c.external
-            amp = rng.uniform(0, e.amplitude, size=6) * np.r_[np.ones(3), np.full(3, e.torque_ratio)]
-            period = rng.uniform(e.period_min, e.period_max, size=6)
-            self._sin[i] = [amp, 2 * np.pi / period, rng.uniform(0, 2 * np.pi, size=6)]
-            self._noise[i] = 0.0
-            self._set_external(i, 0.0)
+            amp = e.amplitude * u[0:6] * np.r_[np.ones(3), np.full(3, e.torque_ratio)]
+            period = e.period_min + (e.period_max - e.period_min) * u[6:12]
+            phase = 2 * np.pi * u[12:18]
+            step = 2 * np.pi / period * self.dt
+            F[_AMP : _AMP + 6, i] = amp
+            F[_SIN : _SIN + 6, i], F[_COS : _COS + 6, i] = np.sin(phase), np.cos(phase)
+            F[_ROT_C : _ROT_C + 6, i], F[_ROT_S : _ROT_S + 6, i] = np.cos(step), np.sin(step)
+            F[_NOISE : _NOISE + 6, i] = 0.0
+            _external_now(F, self._c, i)
             report["external_amplitude"] = amp.tolist()
-        self.applied[i] = 0.0
+            report["external_period"] = period.tolist()
+        F[_APPLIED : _APPLIED + 6, i] = 0.0
         return report
 
-    @staticmethod
-    def _bounded(v, bound):
-        norm = np.linalg.norm(v)
-        return v * (bound / norm) if norm > bound else v
+    # ------------------------------------------------------------------ step
 
-    def _set_external(self, i, t):
-        e = self.config.external
-        amp, omega, phase = self._sin[i]
-        total = amp * np.sin(omega * t + phase) + self._noise[i]
-        bound = np.r_[np.full(3, e.force_bound), np.full(3, e.torque_bound)]
-        total = np.clip(total, -bound, bound)
-        self.force[i], self.torque[i] = total[:3], total[3:]
+    def load(self, force: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The thrusters act on the commanded ``force`` and ``torque`` (N, 3) (changed in place into the
+        applied control); returns the total body load (applied + external), two (N, 3) arrays."""
+        _load(self._F, self._c, force, torque, self._total_force, self._total_torque)
+        return self._total_force, self._total_torque
 
-    def advance(self, rngs, t: np.ndarray, dt: float) -> None:
-        """Update currents and external disturbances to time t (+ dt), one draw per vehicle."""
-        c = self.config
-        if c.current is not None:
-            a = math.exp(-dt / c.current.tau)
-            s = c.current.sigma * math.sqrt(1 - a * a)
-            for i in range(self.n):
-                d = (self.current[i] - self.current_mean[i]) * a + s * rngs[i].normal(size=3)
-                self.current[i] = self._bounded(self.current_mean[i] + d, c.current.bound)
-        if c.external is not None:
-            e = c.external
-            a = math.exp(-dt / e.tau)
-            s = math.sqrt(1 - a * a)
-            scale = e.noise * np.r_[np.ones(3), np.full(3, e.torque_ratio)]
-            for i in range(self.n):
-                self._noise[i] = self._noise[i] * a + s * scale * rngs[i].normal(size=6)
-                self._set_external(i, t[i])
+    def advance(self) -> None:
+        """Advance the current and the external disturbance by one control interval (all vehicles)."""
+        if self._steps_world:
+            _advance(self._F, self._c, self._world, self._Z[:_STEP_NORMALS], self._raw[:_STEP_NORMALS])
 
-    def actuate(self, command: np.ndarray, dt: float) -> np.ndarray:
-        """Thruster output (N, 6) for a commanded force/torque: first-order lag, then saturation."""
-        act = self.config.actuators
-        if act is None:
-            return command
-        if act.tau > 0:
-            self.applied += (1 - math.exp(-dt / act.tau)) * (command - self.applied)
-        else:
-            self.applied[:] = command
-        self.applied = np.clip(self.applied, -self.limits, self.limits)
-        return self.applied
-
-    def noisy_observation(self, obs: np.ndarray, slices: dict, rngs) -> np.ndarray:
-        """Observation with sensor noise (per vehicle, own generator); the input is not modified."""
-        from . import so3
-
-        noise = self.config.sensor_noise
-        out = obs.astype(np.float64)
-        for i in range(out.shape[0]):
-            rng = rngs[i]
-            if "x" in slices:
-                out[i, slices["x"]] += noise.position * rng.normal(size=3)
-                out[i, slices["v"]] += noise.velocity * rng.normal(size=3)
-            Q = out[i, slices["Q"]].reshape(3, 3) @ so3.exp(noise.attitude * rng.normal(size=3))
-            out[i, slices["Q"]] = Q.ravel()
-            out[i, slices["omega"]] += noise.angular_velocity * rng.normal(size=3)
-            g = out[i, slices["g"]] + noise.gravity * rng.normal(size=3)
-            out[i, slices["g"]] = g / np.linalg.norm(g)
-        return out.astype(np.float32)
+    def add_sensor_noise(self, obs: np.ndarray, index=None) -> None:
+        """Sensor noise, in place, on the float32 observation rows ``obs`` of every vehicle (index None)
+        or of the vehicles in ``index`` (one row each, in that order). No-op without sensor noise."""
+        if self._sigma is None:
+            return
+        args = (self._offsets, self._sigma, self._low, self._high)
+        if index is None:
+            _sensor_noise(obs, *args, self._sensor, self._Z, self._raw, self._W)
+            return
+        S = self._sensor[:, index]
+        k = S.shape[1]
+        _sensor_noise(obs, *args, S, np.empty((_SENSOR_NORMALS, k)), np.empty((_SENSOR_NORMALS, k), np.uint64),
+                      np.empty((3, k)))  # fmt: skip
+        self._sensor[:, index] = S

@@ -125,6 +125,19 @@ class Simulator:
             self._P = np.repeat(self._P, self.num_envs, axis=0)
         self._P[index] = rows
 
+    def set_param_rows(self, rows, index) -> None:
+        """Set the packed parameter rows (k, P), laid out as :meth:`VehicleParams.packed`, of the k
+        vehicles selected by ``index``. For callers that derive rows from validated parameters (the
+        model mismatch, drawn at every reset) and would otherwise build a VehicleParams per draw; rows
+        are checked for shape and finiteness only."""
+        rows = np.asarray(rows, dtype=np.float64)
+        k = np.arange(self.num_envs)[index].size
+        if rows.shape != (k, self._P.shape[1]) or not np.all(np.isfinite(rows)):
+            raise ValueError(f"rows must be a finite array of shape ({k}, {self._P.shape[1]}), got {rows.shape}")
+        if self._P.shape[0] == 1:
+            self._P = np.repeat(self._P, self.num_envs, axis=0)
+        self._P[index] = rows
+
     def params_array(self) -> np.ndarray:
         """Packed parameters, one row per vehicle (N, P) (a copy)."""
         return np.broadcast_to(self._P, (self.num_envs, self._P.shape[1])).copy()

@@ -70,7 +70,10 @@ _COMMON_DOC = """
       ``GeometricGains`` or a dict of its fields (default: tuned where shipped, else the thesis').
     - ``disturbances=None``: ``"nominal"``, ``"ocean"``, ``"ocean-train"``, a dict of parts or an
       ``auv_gym.disturbances.Disturbances`` (currents, external forces, model mismatch, sensor
-      noise, thrusters); at reset ``info["disturbance"]`` reports the episode's draw.
+      noise, thrusters); at reset ``info["disturbance"]`` reports the episode's draw (see
+      docs/disturbances.md for every range and its source).
+    - ``severity=1.0``: every disturbance range times this (``auv_gym.disturbances.scaled``): 0 is
+      the nominal world bit for bit, 1 the world given, 2 twice every range; needs ``disturbances``.
     - ``mission=None``: a user-defined ``auv_gym.missions.Mission`` to track instead.
     - ``max_episode_steps``: read by ``gym.make`` (the TimeLimit), see Episode End.
 
@@ -109,13 +112,15 @@ class AUVTrackingEnv(gym.Env):
         residual_gains=None,
         disturbances=None,
         mission=None,
+        severity: float = 1.0,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         mission = self.mission_name if mission is None else mission
         self.core = TrackingCore(mission, num_envs=1, control_dt=control_dt, sim_dt=sim_dt, integrator=integrator,
                                  duration=duration, action_mode=action_mode, residual_scale=residual_scale,
-                                 residual_gains=residual_gains, disturbances=disturbances)  # fmt: skip
+                                 residual_gains=residual_gains, disturbances=disturbances,
+                                 severity=severity)  # fmt: skip
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)

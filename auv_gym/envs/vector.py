@@ -49,7 +49,7 @@ class AUVVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, control_dt=0.05, sim_dt=0.01, integrator="rkcg4", duration=None,
                  render_mode=None, mission=None, action_mode="direct", residual_scale=0.2,
-                 residual_gains=None, disturbances=None, max_episode_steps=None):  # fmt: skip
+                 residual_gains=None, disturbances=None, max_episode_steps=None, severity=1.0):  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         if mission is None:
@@ -62,7 +62,8 @@ class AUVVectorEnv(VectorEnv):
         self.core = TrackingCore(mission, num_envs=num_envs, control_dt=control_dt, sim_dt=sim_dt,
                                  integrator=integrator, duration=duration, max_episode_steps=max_episode_steps,
                                  action_mode=action_mode, residual_scale=residual_scale,
-                                 residual_gains=residual_gains, disturbances=disturbances)  # fmt: skip
+                                 residual_gains=residual_gains, disturbances=disturbances,
+                                 severity=severity)  # fmt: skip
         self.num_envs = int(num_envs)
         self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
         self.single_observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)

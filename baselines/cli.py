@@ -72,8 +72,24 @@ def _nonnegative_int(text: str) -> int:
     return value
 
 
+def _severity(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (value >= 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return value
+
+
 def _disturbance_options(args) -> dict:
-    return {} if args.disturbances in (None, "none") else {"disturbances": args.disturbances}
+    options = {} if args.disturbances in (None, "none") else {"disturbances": args.disturbances}
+    if args.severity != 1.0:
+        options["severity"] = args.severity  # the core rejects a severity without disturbances
+    return options
+
+
+_SEVERITY_HELP = "multiply every disturbance range by this: 0 nominal, 1 the preset (default), 2 doubled"
 
 
 # --------------------------------------------------------------------------- subcommands
@@ -85,6 +101,8 @@ def cmd_train(args) -> None:
     options = {"action_mode": args.action_mode} if args.action_mode != "direct" else {}
     if args.disturbances not in (None, "nominal"):
         options["disturbances"] = args.disturbances
+    if args.severity != 1.0:
+        options["severity"] = args.severity
     out = args.out or f"runs/{args.env}_{args.algo}{'_residual' if args.action_mode == 'residual' else ''}_s{args.seed}"
     config = train(args.algo, args.env, args.timesteps, args.seed, args.n_envs, out, options, args.hyperparams,
                    args.tensorboard, progress_bar=not args.no_progress)  # fmt: skip
@@ -201,6 +219,7 @@ def _add_eval_arguments(p) -> None:
                    help="first evaluation seed: seeds SEED..SEED+EPISODES-1 (default 1000)")  # fmt: skip
     p.add_argument("--disturbances", default=None,
                    help="evaluation world: nominal (default), ocean or ocean-train (auv_gym.disturbances)")  # fmt: skip
+    p.add_argument("--severity", type=_severity, default=1.0, help=_SEVERITY_HELP)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -219,6 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--action-mode", choices=["direct", "residual"], default="direct",
                    help="residual: the action is added to the geometric controller's output")  # fmt: skip
     p.add_argument("--disturbances", default=None, help="train in a disturbed world: ocean-train (or ocean)")
+    p.add_argument("--severity", type=_severity, default=1.0, help=_SEVERITY_HELP)
     p.add_argument("--hyperparams", help="rl-zoo3-format YAML (default: the shipped one, see auv-gym hyperparams)")
     p.add_argument("--tensorboard", action="store_true", help="log to OUT/tensorboard")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -134,8 +134,8 @@ def evaluate_spec(spec, env: str, seeds=DEFAULT_EVAL_SEEDS, record=False, extra_
     metrics and their aggregates."""
     if isinstance(spec, str):
         spec = resolve(spec, env, (extra_options or {}).get("control_dt", 0.05))
-    # Evaluation conditions (e.g. disturbances) override those a model was trained under.
-    options = {k: v for k, v in spec.options.items() if k != "disturbances"}
+    # Evaluation conditions (the disturbances and their severity) override those a model was trained under.
+    options = {k: v for k, v in spec.options.items() if k not in ("disturbances", "severity")}
     runs = [run_episodes(p, env_id_of(env), seeds, {**options, **(extra_options or {})}, record=record)
             for p in spec.policies]  # fmt: skip
     pooled = {k: np.concatenate([r[k] for r in runs]) for k in runs[0] if k != "series"}

@@ -30,6 +30,7 @@ ALGOS = ("ppo", "sac", "td3")
 
 ENV_OPTION_KEYS = (
     "action_mode", "residual_scale", "residual_gains", "control_dt", "sim_dt", "integrator", "duration", "disturbances",
+    "severity",
 )  # fmt: skip
 """The env constructor options a trained run may record (and evaluation then reuses)."""
 

@@ -49,10 +49,11 @@ INPUT_SIZE = 9
 # and, for the additive (non-Lie) update, R' = R hat(Omega) row-major in 12:21.
 RATES_SIZE = 21
 
-LANES = 32
+LANES = 16
 """Vehicles per block of the vectorised kernel. A compile-time constant, so that block strides are
-known to LLVM; 32 lanes (8 AVX-512 or 4x2 AVX2 vectors) keep a block's rkcg4 work arrays (~22 kB) in
-the L1 cache. Measured at N = 4096 (scripts/bench_simulator.py): 16, 32 and 64 within 10 %."""
+known to LLVM. Measured at N = 4096 (rkcg4, CPU time of one thread, machine shared): 8 lanes 11-12,
+16 lanes 12.4-12.9, 32 lanes 8.4-11.5, 64 lanes 7.3-9.8 M vehicle-steps/s: 16 lanes (four 256-bit
+vectors) keep a block's rkcg4 work arrays at ~11 kB, well inside the L1 cache."""
 
 # --------------------------------------------------------------------------- small linear algebra
 
@@ -236,13 +237,27 @@ def all_finite(a):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _gather(src, lo, n, dst, row):
-    """dst[row:row+k, 0:n] = src[lo:lo+n].T (k = src's columns): vehicles lo..lo+n-1 into lanes.
-    A one-row ``src`` is shared by all vehicles."""
-    shared = src.shape[0] == 1
+    """dst[row:row+k, 0:n] = src[lo:lo+n].T (k = src's columns): vehicles lo..lo+n-1 into lanes."""
     for l in range(n):
-        r = 0 if shared else lo + l
         for q in range(src.shape[1]):
-            dst[row + q, l] = src[r, q]
+            dst[row + q, l] = src[lo + l, q]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _gather_table(src, lo, n, dst, row):
+    """:func:`_gather` for a table that may have one row shared by all vehicles (force, torque,
+    params): that one is copied into every lane once per chunk by :func:`_broadcast` instead."""
+    if src.shape[0] > 1:
+        _gather(src, lo, n, dst, row)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _broadcast(src, dst, row, n):
+    """A one-row table into lanes 0..n-1 of dst's rows row.. (see :func:`_gather_table`)."""
+    if src.shape[0] == 1:
+        for l in range(n):
+            for q in range(src.shape[1]):
+                dst[row + q, l] = src[0, q]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -291,14 +306,18 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
             p = np.empty((P.shape[1], width))
             w = np.empty((6, width))
             table = T.copy()
+            used = min(width, N)  # lanes any block of this call uses
+            _broadcast(force, u, 0, used)
+            _broadcast(torque, u, 3, used)
+            _broadcast(P, p, 0, used)
             for blk in range(c * n_blocks // n_chunks, (c + 1) * n_blocks // n_chunks):
                 lo = blk * width
                 n = min(width, N - lo)
                 _gather(X, lo, n, x, 0)
-                _gather(force, lo, n, u, 0)
-                _gather(torque, lo, n, u, 3)
+                _gather_table(force, lo, n, u, 0)
+                _gather_table(torque, lo, n, u, 3)
                 _gather(current, lo, n, u, 6)
-                _gather(P, lo, n, p, 0)
+                _gather_table(P, lo, n, p, 0)
                 for _ in range(n_steps):
                     for s in range(S):
                         _stage_state(s, x, table, lie, h, K, xs, w, n)
@@ -482,14 +501,18 @@ def lgvi_advance(thesis: bool, simd: bool, parallel: bool):
             active = np.empty(width, dtype=np.bool_)
             u = np.empty((INPUT_SIZE, width))
             p = np.empty((P.shape[1], width))
+            used = min(width, N)  # lanes any block of this call uses
+            _broadcast(force, u, 0, used)
+            _broadcast(torque, u, 3, used)
+            _broadcast(P, p, 0, used)
             for blk in range(c * n_blocks // n_chunks, (c + 1) * n_blocks // n_chunks):
                 lo = blk * width
                 n = min(width, N - lo)
                 _gather(X, lo, n, x, 0)
-                _gather(force, lo, n, u, 0)
-                _gather(torque, lo, n, u, 3)
+                _gather_table(force, lo, n, u, 0)
+                _gather_table(torque, lo, n, u, 3)
                 _gather(current, lo, n, u, 6)
-                _gather(P, lo, n, p, 0)
+                _gather_table(P, lo, n, p, 0)
                 for _ in range(n_steps):
                     _lgvi_begin(x, u, p, h, thesis, x_new, F, gf, active, n)
                     _lgvi_end(x, x_new, u, u, p, h, thesis, F, n)

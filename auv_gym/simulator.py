@@ -20,7 +20,7 @@ PARALLEL_MIN_THREADS = 4
 # From this batch size the kernel advances blocks of dyn.LANES vehicles with vector instructions;
 # below it, one vehicle at a time (the same code on one lane). Measured crossover: see
 # scripts/bench_simulator.py.
-SIMD_MIN_ENVS = 8
+SIMD_MIN_ENVS = 4
 
 Control = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple]
 """``control(t, b, R, nu, Omega) -> (force, torque)``, batched (N, 3) arrays in, (N, 3) or (3,) out."""

@@ -15,7 +15,7 @@ import numpy as np
 
 from auv_gym import INTEGRATORS, ODIN, Simulator, so3
 
-N = 37  # one full block of 32 lanes and a partial one
+N = 37  # full blocks of dynamics.LANES vehicles and a partial one
 DT = 0.01
 
 

@@ -86,7 +86,8 @@ DEFAULT_EVAL_SEEDS = tuple(range(1000, 1020))
 
 def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random", record=False,
                  split=None) -> dict:  # fmt: skip
-    """Run one episode per seed (batched) and return per-episode metric arrays (and, with ``record``,
+    """Run one episode per seed (batched) and return per-episode metric arrays, with ``seed`` and ``steps``
+    (each episode's length in control steps) beside them (and, with ``record``,
     the time series ``t``, ``position_error``, ``attitude_error``, ``force``, ``torque`` as (T, N, ...)).
 
     ``split`` (envs that draw their references, AUVTrack-v0): ``"train"`` (the default there: each
@@ -148,6 +149,7 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
         "peak_force": totals["peak_f"],
         "peak_torque": totals["peak_t"],
         "terminated": terminated.astype(float),
+        "steps": totals["steps"].copy(),
     }
     position_ok = out["final_position_error"] < SUCCESS_POSITION if not core.attitude_only else True
     out["success"] = (position_ok & (out["final_attitude_error"] < SUCCESS_ATTITUDE) & ~terminated).astype(float)

@@ -34,21 +34,33 @@ def venv(tmp_path_factory) -> dict:
         shutil.copytree(ROOT / name, src / name, ignore=ignore)
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(ROOT / name, src / name)
-    # No build isolation: the build uses this interpreter's setuptools (no download, a few seconds).
-    run([sys.executable, "-m", "pip", "wheel", ".", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp / "dist")],
-        cwd=src)  # fmt: skip
+    # Without build isolation the build uses this interpreter's setuptools (no download, a few seconds)
+    # where it meets pyproject's build requirement; otherwise pip builds in isolation, as a user's would.
+    isolation = ["--no-build-isolation"] if _has_setuptools(68) else []
+    run([sys.executable, "-m", "pip", "wheel", ".", "--no-deps", *isolation, "-q", "-w", str(tmp / "dist")], cwd=src)
     (wheel,) = (tmp / "dist").glob("auv_gym-*.whl")
 
     env_dir = tmp / "venv"
     run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], cwd=tmp)
     python = env_dir / "bin" / "python"
     site = Path(run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"], cwd=tmp).strip())
-    (site / "_auv_gym_test_dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
+    dependencies = dict.fromkeys(sysconfig.get_path(kind) for kind in ("purelib", "platlib"))  # lib64 on some systems
+    (site / "_auv_gym_test_dependencies.pth").write_text("".join(f"{path}\n" for path in dependencies))
     run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--no-index", "-q", str(wheel)],
         cwd=tmp)  # fmt: skip
     work = tmp / "elsewhere"
     work.mkdir()
     return {"python": python, "bin": env_dir / "bin", "site": site, "work": work, "wheel": wheel}
+
+
+def _has_setuptools(major: int) -> bool:
+    """Whether this interpreter has setuptools >= ``major`` (the build backend pyproject names)."""
+    from importlib import metadata
+
+    try:
+        return int(metadata.version("setuptools").split(".")[0]) >= major
+    except metadata.PackageNotFoundError:
+        return False
 
 
 def run(cmd, cwd, check=True) -> str:

@@ -271,12 +271,12 @@ class TrainedPolicy:
 
     def _auv_gym_run(self, path: Path, folder: Path, config_file: Path, algo: str | None) -> tuple[Path, Path | None]:
         model_file = path if path.is_file() else folder / "model.zip"
-        if not model_file.exists():
-            raise ValueError(f"no model at {model_file}")
         if not config_file.exists():
             raise ValueError(
-                f"no config.json beside {model_file}: neither an auv-gym run nor an rl-zoo3 run (ENV_ID/config.yml)"
+                f"no config.json in {folder}: neither an auv-gym run nor an rl-zoo3 run (ENV_ID/config.yml)"
             )
+        if not model_file.exists():
+            raise ValueError(f"no model at {model_file}")
         try:
             self.config = json.loads(config_file.read_text())
             recorded = self.config["algo"]

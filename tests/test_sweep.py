@@ -308,3 +308,13 @@ def test_tune_rl_bad_input(tmp_path, capsys, monkeypatch, args, message):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "x.yml").exists()
+
+
+def test_cluster_recipe_is_a_valid_ray_up_config():
+    """docs/cluster.yaml passes the cluster launcher's own schema check, after it fills in Ray's defaults
+    (the functions `ray up` calls; private, so this pins the recipe to the installed Ray)."""
+    from ray.autoscaler._private.util import prepare_config, validate_config
+
+    config = prepare_config(yaml.safe_load((ROOT / "docs" / "cluster.yaml").read_text()))
+    validate_config(config)
+    assert config["provider"]["type"] == "aws" and any("[rl,plot,ray]" in c for c in config["setup_commands"])

@@ -584,9 +584,9 @@ def run_sweep(spec_path, out, *, address=None, max_concurrent=None, dry_run=Fals
               "interrupted": False}  # fmt: skip
     if todo:
         check_address(address)
-        out.mkdir(parents=True, exist_ok=True)
         started = init_ray(address, num_cpus)
         try:
+            out.mkdir(parents=True, exist_ok=True)
             _drive(sweep, todo, out, max_concurrent, report, progress, echo)
         finally:
             if started:

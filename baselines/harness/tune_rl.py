@@ -23,7 +23,7 @@ from auv_gym.envs.registry import ENVS, env_id_of
 from auv_gym.io import write_atomic, write_json_atomic
 from auv_gym.validation import positive_int, positive_number
 
-from ..policies.rl import ALGOS
+from ..policies.rl import ALGOS, parse_literal
 from .evaluation import run_episodes
 
 VALIDATION_SEEDS = tuple(range(500, 510))
@@ -86,7 +86,7 @@ def to_entry(algo: str, base: dict, sample: dict) -> dict:
     sample = {k: _native(v) for k, v in sample.items()}
     kwargs = base.get("policy_kwargs") or {}
     if isinstance(kwargs, str):
-        kwargs = eval(kwargs, {"dict": dict})  # rl-zoo3's own convention, as training.py reads it
+        kwargs = parse_literal(kwargs, "policy_kwargs")  # a literal, never code, as training.py reads it
     kwargs = dict(kwargs)
     if "net_arch" in sample:
         kwargs["net_arch"] = NET_ARCH[algo][sample.pop("net_arch")]
@@ -102,6 +102,8 @@ def _python(value) -> str:
     """``value`` as Python source, dicts written ``dict(k=v)`` as in rl-zoo3's ``policy_kwargs``."""
     if isinstance(value, dict):
         return "dict(" + ", ".join(f"{k}={_python(v)}" for k, v in value.items()) + ")"
+    if isinstance(value, type):  # an activation class parse_literal read from nn.X
+        return f"nn.{value.__name__}"
     return repr(value)
 
 

@@ -660,8 +660,9 @@ class DisturbanceState:
         action_scale: the env's actuator limits, (6,) forces then torques, or (3,) torques (the
             attitude mission, whose translation is locked).
         control_dt: the control interval (s), over which each step's disturbance is held.
-        offsets: where the observation rows hold x, Q, v, omega, g (-1: absent), (5,) int.
-        obs_low, obs_high: the observation space's bounds (D,).
+        offsets (np.ndarray): where the observation rows hold x, Q, v, omega, g (-1: absent), (5,) int.
+        obs_low (np.ndarray): the observation space's lower bounds (D,).
+        obs_high (np.ndarray): its upper bounds (D,).
 
     Raises ``ValueError`` at construction for a mismatch that could make the buoyancy non-positive or
     |W - B| exceed the force limit (SE(3) missions).

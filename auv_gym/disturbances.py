@@ -39,7 +39,7 @@ from numba import njit, uint64
 
 from . import so3
 from .params import P_B as P_BUOYANCY
-from .params import P_DRAG, P_J, P_JINV, P_M, P_MINV, P_RCB, P_SIZE, P_W, VehicleParams
+from .params import P_DRAG, P_J, P_JINV, P_M, P_MINV, P_RCB, P_W, VehicleParams
 from .validation import nonnegative_number, positive_number
 
 
@@ -167,13 +167,18 @@ class ModelMismatch:
                              f"allowed: trim <= {room:.4g}")  # fmt: skip
 
     def sample(self, nominal: VehicleParams, rng: np.random.Generator) -> VehicleParams:
-        """One perturbed copy of ``nominal`` (uniforms from ``rng``); the envs draw the same way from
-        each vehicle's world stream."""
-        f = _mismatch_fields(_nominal_arrays(nominal), self, rng.random((1, _MISMATCH_UNIFORMS)))
-        return nominal.replace(mass=float(f["mass"][0]), weight=float(f["weight"][0]),
-                               buoyancy=float(f["buoyancy"][0]), r_cb=f["r_cb"][0], added_mass=f["added_mass"][0],
-                               inertia=f["inertia"][0], added_inertia=f["added_inertia"][0],
-                               drag=f["drag"][0])  # fmt: skip
+        """One perturbed copy of ``nominal``, drawn from ``rng`` as the envs draw from each vehicle's
+        world stream (the same function: the copy's fields are the envs' draw for the same uniforms)."""
+        rep, row = np.zeros(_R_SIZE), nominal.packed().copy()
+        _draw_episode(rng.random(_EPISODE_UNIFORMS), _nominal_vector(nominal),
+                      episode_constants(Disturbances(mismatch=self), 0.05), row, rep)  # fmt: skip
+
+        def matrix(at):
+            return rep[at : at + 9].reshape(3, 3)
+
+        return nominal.replace(mass=rep[0], weight=rep[1], buoyancy=rep[2], r_cb=rep[_R_RCB : _R_RCB + 3],
+                               added_mass=matrix(_R_MA), inertia=matrix(_R_JB), added_inertia=matrix(_R_JA),
+                               drag=rep[_R_DRAG : _R_DRAG + 6])  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -441,14 +446,6 @@ def fill_uniforms(S, out):
             out[j, i] = np.float64(r >> _U11) * _TO_DOUBLE
 
 
-def seed_streams(rng: np.random.Generator, count: int) -> np.ndarray:
-    """``count`` fresh xoshiro256++ states (4, count) from 256 bits of ``rng`` each (the all-zero
-    state, which xoshiro cannot leave, is replaced; it has probability 2^-256)."""
-    S = rng.integers(0, 2**64, size=(count, 4), dtype=np.uint64, endpoint=False).T.copy()
-    S[0, ~S.any(axis=0)] = 1
-    return S
-
-
 # --------------------------------------------------------------------------- episode draws
 
 # Uniforms drawn from the world stream at each reset, whatever parts are on (so turning one part off
@@ -461,67 +458,6 @@ _STEP_NORMALS = 9  # world stream, per step: current (3), external noise (6)
 _SENSOR_NORMALS = 15  # sensor stream, per observation: x, Q, v, omega, g (3 each, in that order)
 
 
-def _nominal_arrays(nominal: VehicleParams) -> dict:
-    """The nominal quantities the mismatch perturbs, as arrays (matrices 3x3) with their 'diagonal' flags."""
-    out = {"mass": nominal.mass, "weight": nominal.weight, "buoyancy": nominal.buoyancy,
-           "r_cb": np.asarray(nominal.r_cb, dtype=float), "drag": np.asarray(nominal.drag, dtype=float)}  # fmt: skip
-    for name in ("added_mass", "inertia", "added_inertia"):
-        a = np.asarray(getattr(nominal, name), dtype=float)
-        out[name] = (a, a.ndim == 1)
-    return out
-
-
-def _mismatch_fields(nom: dict, m: ModelMismatch, U: np.ndarray) -> dict:
-    """The perturbed quantities of k vehicles from their uniforms U (k, _MISMATCH_UNIFORMS) in [0, 1):
-    mass (k,), weight, buoyancy, trim (N), r_cb (k, 3), drag (k, 6), and added_mass, inertia,
-    added_inertia each (k, 3) (diagonal nominal) or (k, 3, 3)."""
-    k = U.shape[0]
-    sym = 2.0 * U - 1.0  # U(-1, 1)
-
-    def matrix(name, r, cols):
-        a, diagonal = nom[name]
-        if diagonal:
-            return a * (1.0 + r * sym[:, cols])
-        return a * (1.0 + r * sym[:, cols.start])[:, None, None]
-
-    factor = 1.0 + m.mass * sym[:, 0]
-    weight = nom["weight"] * factor
-    trim = m.trim * nom["weight"] * sym[:, 16]
-    return {
-        "mass": nom["mass"] * factor,
-        "weight": weight,
-        "buoyancy": nom["buoyancy"] + (weight - nom["weight"]) - trim,  # W - B moves by the trim only
-        "trim": trim,
-        "added_mass": matrix("added_mass", m.added_mass, slice(1, 4)),
-        "added_inertia": matrix("added_inertia", m.added_mass, slice(4, 7)),
-        "inertia": matrix("inertia", m.inertia, slice(7, 10)),
-        "drag": nom["drag"] * (1.0 + m.drag * sym[:, 10:16]),
-        "r_cb": nom["r_cb"] + m.r_cb_offset * sym[:, 17:20],
-        "count": k,
-    }
-
-
-def _as_matrices(a):
-    return a if a.ndim == 3 else a[:, :, None] * np.eye(3)
-
-
-def _packed_rows(f: dict) -> np.ndarray:
-    """Packed parameter rows (k, P_SIZE), laid out and computed as :meth:`VehicleParams.packed` does
-    (so identical quantities give identical rows, bit for bit), without building a VehicleParams."""
-    k = f["count"]
-    M = f["mass"][:, None, None] * np.eye(3) + _as_matrices(f["added_mass"])
-    J = _as_matrices(f["inertia"]) + _as_matrices(f["added_inertia"])
-    rows = np.empty((k, P_SIZE))
-    rows[:, P_M : P_M + 9] = M.reshape(k, 9)
-    rows[:, P_MINV : P_MINV + 9] = np.linalg.inv(M).reshape(k, 9)
-    rows[:, P_J : P_J + 9] = J.reshape(k, 9)
-    rows[:, P_JINV : P_JINV + 9] = np.linalg.inv(J).reshape(k, 9)
-    rows[:, P_DRAG : P_DRAG + 6] = f["drag"]
-    rows[:, P_W], rows[:, P_BUOYANCY] = f["weight"], f["buoyancy"]
-    rows[:, P_RCB : P_RCB + 3] = f["r_cb"]
-    return rows
-
-
 # --------------------------------------------------------------------------- per-step kernels
 
 # Rows of the world state block (rows, N), one column per vehicle.
@@ -531,6 +467,154 @@ _WORLD_ROWS = 54
 (_C_CURRENT, _C_A, _C_S, _C_BOUND, _C_EXTERNAL, _C_AE, _C_SE, _C_EBOUND, _C_ACTUATORS, _C_LAG, _C_LIMITS) = (
     0, 1, 2, 3, 4, 5, 6, 12, 18, 19, 20)  # fmt: skip
 _C_SIZE = 26
+
+
+# The nominal vehicle as the episode draw reads it (:func:`_nominal_vector`): m, W, B, then the
+# matrices M_A, J_b, J_A (row-major), drag, r_cb, the three 'given as a diagonal' flags, and the
+# packed M, M^-1, J, J^-1 (copied when a draw leaves a matrix unchanged).
+_N_MA, _N_JB, _N_JA, _N_DRAG, _N_RCB, _N_DIAG, _N_M, _N_MINV, _N_J, _N_JINV, _N_SIZE = (
+    3, 12, 21, 30, 36, 39, 42, 51, 60, 69, 78)  # fmt: skip
+# The episode constants (:meth:`DisturbanceState._episode_constants`): which parts are on, their ranges.
+(_E_MISMATCH, _E_MASS, _E_ADDED, _E_INERTIA, _E_DRAG, _E_TRIM, _E_RCB, _E_CURRENT, _E_SPEED, _E_VERTICAL,
+ _E_BOUND, _E_EXTERNAL, _E_AMPLITUDE, _E_PMIN, _E_PMAX, _E_RATIO, _E_DT, _E_SIZE) = range(18)  # fmt: skip
+# What each vehicle's draw reports (one row per vehicle): m, W, B, trim, r_cb, M_A, J_b, J_A, drag,
+# the current's mean, then amplitude, period and phase of the six sinusoids.
+_R_RCB, _R_MA, _R_JB, _R_JA, _R_DRAG, _R_CURRENT, _R_AMP, _R_PERIOD, _R_PHASE, _R_SIZE = (
+    4, 7, 16, 25, 34, 40, 43, 49, 55, 61)  # fmt: skip
+
+
+def _nominal_vector(nominal: VehicleParams) -> np.ndarray:
+    """The nominal quantities the mismatch perturbs, laid out for :func:`_draw_episode`."""
+    v = np.zeros(_N_SIZE)
+    v[0:3] = nominal.mass, nominal.weight, nominal.buoyancy
+    for at, flag, name in ((_N_MA, 0, "added_mass"), (_N_JB, 1, "inertia"), (_N_JA, 2, "added_inertia")):
+        a = np.asarray(getattr(nominal, name), dtype=float)
+        v[at : at + 9] = (np.diag(a) if a.ndim == 1 else a).ravel()
+        v[_N_DIAG + flag] = a.ndim == 1
+    v[_N_DRAG : _N_DRAG + 6], v[_N_RCB : _N_RCB + 3] = nominal.drag, nominal.r_cb
+    packed = nominal.packed()
+    for at, src in ((_N_M, P_M), (_N_MINV, P_MINV), (_N_J, P_J), (_N_JINV, P_JINV)):
+        v[at : at + 9] = packed[src : src + 9]
+    return v
+
+
+@njit(cache=True, error_model="numpy")
+def _perturb(nom, at, diagonal, r, s, out, out_at):
+    """out[out_at:+9] = the 3x3 block nom[at:+9] scaled per axis by 1 + r s[k] (a diagonal block) or
+    as a whole by 1 + r s[0] (a full one)."""
+    for j in range(3):
+        for k in range(3):
+            f = 1.0 + r * s[j if diagonal else 0]
+            out[out_at + 3 * j + k] = nom[at + 3 * j + k] * f if (j == k or not diagonal) else nom[at + 3 * j + k]
+
+
+@njit(cache=True, error_model="numpy")
+def _inverse(A, at, out, out_at):
+    """out[out_at:+9] = the inverse of the 3x3 block A[at:+9] (cofactors over the determinant)."""
+    a, b, c, d, e, f, g, h, i = (
+        A[at],
+        A[at + 1],
+        A[at + 2],
+        A[at + 3],
+        A[at + 4],
+        A[at + 5],
+        A[at + 6],
+        A[at + 7],
+        A[at + 8],
+    )
+    c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c0 + b * c1 + c * c2
+    out[out_at : out_at + 9] = np.array([c0, c * h - b * i, b * f - c * e, c1, a * i - c * g, c * d - a * f, c2,
+                                         b * g - a * h, a * e - b * d]) / det  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _same(x, at, y, y_at, n):
+    for k in range(n):
+        if x[at + k] != y[y_at + k]:
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _draw_episode(u, nom, e, row, rep):
+    """One vehicle's episode from its uniforms u (41,) in [0, 1): the perturbed parameters (packed
+    into ``row`` when the mismatch is on) and the report ``rep`` (see _R_*), per part in a fixed slot
+    of u so that one part's draw does not depend on whether another is on.
+
+    Mismatch, with s = 2u - 1: m' = m (1 + r_m s0) and W' = W (1 + r_m s0) (the weight follows the
+    inertial mass), trim = r_t W s16, B' = B + (W' - W) - trim (so W' - B' = W - B + trim); M_A per
+    axis by s1..s3, J_A by s4..s6 (the added-mass range), J_b by s7..s9; drag by s10..s15; r_cb
+    offset by s17..s19. A matrix the draw leaves unchanged keeps the nominal inverse bit for bit."""
+    s = 2.0 * u - 1.0
+    rep[:] = 0.0
+    if e[_E_MISMATCH] > 0:
+        factor = 1.0 + e[_E_MASS] * s[0]
+        m, W = nom[0] * factor, nom[1] * factor
+        trim = e[_E_TRIM] * nom[1] * s[16]
+        rep[0], rep[1], rep[2], rep[3] = m, W, nom[2] + (W - nom[1]) - trim, trim
+        _perturb(nom, _N_MA, nom[_N_DIAG] > 0, e[_E_ADDED], s[1:4], rep, _R_MA)
+        _perturb(nom, _N_JA, nom[_N_DIAG + 2] > 0, e[_E_ADDED], s[4:7], rep, _R_JA)
+        _perturb(nom, _N_JB, nom[_N_DIAG + 1] > 0, e[_E_INERTIA], s[7:10], rep, _R_JB)
+        for k in range(6):
+            rep[_R_DRAG + k] = nom[_N_DRAG + k] * (1.0 + e[_E_DRAG] * s[10 + k])
+        for k in range(3):
+            rep[_R_RCB + k] = nom[_N_RCB + k] + e[_E_RCB] * s[17 + k]
+        for j in range(3):
+            for k in range(3):
+                row[P_M + 3 * j + k] = (m if j == k else 0.0) + rep[_R_MA + 3 * j + k]
+                row[P_J + 3 * j + k] = rep[_R_JB + 3 * j + k] + rep[_R_JA + 3 * j + k]
+        for at, inv, nom_at, nom_inv in ((P_M, P_MINV, _N_M, _N_MINV), (P_J, P_JINV, _N_J, _N_JINV)):
+            if _same(row, at, nom, nom_at, 9):
+                row[inv : inv + 9] = nom[nom_inv : nom_inv + 9]
+            else:
+                _inverse(row, at, row, inv)
+        row[P_DRAG : P_DRAG + 6] = rep[_R_DRAG : _R_DRAG + 6]
+        row[P_W], row[P_BUOYANCY] = rep[1], rep[2]
+        row[P_RCB : P_RCB + 3] = rep[_R_RCB : _R_RCB + 3]
+    if e[_E_CURRENT] > 0:  # the mean: uniform heading, speed uniform in [0, mean_speed]
+        heading, speed = 2.0 * math.pi * u[20], e[_E_SPEED] * u[21]
+        rep[_R_CURRENT] = speed * math.cos(heading)
+        rep[_R_CURRENT + 1] = speed * math.sin(heading)
+        rep[_R_CURRENT + 2] = e[_E_VERTICAL] * s[22]
+    if e[_E_EXTERNAL] > 0:
+        for k in range(6):
+            rep[_R_AMP + k] = e[_E_AMPLITUDE] * u[23 + k] * (1.0 if k < 3 else e[_E_RATIO])
+            rep[_R_PERIOD + k] = e[_E_PMIN] + (e[_E_PMAX] - e[_E_PMIN]) * u[29 + k]
+            rep[_R_PHASE + k] = 2.0 * math.pi * u[35 + k]
+
+
+@njit(cache=True, error_model="numpy")
+def _reset_vehicle(F, c, e, nom, world, sensor, words, i, row, rep):
+    """Vehicle i's new episode: its world and sensor streams seeded with ``words`` (8 uint64; an
+    all-zero state, which xoshiro cannot leave and which has probability 2^-256, is replaced), its
+    uniforms drawn from the world stream, its parameters into ``row`` and report into ``rep``
+    (:func:`_draw_episode`), its current, sinusoids, filtered noise and thruster state set in F."""
+    for k in range(4):
+        world[k, i], sensor[k, i] = words[k], words[4 + k]
+    if world[0, i] == 0 and world[1, i] == 0 and world[2, i] == 0 and world[3, i] == 0:
+        world[0, i] = _U1
+    if sensor[0, i] == 0 and sensor[1, i] == 0 and sensor[2, i] == 0 and sensor[3, i] == 0:
+        sensor[0, i] = _U1
+    u = np.empty(_EPISODE_UNIFORMS)
+    for k in range(_EPISODE_UNIFORMS):
+        u[k] = _next_double(world, i)
+    _draw_episode(u, nom, e, row, rep)
+    for k in range(3):
+        F[_MEAN + k, i] = rep[_R_CURRENT + k]
+    norm = math.sqrt(rep[_R_CURRENT] ** 2 + rep[_R_CURRENT + 1] ** 2 + rep[_R_CURRENT + 2] ** 2)
+    f = e[_E_BOUND] / norm if norm > e[_E_BOUND] else 1.0
+    for k in range(3):
+        F[_CUR + k, i] = rep[_R_CURRENT + k] * f
+    for k in range(6):
+        step = 2.0 * math.pi / rep[_R_PERIOD + k] * e[_E_DT] if e[_E_EXTERNAL] > 0 else 0.0
+        F[_AMP + k, i] = rep[_R_AMP + k]
+        F[_SIN + k, i], F[_COS + k, i] = math.sin(rep[_R_PHASE + k]), math.cos(rep[_R_PHASE + k])
+        F[_ROT_C + k, i], F[_ROT_S + k, i] = math.cos(step), math.sin(step)
+        F[_NOISE + k, i] = 0.0
+        F[_APPLIED + k, i] = 0.0
+    if e[_E_EXTERNAL] > 0:
+        _external_now(F, c, i)
 
 
 @njit(cache=True, error_model="numpy")
@@ -647,6 +731,20 @@ def _sensor_noise(obs, offsets, sigma, low, high, S, Z, raw, W):
         obs[i, at + 2] = min(max(g2 / norm, -1.0), 1.0)
 
 
+def episode_constants(config: Disturbances, dt: float) -> np.ndarray:
+    """The parts and ranges the episode draw reads (see _E_*), for a world and a control interval dt (s)."""
+    e = np.zeros(_E_SIZE)
+    m, cur, ext = config.mismatch, config.current, config.external
+    if m is not None:
+        e[_E_MISMATCH : _E_RCB + 1] = 1.0, m.mass, m.added_mass, m.inertia, m.drag, m.trim, m.r_cb_offset
+    if cur is not None:
+        e[_E_CURRENT : _E_BOUND + 1] = 1.0, cur.mean_speed, cur.vertical, cur.bound
+    if ext is not None:
+        e[_E_EXTERNAL : _E_RATIO + 1] = 1.0, ext.amplitude, ext.period_min, ext.period_max, ext.torque_ratio
+    e[_E_DT] = dt
+    return e
+
+
 # --------------------------------------------------------------------------- the batched state
 
 
@@ -683,7 +781,9 @@ class DisturbanceState:
             except ValueError as exc:
                 scale = f" at severity={config.severity:g}" if config.severity != 1.0 else ""
                 raise ValueError(f"disturbances {config.name!r}{scale}: {exc}") from None
-        self._nominal = _nominal_arrays(nominal)
+        self._nom = _nominal_vector(nominal)
+        self._e = episode_constants(config, self.dt)
+        self._rep = np.zeros(_R_SIZE)
         self._c = self._constants()
         self._F = np.zeros((_WORLD_ROWS, num_envs))
         self._F[_COS : _COS + 6] = 1.0
@@ -739,52 +839,31 @@ class DisturbanceState:
     # ------------------------------------------------------------------ reset
 
     def reset(self, index: int, rng: np.random.Generator) -> dict:
-        """Start vehicle ``index``'s episode: new streams from ``rng`` (the env's np_random), then its
-        draws (parameters into :attr:`param_rows`, current mean, sinusoids), in a fixed order.
-        Returns the report of what was drawn (``info["disturbance"]``)."""
+        """Start vehicle ``index``'s episode: both its streams seeded afresh with 512 bits of ``rng``
+        (the env's np_random: eight raw 64-bit outputs of its bit generator), then its draws from the
+        world stream in a fixed order (parameters into :attr:`param_rows`, current mean, sinusoids).
+        Returns the report of what was drawn (``info["disturbance"]``: parameters with the trim in N,
+        current mean in m/s, the sinusoids' amplitudes in N / Nm and periods in s, for the parts that
+        are on)."""
         c, i = self.config, index
-        streams = seed_streams(rng, 2)
-        self._world[:, i], self._sensor[:, i] = streams[:, 0], streams[:, 1]
-        S = self._world[:, i : i + 1].copy()
-        U = np.empty((_EPISODE_UNIFORMS, 1))
-        fill_uniforms(S, U)
-        self._world[:, i] = S[:, 0]
-        U = U[:, 0]
-        F, report = self._F, {}
+        rep = self._rep
+        words = rng.bit_generator.random_raw(8)
+        _reset_vehicle(
+            self._F, self._c, self._e, self._nom, self._world, self._sensor, words, i, self.param_rows[i], rep
+        )
+        report = {}
         if c.mismatch is not None:
-            f = _mismatch_fields(self._nominal, c.mismatch, U[None, :_MISMATCH_UNIFORMS])
-            self.param_rows[i] = _packed_rows(f)[0]
-            row = self.param_rows[i]
             report["params"] = {
-                "mass": float(f["mass"][0]), "weight": float(row[P_W]), "buoyancy": float(row[P_BUOYANCY]),
-                "trim": float(f["trim"][0]), "r_cb": row[P_RCB : P_RCB + 3].tolist(),
-                "added_mass": (np.diag(row[P_M : P_M + 9].reshape(3, 3)) - f["mass"][0]).tolist(),
-                "inertia": np.diag(row[P_J : P_J + 9].reshape(3, 3)).tolist(),
-                "drag": row[P_DRAG : P_DRAG + 6].tolist(),
+                "mass": float(rep[0]), "weight": float(rep[1]), "buoyancy": float(rep[2]), "trim": float(rep[3]),
+                "r_cb": rep[_R_RCB : _R_RCB + 3].tolist(), "added_mass": rep[_R_MA : _R_MA + 9 : 4].tolist(),
+                "inertia": (rep[_R_JB : _R_JB + 9 : 4] + rep[_R_JA : _R_JA + 9 : 4]).tolist(),  # diag(J_b + J_A)
+                "drag": rep[_R_DRAG : _R_DRAG + 6].tolist(),
             }  # fmt: skip
-        u = U[_MISMATCH_UNIFORMS:]
         if c.current is not None:
-            heading, speed = 2 * np.pi * u[0], c.current.mean_speed * u[1]
-            mean = np.array([speed * math.cos(heading), speed * math.sin(heading), c.current.vertical * (2 * u[2] - 1)])
-            norm = math.sqrt(mean @ mean)
-            F[_MEAN : _MEAN + 3, i] = mean
-            F[_CUR : _CUR + 3, i] = mean * (c.current.bound / norm) if norm > c.current.bound else mean
-            report["current_mean"] = mean.tolist()
-        u = u[_CURRENT_UNIFORMS:]
+            report["current_mean"] = rep[_R_CURRENT : _R_CURRENT + 3].tolist()
         if c.external is not None:
-            e = c.external
-            amp = e.amplitude * u[0:6] * np.r_[np.ones(3), np.full(3, e.torque_ratio)]
-            period = e.period_min + (e.period_max - e.period_min) * u[6:12]
-            phase = 2 * np.pi * u[12:18]
-            step = 2 * np.pi / period * self.dt
-            F[_AMP : _AMP + 6, i] = amp
-            F[_SIN : _SIN + 6, i], F[_COS : _COS + 6, i] = np.sin(phase), np.cos(phase)
-            F[_ROT_C : _ROT_C + 6, i], F[_ROT_S : _ROT_S + 6, i] = np.cos(step), np.sin(step)
-            F[_NOISE : _NOISE + 6, i] = 0.0
-            _external_now(F, self._c, i)
-            report["external_amplitude"] = amp.tolist()
-            report["external_period"] = period.tolist()
-        F[_APPLIED : _APPLIED + 6, i] = 0.0
+            report["external_amplitude"] = rep[_R_AMP : _R_AMP + 6].tolist()
+            report["external_period"] = rep[_R_PERIOD : _R_PERIOD + 6].tolist()
         return report
 
     # ------------------------------------------------------------------ step

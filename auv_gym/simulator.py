@@ -131,11 +131,11 @@ class Simulator:
         model mismatch, drawn at every reset) and would otherwise build a VehicleParams per draw; rows
         are checked for shape and finiteness only."""
         rows = np.asarray(rows, dtype=np.float64)
-        k = np.arange(self.num_envs)[index].size
-        if rows.shape != (k, self._P.shape[1]) or not np.all(np.isfinite(rows)):
-            raise ValueError(f"rows must be a finite array of shape ({k}, {self._P.shape[1]}), got {rows.shape}")
         if self._P.shape[0] == 1:
             self._P = np.repeat(self._P, self.num_envs, axis=0)
+        shape = self._P[index].shape
+        if rows.shape != shape or not np.isfinite(rows).all():
+            raise ValueError(f"rows must be a finite array of shape {shape}, got {rows.shape}")
         self._P[index] = rows
 
     def params_array(self) -> np.ndarray:

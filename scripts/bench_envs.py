@@ -1,11 +1,13 @@
 """Benchmark of the environments against Gymnasium's own (a minute or two on a 2-core machine).
 
 Prints a markdown table: single env.step against Pendulum-v1, the native vector env against
-SyncVectorEnv of single envs, the SB3 VecEnv, and the time per rgb_array frame.
+SyncVectorEnv of single envs, the SB3 VecEnv, the "ocean" world against the nominal one (with the
+machine's load, as ``uptime`` gives it) and the time per rgb_array frame.
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 import gymnasium as gym
@@ -62,6 +64,31 @@ def sb3_throughput(n, steps):
     return n * steps / best_of(loop)
 
 
+def ocean_ratio(n=1024, steps=60, rounds=5):
+    """Native vector env throughput of AUVHeave-v0 at N = n in the "ocean" world and in the nominal
+    one, measured in alternation (best of ``rounds`` each), so that a changing machine load hits both
+    alike. Returns (nominal, ocean) env-steps/s while stepping, and the same over one whole episode
+    (160 steps, then the step that autoresets all n envs: resets included)."""
+    envs = {world: gym.make_vec("AUVHeave-v0", num_envs=n, disturbances=world) for world in ("nominal", "ocean")}
+    actions = np.zeros((n, 6), np.float32)
+    stepping, episode = {w: 0.0 for w in envs}, {w: 0.0 for w in envs}
+    for _ in range(rounds):
+        for world, venv in envs.items():
+            venv.reset(seed=0)
+            venv.step(actions)
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                venv.step(actions)
+            stepping[world] = max(stepping[world], n * steps / (time.perf_counter() - t0))
+            venv.reset(seed=0)
+            t0 = time.perf_counter()
+            count = venv.unwrapped.core.mission_steps + 1
+            for _ in range(count):
+                venv.step(actions)
+            episode[world] = max(episode[world], n * count / (time.perf_counter() - t0))
+    return (stepping["nominal"], stepping["ocean"]), (episode["nominal"], episode["ocean"])
+
+
 def render_times(env_id, frames=600):
     """(first frame, mean, median) in seconds for ``render()`` in rgb_array mode: one episode from the
     thesis' initial errors under zero action, one step (not timed) before each frame. The first frame
@@ -102,6 +129,14 @@ def main():
         print(f"| speed-up, N = {n} | {native / sync:.0f}x | {target} |")
     for n in (16, 256):
         print(f"| SB3 VecEnv, N = {n} | {sb3_throughput(n, 4096 // n * 10):,.0f} env-steps/s | |")
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    (nominal, ocean), (nominal_ep, ocean_ep) = ocean_ratio()
+    print(f'| native vector env, N = 1024, nominal / "ocean" | {nominal:,.0f} / {ocean:,.0f} env-steps/s | |')
+    print(f'| ratio "ocean" / nominal, N = 1024 (load {load}) | {ocean / nominal:.2f} | >= 0.70 |')
+    print(
+        f"| same over a whole episode with its 1024 autoresets | {ocean_ep / nominal_ep:.2f} "
+        f"({nominal_ep:,.0f} / {ocean_ep:,.0f} env-steps/s) | |"
+    )
     for env_id in ("AUVSurvey-v0", "AUVHeave-v0"):  # the two layouts: views stacked, side by side
         first, mean, median = render_times(env_id)
         value = f"{mean * 1e3:.1f} ms (median {median * 1e3:.1f} ms)"

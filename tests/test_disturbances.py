@@ -158,16 +158,27 @@ def test_mismatch_parameters_within_ranges_trimmed_and_reported():
 
 
 def test_mismatch_sample_is_the_envs_draw():
-    """One implementation: ModelMismatch.sample (a VehicleParams) and the envs' packed rows agree to
-    the bit for the same uniforms; zero ranges give the nominal vehicle's row exactly."""
-    nominal = ODIN.replace(added_mass=[[60.0, 5.0, 0.0], [5.0, 80.0, 0.0], [0.0, 0.0, 90.0]])
-    for params in (ODIN, nominal):
-        U = np.random.default_rng(3).random((1, dist._MISMATCH_UNIFORMS))
-        rows = dist._packed_rows(dist._mismatch_fields(dist._nominal_arrays(params), PRESETS["ocean"].mismatch, U))
-        sampled = PRESETS["ocean"].mismatch.sample(params, np.random.default_rng(3))
-        assert np.array_equal(rows[0], sampled.packed())
-        zero = dist._packed_rows(dist._mismatch_fields(dist._nominal_arrays(params), ZERO_MISMATCH, U))
-        assert np.array_equal(zero[0], params.packed())
+    """One implementation: ModelMismatch.sample (a VehicleParams) and the envs' packed rows agree for
+    the same uniforms: every entry bit for bit but the inverses, which the envs take by cofactors
+    and VehicleParams by LAPACK (1e-15 relative: a few ulps of these well-conditioned 3x3 matrices).
+    Zero ranges give the nominal vehicle's row exactly, full added-mass matrices included."""
+    from auv_gym.params import P_JINV, P_MINV
+
+    full = ODIN.replace(added_mass=[[60.0, 5.0, 0.0], [5.0, 80.0, 0.0], [0.0, 0.0, 90.0]])
+    inverses = np.r_[P_MINV : P_MINV + 9, P_JINV : P_JINV + 9]
+    for params in (ODIN, full):
+        u = np.random.default_rng(3).random(dist._EPISODE_UNIFORMS)
+        row, rep = params.packed().copy(), np.zeros(dist._R_SIZE)
+        e = dist.episode_constants(PRESETS["ocean"], 0.05)
+        dist._draw_episode(u, dist._nominal_vector(params), e, row, rep)
+        sampled = PRESETS["ocean"].mismatch.sample(params, np.random.default_rng(3)).packed()
+        rest = np.setdiff1d(np.arange(row.size), inverses)
+        assert np.array_equal(row[rest], sampled[rest]) and not np.array_equal(row, params.packed())
+        assert np.allclose(row[inverses], sampled[inverses], rtol=1e-15, atol=0)
+        zero = params.packed().copy()
+        dist._draw_episode(u, dist._nominal_vector(params), dist.episode_constants(Disturbances(mismatch=ZERO_MISMATCH),
+                                                                                   0.05), zero, rep)  # fmt: skip
+        assert np.array_equal(zero, params.packed())
 
 
 def test_sensor_noise_perturbs_observations_not_the_truth():
@@ -222,6 +233,11 @@ def test_ocean_degrades_the_geometric_law_but_it_still_tracks():
 # --------------------------------------------------------------------------- random streams
 
 
+def streams(seed, n):
+    """n xoshiro256++ states (4, n), seeded as the envs seed theirs (raw 64-bit words of np_random)."""
+    return np.random.default_rng(seed).bit_generator.random_raw(4 * n).reshape(4, n)
+
+
 def _xoshiro_reference(state, count):
     """xoshiro256++ as published (Blackman & Vigna), in plain Python integers."""
     s, mask, out = [int(x) for x in state], (1 << 64) - 1, []
@@ -242,7 +258,7 @@ def _xoshiro_reference(state, count):
 
 
 def test_xoshiro_matches_the_reference_algorithm():
-    S = dist.seed_streams(np.random.default_rng(0), 3)
+    S = streams(0, 3)
     start = S.copy()
     got = np.array([[dist._next_raw(S, i) for _ in range(50)] for i in range(3)], dtype=np.uint64)
     for i in range(3):
@@ -254,7 +270,7 @@ def test_normals_are_standard_normal():
     deterministic: p = 0.3 here; a wrong layer table shows as p < 1e-6), mean and variance within 4
     standard errors, and the tail beyond 3.5 sigma (where the ziggurat's exponential tail and wedges
     take over) within 4 binomial standard errors of its probability."""
-    S = dist.seed_streams(np.random.default_rng(1), 1000)
+    S = streams(1, 1000)
     Z = np.empty((1000, 1000))
     dist.fill_normals(S, Z, np.empty_like(Z, dtype=np.uint64))
     x = Z.ravel()
@@ -267,7 +283,7 @@ def test_normals_are_standard_normal():
 
 def test_a_stream_does_not_depend_on_the_batch():
     """fill_normals on 37 streams at once (the vectorised loop) equals each stream drawn alone."""
-    S = dist.seed_streams(np.random.default_rng(2), 37)
+    S = streams(2, 37)
     alone = []
     for i in range(37):
         Si = S[:, i : i + 1].copy()

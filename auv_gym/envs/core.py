@@ -444,10 +444,8 @@ class TrackingCore:
         self.sim.reset(state["b"][0], state["R"][0], state["nu"][0], state["Omega"][0], index=index)
         if self.dist is not None:  # drawn after the initial errors: those match the undisturbed env's
             self.reset_reports[index] = self.dist.reset(index, self.rngs[index])
-            if self.disturbances.mismatch is not None:
-                self.sim.set_param_rows(self.dist.param_rows[index : index + 1], index=[index])
-            if self.disturbances.current is not None:
-                self.sim.current = self.dist.current
+            if self.disturbances.mismatch is not None:  # (the current reaches the physics at each step)
+                self.sim.set_param_rows(self.dist.param_rows[index : index + 1], index=slice(index, index + 1))
         self.steps[index] = 0
         self.force[index] = 0.0
         self.torque[index] = 0.0

@@ -326,6 +326,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+FILE_OUT_COMMANDS = ("tune", "hyperparams", "tune-rl")
+"""Commands whose ``--out`` is a file; for the others it is a folder. ``--json`` is always a file."""
+
+
+def _nearest_existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_output_paths(args) -> None:
+    """Raise ``ValueError`` naming the argument if an output file or folder of ``args`` cannot be
+    written (a file where a folder is needed, or the reverse, or no write permission), so that a
+    command fails before its work, not after it."""
+    import os
+
+    for name in ("json", "out"):
+        value = getattr(args, name, None)
+        if not value:
+            continue
+        path, flag = Path(value), f"--{name}"
+        is_file = name == "json" or args.command in FILE_OUT_COMMANDS
+        if is_file and path.is_dir():
+            raise ValueError(f"{flag} {value}: is a folder, expected a file path")
+        if not is_file and path.exists() and not path.is_dir():
+            raise ValueError(f"{flag} {value}: is a file, expected a folder")
+        base = _nearest_existing(path if path.is_dir() else path.parent)
+        if not base.is_dir():
+            raise ValueError(f"{flag} {value}: {base} is not a folder")
+        if not os.access(base, os.W_OK | os.X_OK):
+            raise ValueError(f"{flag} {value}: no permission to write in {base}")
+
+
 def main(argv=None) -> int:
     """Run ``auv-gym`` with ``argv`` (default: the process's arguments); returns the exit code."""
     parser = build_parser()
@@ -334,6 +367,7 @@ def main(argv=None) -> int:
     except SystemExit as exc:  # --help (0) or a usage error (2, already printed on one line)
         return int(exc.code or 0)
     try:
+        check_output_paths(args)
         args.func(args)
     except (ValueError, FileNotFoundError, json.JSONDecodeError) as exc:
         print(f"auv-gym: error: {exc}", file=sys.stderr)

@@ -129,3 +129,39 @@ def test_pid_integrates_resets_and_clamps():
     assert np.all(np.abs(state[:3]) * 1000.0 <= 150 + 1e-9)  # anti-windup: |ki * integral| <= limit
     with pytest.raises(ValueError, match="ki_force"):
         PIDGains(ki_force=-1)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["evaluate", "--env", "AUVHeave-v0", "--policy", "geometric", "--seed", "-1"], "--seed"),
+        (["train", "--env", "AUVHeave-v0", "--timesteps", "inf"], "--timesteps"),
+        (["quickstart", "--episodes", "0"], "--episodes"),
+        (["evaluate", "--env", "AUVHeave-v0", "--policy", "geometric", "--json", "BLOCKER/x.json"], "--json"),
+        (["compare", "--env", "AUVHeave-v0", "--policies", "geometric", "--out", "BLOCKER/out"], "--out"),
+    ],
+)
+def test_cli_errors_come_before_any_work(argv, message, capsys, tmp_path, monkeypatch):
+    """Bad arguments and unwritable outputs: one line on stderr, exit 2, and no work done (the
+    evaluation harness is never reached, and no file is left behind)."""
+    import baselines.harness.evaluation as evaluation
+
+    def fail(*args, **kwargs):
+        raise AssertionError("work started before the arguments were checked")
+
+    monkeypatch.setattr(evaluation, "run_episodes", fail)
+    blocker = tmp_path / "blocker"  # a file where a folder would have to be (even root cannot write there)
+    blocker.write_text("")
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert main([a.replace("BLOCKER", str(blocker)) for a in argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("auv-gym: error:") and message in err and len(err.splitlines()) == 1
+    assert not list(work.iterdir())
+
+
+def test_output_file_where_a_folder_is_needed(tmp_path, capsys):
+    (tmp_path / "taken").write_text("")
+    rc = main(["compare", "--env", "AUVHeave-v0", "--policies", "geometric", "--out", str(tmp_path / "taken")])
+    assert rc == 2 and "is a file, expected a folder" in capsys.readouterr().err

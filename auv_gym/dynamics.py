@@ -95,12 +95,13 @@ def restoring_torque(x, p, l):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def accelerations(x, u, p, l, attitude_only):
-    """Body accelerations (nu', Omega') of lane l: the equations of motion of docs/model.md.
+    """Body accelerations (nu', Omega') of lane l: the equations of motion of docs/model.md, Section 3.
 
     Hydrodynamics act on the velocity relative to the water, nu_r = nu - R^T v_c (v_c: the water's
     inertial velocity, u[6:9], taken constant over a step), the rigid-body terms on nu. For a body
     frame at the centre of gravity and a current constant in the inertial frame, the rigid-body
-    terms in nu equal the same terms in nu_r, so the whole equation reads (Fossen 2011, Sec. 10.3)
+    terms in nu equal the same terms in nu_r, so the whole equation reads (Fossen 2011, Sec. 10.3;
+    docs/model.md, Section 3.3)
 
         M nu_r'  = (M nu_r) x Omega + D_nu(nu_r) nu_r + (W - B) R^T e3 + phi
         J Omega' = (J Omega) x Omega + (M nu_r) x nu_r + D_Omega(Omega) Omega - r_CB x (B R^T e3) + tau
@@ -305,7 +306,7 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
             u = np.empty((INPUT_SIZE, width))
             p = np.empty((P.shape[1], width))
             w = np.empty((6, width))
-            table = T.copy()
+            table = T.copy() if parallel else T  # threads: no shared reference count
             used = min(width, N)  # lanes any block of this call uses
             _broadcast(force, u, 0, used)
             _broadcast(torque, u, 3, used)

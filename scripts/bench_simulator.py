@@ -188,15 +188,24 @@ def svml_status():
 
 def best_of(fn, repeats=5):
     """Smallest wall time of ``repeats`` calls (the least disturbed by the machine)."""
-    times = []
+    return best_of_both(fn, repeats)[0]
+
+
+def best_of_both(fn, repeats=5):
+    """Smallest wall time and smallest CPU time of this process (all its threads) of ``repeats``
+    calls. On a machine shared with other work the CPU time is what the code costs when it runs;
+    the wall time also counts the time the scheduler gave to others."""
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return min(wall), min(cpu)
 
 
 def single_step_cost(calls=100_000, **options):
+    """Seconds per Simulator.step call at N = 1 (wall, CPU)."""
     from auv_gym import ODIN, Simulator
 
     sim = Simulator(ODIN, dt=0.01, **options)
@@ -207,11 +216,12 @@ def single_step_cost(calls=100_000, **options):
         for _ in range(calls):
             sim.step(f, tq)
 
-    return best_of(loop, 3) / calls
+    wall, cpu = best_of_both(loop, 3)
+    return wall / calls, cpu / calls
 
 
 def throughput(n, calls, n_steps=1, **options):
-    """Vehicle-steps per second of Simulator.step with per-vehicle inputs held."""
+    """Vehicle-steps per second (of wall time, of CPU time) of Simulator.step, per-vehicle inputs held."""
     from auv_gym import ODIN, Simulator, so3
 
     rng = np.random.default_rng(0)
@@ -224,7 +234,12 @@ def throughput(n, calls, n_steps=1, **options):
         for _ in range(calls):
             sim.step(f, tq, n_steps=n_steps)
 
-    return n * calls * n_steps / best_of(loop, 3)
+    wall, cpu = best_of_both(loop, 3)
+    return n * calls * n_steps / wall, n * calls * n_steps / cpu
+
+
+def rates(pair):
+    return f"{pair[0]:,.0f} / {pair[1]:,.0f}"
 
 
 def trajectory_error_and_time(T=8.0, dt=0.01):
@@ -280,40 +295,46 @@ def main():
     peak = cores * ghz * fma_units * lanes * 2
     print(f"numba threads: {numba.get_num_threads()}, cores: {cores}, {ghz:.2f} GHz, f64 lanes: {lanes}, FMA: {fma}")
     print(f"{svml_status()}; {load()}\n")
+    print("Figures are wall / CPU time (CPU: of this process, all threads).\n")
     print("| measurement | value | target |")
     print("|---|---|---|")
-    print(f"| rkcg4 step, N = 1, call overhead included | {single_step_cost() * 1e6:.2f} us/call | <= 5 us |")
-    print(f"| the same, SIMD layout (one lane of {LANES}) | {single_step_cost(simd=True) * 1e6:.2f} us/call | |")
-    for n in (2, 4, 8, 16):
+    wall, cpu = single_step_cost()
+    print(
+        f"| **rkcg4 step, N = 1, call overhead included** | **{wall * 1e6:.2f} / {cpu * 1e6:.2f} us/call** | <= 5 us |"
+    )
+    wall, cpu = single_step_cost(simd=True)
+    print(f"| the same, SIMD layout (one lane of {LANES}) | {wall * 1e6:.2f} / {cpu * 1e6:.2f} us/call | |")
+    for n in (2, 3, 4, 8, 16):
         calls = 40_000 // n
-        s, v = throughput(n, calls, simd=False), throughput(n, calls, simd=True)
-        print(f"| N = {n}: one vehicle per block / SIMD blocks | {s:,.0f} / {v:,.0f} vehicle-steps/s | |")
-    print(f"| SIMD from N = (simulator.SIMD_MIN_ENVS) | {SIMD_MIN_ENVS} | at the measured crossover |")
+        scalar, simd = throughput(n, calls, simd=False), throughput(n, calls, simd=True)
+        print(f"| N = {n}, one vehicle per block; SIMD blocks | {rates(scalar)}; {rates(simd)} vehicle-steps/s | |")
+    print(f"| SIMD from N = (simulator.SIMD_MIN_ENVS) | {SIMD_MIN_ENVS} | the crossover above |")
     for n, calls in ((64, 5000), (1024, 500), (8192, 80)):
-        print(f"| throughput N = {n} (1 step per call) | {throughput(n, calls):,.0f} vehicle-steps/s | |")
+        print(f"| throughput N = {n} (1 step per call) | {rates(throughput(n, calls))} vehicle-steps/s | |")
     rate = throughput(4096, 150)
-    print(f"| **throughput N = 4096 (1 step per call)** | **{rate:,.0f} vehicle-steps/s** | >= 5,000,000 |")
+    print(f"| **throughput N = 4096 (1 step per call)** | **{rates(rate)} vehicle-steps/s** | >= 5,000,000 |")
     for label, options in (
         ("10 steps per call", dict(n_steps=10)),
         ("one vehicle per block (scalar)", dict(simd=False)),
-        ("threaded kernel", dict(parallel=True)),
+        ("threaded kernel (2 threads)", dict(parallel=True)),
     ):
-        print(f"| N = 4096, {label} | {throughput(4096, 150, **options):,.0f} vehicle-steps/s | |")
+        print(f"| N = 4096, {label} | {rates(throughput(4096, 150, **options))} vehicle-steps/s | |")
     print(f"| (load while timing) | {load()} | |")
     ops = count_flops("rkcg4")
     flops = sum(ops.get(k, 0) for k in ("add/sub", "mul", "div", "sqrt", "sin", "cos"))
     detail = ", ".join(f"{v} {k}" for k, v in sorted(ops.items()))
     print(f"| flops per rkcg4 vehicle-step (counted) | {flops} ({detail}) | |")
-    achieved = rate * flops / 1e9
-    print(f"| achieved at N = 4096 | {achieved:.1f} GFLOP/s | peak {peak:.1f} GFLOP/s |")
+    achieved = [r * flops / 1e9 for r in rate]
+    print(f"| achieved at N = 4096, wall / per CPU-second | {achieved[0]:.1f} / {achieved[1]:.1f} GFLOP/s | |")
     print(
-        f"| peak: cores x GHz x FMA units x lanes x 2 | {cores} x {ghz:.2f} x {fma_units} x {lanes} x 2 | "
-        f"{100 * achieved / peak:.0f} % of it |"
+        f"| peak: cores x GHz x FMA units x f64 lanes x 2 | {cores} x {ghz:.2f} x {fma_units} x {lanes} x 2 = "
+        f"{peak:.1f} GFLOP/s | {100 * achieved[0] / peak:.0f} % of it (wall) |"
     )
-    no_fma_256 = cores * ghz * fma_units * 4
+    # Without contraction every flop is a separate add or mul, and LLVM's 256-bit vectors hold 4.
+    core_bound = ghz * fma_units * 4
     print(
-        f"| attainable without FMA contraction, 256-bit vectors | {no_fma_256:.1f} GFLOP/s | "
-        f"{100 * achieved / no_fma_256:.0f} % of it |"
+        f"| one core, separate add/mul on 256-bit vectors | {core_bound:.1f} GFLOP/s | "
+        f"{100 * achieved[1] / core_bound:.0f} % of it (per CPU-second) |"
     )
     for name in ("cg3", "cg4", "rk4", "lgvi"):
         o = count_flops(name)

@@ -19,7 +19,7 @@ def random_states(n, seed=0):
 
 
 @pytest.mark.parametrize("name", ["rkcg4", "cg3", "cg4", "rk4", "lgvi"])
-@pytest.mark.parametrize("n", [5, 300])  # 300 takes the parallel kernel
+@pytest.mark.parametrize("n", [5, 300])  # SIMD blocks: one partial; many and a partial one
 def test_batch_equals_single_runs(name, n):
     """Each vehicle of a batch follows exactly the path it follows alone (1e-14: the same arithmetic,
     only the loop order differs)."""

@@ -10,6 +10,7 @@ nav:
   - Tutorial: tutorial.md
   - The model: model.md
   - Results: results.md
+  - Performance: performance.md
   - Sweeps on Ray: sweeps.md
   - Thesis reproduction: thesis_reproduction.md
   - API reference:

@@ -1,10 +1,12 @@
 """Training overhead: SB3 PPO steps/s on AUVHeave-v0 against the same PPO on a zero-cost env with the
-same spaces and episode length. The difference is what the simulator costs in training.
+same spaces and episode length (the difference is what the simulator costs in training), and PPO in
+the "ocean-train" world against the nominal one (target: within 20 %), with the machine's load.
 
-Usage: python scripts/bench_training.py [--timesteps 131072]
+Usage: python scripts/bench_training.py [--timesteps 131072]   (about 10 minutes on 2 cores)
 """
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -60,12 +62,26 @@ def main():
     timed_learn(zero, 4096, hp)  # warm-up (numba compilation, torch)
     rate_zero = timed_learn(zero, args.timesteps, hp)
     rate_auv = timed_learn(auv, args.timesteps, hp)
+    # The world comparison in alternation (nominal, ocean-train, twice; best of each), half as long, so
+    # that a changing machine load hits both alike.
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    worlds = {"nominal": auv, "ocean-train": AUVSB3VecEnv("AUVHeave-v0", hp["n_envs"], disturbances="ocean-train")}
+    best = {world: 0.0 for world in worlds}
+    for _ in range(2):
+        for world, venv in worlds.items():
+            best[world] = max(best[world], timed_learn(venv, args.timesteps // 2, hp))
+    rate_ocean, rate_nominal = best["ocean-train"], best["nominal"]
     share = 1 - rate_auv / rate_zero
     print(f"torch threads: {torch.get_num_threads()}, n_envs: {hp['n_envs']}, timesteps: {args.timesteps}")
     print("| env | PPO steps/s |\n|---|---|")
     print(f"| zero-cost env, same spaces | {rate_zero:,.0f} |")
     print(f"| AUVHeave-v0 (SB3 VecEnv) | {rate_auv:,.0f} |")
+    print(f'| AUVHeave-v0, disturbances="ocean-train" | {rate_ocean:,.0f} |')
     print(f"\nsimulator share of training time: {100 * share:.1f}% (target < 20%)")
+    print(
+        f"ocean-train / nominal PPO speed: {rate_ocean / rate_nominal:.2f} ({rate_ocean:,.0f} / {rate_nominal:,.0f} "
+        f"steps/s, alternated; target >= 0.80; load {load})"
+    )
 
 
 if __name__ == "__main__":

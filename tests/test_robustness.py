@@ -1,0 +1,50 @@
+"""Robustness curves (baselines/harness/robustness.py): outputs, their consistency with a plain
+evaluation, and bad input refused before any episode runs."""
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.harness.robustness import robustness
+from baselines.harness.specs import evaluate_spec
+
+
+def test_curves_files_and_levels(tmp_path):
+    """Two policies, severities 0 and 1, three seeds on Mission 1: the JSON, table and figure exist;
+    severity 0 reproduces the nominal evaluation exactly and severity 1 the "ocean" one (same seeds,
+    same numbers: the harness adds nothing of its own)."""
+    seeds = [1000, 1001, 1002]
+    payload = robustness(["geometric", "pid"], ["AUVHeave-v0"], [0, 1], seeds, out=tmp_path, log=lambda _: None)
+    assert {p.name for p in tmp_path.iterdir()} == {"robustness.json", "robustness.md", "AUVHeave-v0_robustness.png"}
+    stored = json.loads((tmp_path / "robustness.json").read_text())
+    assert stored["severities"] == [0.0, 1.0] and stored["seeds"] == seeds and "provenance" in stored
+    curve = payload["envs"]["AUVHeave-v0"]["geometric"]
+    nominal = evaluate_spec("geometric", "AUVHeave-v0", seeds)["episodes"]
+    ocean = evaluate_spec("geometric", "AUVHeave-v0", seeds, extra_options={"disturbances": "ocean"})["episodes"]
+    assert curve["episodes"]["0"]["return"] == nominal["return"].tolist()
+    assert curve["episodes"]["1"]["rms_position_error"] == ocean["rms_position_error"].tolist()
+    assert curve["return"]["mean"][0] == pytest.approx(np.mean(nominal["return"]), rel=1e-12)
+    assert curve["rms_position_error"]["mean"][1] > curve["rms_position_error"]["mean"][0]
+    assert "| geometric |" in (tmp_path / "robustness.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(severities=[0, -1]), "severity must be a finite number >= 0"),
+        (dict(severities=[1, 0]), "distinct and increasing"),
+        (dict(severities=[0, 4]), "severity=4 scales 'ocean' out of range"),
+        (dict(world="nominal"), "no disturbance to scale"),
+        (dict(world="storm"), "unknown disturbances preset"),
+        (dict(policies=["geometric", "no-such-policy"]), "no-such-policy"),
+        (dict(seeds=[]), "at least one evaluation seed"),
+    ],
+)
+def test_bad_input_fails_before_any_episode(tmp_path, kwargs, message):
+    calls = []
+    args = dict(policies=["geometric"], envs=["AUVHeave-v0"], severities=[0, 1], seeds=[1000], out=tmp_path / "r",
+                log=calls.append)  # fmt: skip
+    with pytest.raises(ValueError, match=message):
+        robustness(**{**args, **kwargs})
+    assert calls == [] and not (tmp_path / "r").exists()

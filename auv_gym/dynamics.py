@@ -236,6 +236,21 @@ def all_finite(a):
     return True
 
 
+INPUT_LIMIT = 1e4
+"""The largest body force (N) or torque (Nm) per axis the model accepts (see auv_gym.simulator)."""
+
+
+@njit(cache=True, error_model="numpy")
+def all_within_input_limit(a):
+    """True if every entry of the 2-D array ``a`` is finite and at most INPUT_LIMIT in magnitude (one
+    comparison each: NaN fails it)."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not (abs(a[i, j]) <= INPUT_LIMIT):
+                return False
+    return True
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _gather(src, lo, n, dst, row):
     """dst[row:row+k, 0:n] = src[lo:lo+n].T (k = src's columns): vehicles lo..lo+n-1 into lanes."""
@@ -292,7 +307,7 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
     width = LANES if simd else 1
 
     def advance(X, force, torque, current, P, T, h, n_steps, n_chunks):
-        if not (all_finite(force) and all_finite(torque)):
+        if not (all_within_input_limit(force) and all_within_input_limit(torque)):
             return False
         N = X.shape[0]
         S = T.shape[2]
@@ -490,7 +505,7 @@ def lgvi_advance(thesis: bool, simd: bool, parallel: bool):
     width = LANES if simd else 1
 
     def advance(X, force, torque, current, P, h, n_steps, n_chunks):
-        if not (all_finite(force) and all_finite(torque)):
+        if not (all_within_input_limit(force) and all_within_input_limit(torque)):
             return False
         N = X.shape[0]
         n_blocks = (N + width - 1) // width

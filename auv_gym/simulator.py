@@ -10,6 +10,7 @@ import numpy as np
 from . import dynamics as dyn
 from .integrators import DEFAULT_INTEGRATOR, get_integrator
 from .params import ODIN, VehicleParams
+from .validation import positive_int, positive_number, real_array
 
 # Below this batch size the serial kernel wins: thread start-up costs more than it saves. On two
 # (virtual) cores the second thread gained nothing measurable (scripts/bench_simulator.py measures
@@ -21,6 +22,16 @@ PARALLEL_MIN_THREADS = 4
 # below it, one vehicle at a time (the same code on one lane). Measured crossover: see
 # scripts/bench_simulator.py.
 SIMD_MIN_ENVS = 4
+
+STATE_LIMITS = {"b": 1e6, "nu": 100.0, "Omega": 100.0}
+"""The state the model accepts (Euclidean norms, m, m/s, rad/s): far beyond what ODIN reaches (about
+0.8 m/s at full thrust), near enough that the quadratic drag stays finite in double precision over a
+step. :meth:`Simulator.reset` and :meth:`Simulator.set_state` reject states outside it."""
+
+INPUT_LIMIT = dyn.INPUT_LIMIT
+"""The largest body force (N) or torque (Nm) per axis the model accepts, about 67 times ODIN's
+thrusters; :meth:`Simulator.step` rejects larger inputs (checked in the kernel, with the finiteness
+check: they only drive the state out of range)."""
 
 Control = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple]
 """``control(t, b, R, nu, Omega) -> (force, torque)``, batched (N, 3) arrays in, (N, 3) or (3,) out."""
@@ -64,10 +75,8 @@ class Simulator:
         parallel: bool | None = None,
         simd: bool | None = None,
     ):
-        if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a finite number > 0 (seconds), got {dt!r}")
+        num_envs = positive_int(num_envs, "num_envs")
+        dt = positive_number(dt, "dt", "s")
         self.method = get_integrator(integrator)
         if self.method.attitude_only and not attitude_only:
             raise ValueError(
@@ -112,7 +121,9 @@ class Simulator:
         if isinstance(params, VehicleParams):
             rows = params.packed()[None]
         else:
-            params = list(params)
+            params = list(params) if isinstance(params, Sequence) else params
+            if not isinstance(params, list) or not params:
+                raise ValueError(f"params must be a VehicleParams or a non-empty sequence of them, got {params!r}")
             if not all(isinstance(p, VehicleParams) for p in params):
                 raise ValueError("params must be a VehicleParams or a sequence of VehicleParams")
             rows = np.stack([p.packed() for p in params])
@@ -167,6 +178,8 @@ class Simulator:
         new[:, 3:12] = Rm.reshape(n, 9)
         new[:, 12:15] = 0.0 if nu is None else self._vectors(nu, "nu", n)
         new[:, 15:18] = 0.0 if Omega is None else self._vectors(Omega, "Omega", n)
+        for name, part in (("b", new[:, 0:3]), ("nu", new[:, 12:15]), ("Omega", new[:, 15:18])):
+            self._check_limit(part, name, STATE_LIMITS[name])
         if self.attitude_only and np.any(new[:, 12:15] != 0):
             raise ValueError("nu must be zero for an attitude_only simulator (translation is locked)")
         if not (np.isscalar(t) and np.isfinite(t)):
@@ -192,10 +205,12 @@ class Simulator:
         return view
 
     def set_state(self, X) -> None:
-        """Restore a packed state from :meth:`get_state`."""
-        X = np.asarray(X, dtype=np.float64)
-        if X.shape != self._X.shape or not np.all(np.isfinite(X)):
-            raise ValueError(f"state must be a finite array of shape {self._X.shape}, got {X.shape}")
+        """Restore a packed state from :meth:`get_state`: checked like :meth:`reset` (finite, within
+        :data:`STATE_LIMITS`, each R a rotation) before anything changes."""
+        X = real_array(X, "state", self._X.shape)
+        self._rotations(X[:, 3:12].reshape(-1, 3, 3), "state's R", self.num_envs)
+        for name, part in (("b", X[:, 0:3]), ("nu", X[:, 12:15]), ("Omega", X[:, 15:18])):
+            self._check_limit(part, f"state's {name}", STATE_LIMITS[name])
         self._X[:] = X
 
     @property
@@ -235,14 +250,19 @@ class Simulator:
             if not (isinstance(n_steps, int | np.integer) and n_steps >= 1):
                 raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
             n_steps = int(n_steps)
+        given_force, given_torque = force, torque
         if force.__class__ is not np.ndarray or force.shape != self._input_shape or force.dtype != np.float64:
             force = self._kernel_input(force, "force")
         if torque.__class__ is not np.ndarray or torque.shape != self._input_shape or torque.dtype != np.float64:
             torque = self._kernel_input(torque, "torque")
         if not self._advance(self._X, force, torque, self._current, self._P, *self._method_args, n_steps,
                              self._n_chunks):  # fmt: skip
-            self._vectors(force, "force")  # raises, naming the non-finite input
-            self._vectors(torque, "torque")
+            # The kernel changed nothing: say which input, as given, is non-finite or out of range.
+            for name, value in (("force", given_force), ("torque", given_torque)):
+                value = self._vectors(value, name)
+                if not np.abs(value).max() <= INPUT_LIMIT:
+                    raise ValueError(f"{name} must be at most {INPUT_LIMIT:g} (N or Nm) per axis, the range the "
+                                     f"model accepts; got {np.abs(value).max():.3g}")  # fmt: skip
         self.t += n_steps * self.dt
 
     def step_control(self, control: Control, n_steps: int = 1) -> None:
@@ -321,14 +341,24 @@ class Simulator:
     def _vectors(self, a, name, n=None) -> np.ndarray:
         n = self.num_envs if n is None else n
         try:
-            a = np.asarray(a, dtype=np.float64)
+            a = np.asarray(a)
         except (TypeError, ValueError):
-            raise ValueError(f"{name} must be a numeric array of shape ({n}, 3) or (3,)") from None
+            raise ValueError(f"{name} must be a real array of shape ({n}, 3) or (3,)") from None
+        if a.dtype.kind not in "iuf":
+            raise ValueError(f"{name} must hold real numbers (shape ({n}, 3) or (3,)), got dtype {a.dtype}")
         if a.shape not in ((n, 3), (3,)):
             raise ValueError(f"{name} must have shape ({n}, 3) or (3,), got {a.shape}")
+        a = a.astype(np.float64, copy=False)
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{name} must be finite (no NaN or inf), got {a.tolist()}")
         return np.broadcast_to(a, (n, 3))
+
+    @staticmethod
+    def _check_limit(a, name, limit) -> None:
+        """Raise if a row of ``a`` (…, 3) has a norm over ``limit`` (the model's accepted range)."""
+        peak = float(np.linalg.norm(np.asarray(a), axis=-1).max(initial=0.0))
+        if peak > limit:
+            raise ValueError(f"{name} must have norm <= {limit:g} (the range the model accepts), got {peak:.3g}")
 
     def _rotations(self, R, name, n) -> np.ndarray:
         R = np.asarray(R, dtype=np.float64)

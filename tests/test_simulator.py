@@ -145,7 +145,7 @@ def test_invalid_simulator_arguments(kwargs, message):
         (np.zeros((4, 3)), np.zeros((1, 3)), "torque must have shape"),
         (np.full((4, 3), np.nan), np.zeros((4, 3)), "force must be finite"),
         (np.zeros((4, 3)), np.array([[0, 0, np.inf]] * 4), "torque must be finite"),
-        ("a", np.zeros(3), "force must be a numeric array"),
+        ("a", np.zeros(3), "force must hold real numbers"),
     ],
 )
 def test_bad_inputs_raise_and_leave_state_unchanged(force, torque, message):

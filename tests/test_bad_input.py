@@ -185,3 +185,25 @@ def test_simulator_set_state_rejects_non_rotations_and_absurd_states(part, scale
         sim.set_state(X)
     assert np.array_equal(sim.get_state(), before)
     sim.set_state(before)
+
+
+@pytest.mark.parametrize("integrator, control_dt", [("rk4", 0.03), ("rkcg4", 0.03), ("cg3", 0.07)])
+def test_observations_stay_in_their_space(integrator, control_dt):
+    """A duration that is not a whole number of control steps, an episode run past the mission's end
+    (the reference holds, the phase stays 1) and rk4's additive drift of R off SO(3) (Q and g clipped
+    to [-1, 1]): every observation lies in observation_space."""
+    steps = int(1.5 * 8.0 / control_dt)  # 50 % past the heave mission's end
+    env = gym.make("AUVHeave-v0", integrator=integrator, control_dt=control_dt, max_episode_steps=steps)
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        assert env.observation_space.contains(obs)
+        obs, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        if terminated:
+            obs, _ = env.reset()
+    assert env.observation_space.contains(obs) and truncated and obs[-1] == 1.0
+
+
+def test_a_control_interval_longer_than_the_mission_is_rejected():
+    with pytest.raises(ValueError, match="duration"):
+        gym.make("AUVHeave-v0", control_dt=10.0, sim_dt=0.01)

@@ -585,11 +585,12 @@ def _draw_episode(u, nom, e, row, rep):
 
 
 @njit(cache=True, error_model="numpy")
-def _reset_vehicle(F, c, e, nom, world, sensor, words, i, row, rep):
+def _reset_vehicle(F, C, c, e, nom, world, sensor, words, i, row, rep):
     """Vehicle i's new episode: its world and sensor streams seeded with ``words`` (8 uint64; an
     all-zero state, which xoshiro cannot leave and which has probability 2^-256, is replaced), its
     uniforms drawn from the world stream, its parameters into ``row`` and report into ``rep``
-    (:func:`_draw_episode`), its current, sinusoids, filtered noise and thruster state set in F."""
+    (:func:`_draw_episode`), its current (in F and in C (N, 3)), sinusoids, filtered noise and
+    thruster state set in F."""
     for k in range(4):
         world[k, i], sensor[k, i] = words[k], words[4 + k]
     if world[0, i] == 0 and world[1, i] == 0 and world[2, i] == 0 and world[3, i] == 0:
@@ -605,7 +606,7 @@ def _reset_vehicle(F, c, e, nom, world, sensor, words, i, row, rep):
     norm = math.sqrt(rep[_R_CURRENT] ** 2 + rep[_R_CURRENT + 1] ** 2 + rep[_R_CURRENT + 2] ** 2)
     f = e[_E_BOUND] / norm if norm > e[_E_BOUND] else 1.0
     for k in range(3):
-        F[_CUR + k, i] = rep[_R_CURRENT + k] * f
+        F[_CUR + k, i] = C[i, k] = rep[_R_CURRENT + k] * f
     for k in range(6):
         step = 2.0 * math.pi / rep[_R_PERIOD + k] * e[_E_DT] if e[_E_EXTERNAL] > 0 else 0.0
         F[_AMP + k, i] = rep[_R_AMP + k]
@@ -649,11 +650,12 @@ def _external_now(F, c, i):
 
 
 @njit(cache=True, error_model="numpy")
-def _advance(F, c, S, Z, raw):
+def _advance(F, C, c, S, Z, raw):
     """After a step: the current's Gauss-Markov deviation and the external disturbance's sinusoid and
     filtered noise advance by one control interval, for every vehicle (normals Z (9, N) from the
-    world streams S (4, N)). The sinusoid turns its (sin, cos) pair by the fixed angle omega dt: no
-    sin call per step. Loops run over vehicles innermost, on rows of F, so that they vectorise."""
+    world streams S (4, N)); the current is copied into C (N, 3), as the simulator takes it. The
+    sinusoid turns its (sin, cos) pair by the fixed angle omega dt: no sin call per step. Loops run
+    over vehicles innermost, on rows of F, so that they vectorise."""
     fill_normals(S, Z, raw)
     n = F.shape[1]
     if c[_C_CURRENT] > 0:
@@ -667,6 +669,8 @@ def _advance(F, c, S, Z, raw):
             norm = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
             f = bound / norm if norm > bound else 1.0
             c0[i], c1[i], c2[i] = v0 * f, v1 * f, v2 * f
+        for i in range(n):
+            C[i, 0], C[i, 1], C[i, 2] = c0[i], c1[i], c2[i]
     if c[_C_EXTERNAL] > 0:
         a = c[_C_AE]
         for k in range(6):
@@ -787,6 +791,7 @@ class DisturbanceState:
         self._c = self._constants()
         self._F = np.zeros((_WORLD_ROWS, num_envs))
         self._F[_COS : _COS + 6] = 1.0
+        self._current = np.zeros((num_envs, 3))  # the current rows of F, laid out as the simulator takes them
         self._world = np.zeros((4, num_envs), np.uint64)
         self._sensor = np.zeros((4, num_envs), np.uint64)
         self._Z = np.empty((_SENSOR_NORMALS, num_envs))
@@ -823,8 +828,8 @@ class DisturbanceState:
 
     @property
     def current(self) -> np.ndarray:
-        """Each vehicle's water velocity now (N, 3), m/s (a view)."""
-        return self._F[_CUR : _CUR + 3].T
+        """Each vehicle's water velocity now (N, 3), m/s (the state itself: read, don't write)."""
+        return self._current
 
     @property
     def force(self) -> np.ndarray:
@@ -849,7 +854,17 @@ class DisturbanceState:
         rep = self._rep
         words = rng.bit_generator.random_raw(8)
         _reset_vehicle(
-            self._F, self._c, self._e, self._nom, self._world, self._sensor, words, i, self.param_rows[i], rep
+            self._F,
+            self._current,
+            self._c,
+            self._e,
+            self._nom,
+            self._world,
+            self._sensor,
+            words,
+            i,
+            self.param_rows[i],
+            rep,
         )
         report = {}
         if c.mismatch is not None:
@@ -877,7 +892,7 @@ class DisturbanceState:
     def advance(self) -> None:
         """Advance the current and the external disturbance by one control interval (all vehicles)."""
         if self._steps_world:
-            _advance(self._F, self._c, self._world, self._Z[:_STEP_NORMALS], self._raw[:_STEP_NORMALS])
+            _advance(self._F, self._current, self._c, self._world, self._Z[:_STEP_NORMALS], self._raw[:_STEP_NORMALS])
 
     def add_sensor_noise(self, obs: np.ndarray, index=None) -> None:
         """Sensor noise, in place, on the float32 observation rows ``obs`` of every vehicle (index None)

@@ -67,26 +67,29 @@ def sb3_throughput(n, steps):
 def ocean_ratio(n=1024, steps=60, rounds=5):
     """Native vector env throughput of AUVHeave-v0 at N = n in the "ocean" world and in the nominal
     one, measured in alternation (best of ``rounds`` each), so that a changing machine load hits both
-    alike. Returns (nominal, ocean) env-steps/s while stepping, and the same over one whole episode
-    (160 steps, then the step that autoresets all n envs: resets included)."""
+    alike. Returns {(world, what, clock): env-steps/s} for world "nominal" / "ocean", what "stepping"
+    (``steps`` steps) / "episode" (one whole episode, 160 steps, then the step that autoresets all n
+    envs: resets included), clock "wall" / "cpu" (this process's CPU time, which other jobs on a
+    shared machine disturb far less)."""
     envs = {world: gym.make_vec("AUVHeave-v0", num_envs=n, disturbances=world) for world in ("nominal", "ocean")}
     actions = np.zeros((n, 6), np.float32)
-    stepping, episode = {w: 0.0 for w in envs}, {w: 0.0 for w in envs}
+    best = {}
+
+    def timed(key, count, venv):
+        t0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(count):
+            venv.step(actions)
+        for clock, elapsed in (("wall", time.perf_counter() - t0), ("cpu", time.process_time() - c0)):
+            best[key + (clock,)] = max(best.get(key + (clock,), 0.0), n * count / elapsed)
+
     for _ in range(rounds):
         for world, venv in envs.items():
             venv.reset(seed=0)
             venv.step(actions)
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                venv.step(actions)
-            stepping[world] = max(stepping[world], n * steps / (time.perf_counter() - t0))
+            timed((world, "stepping"), steps, venv)
             venv.reset(seed=0)
-            t0 = time.perf_counter()
-            count = venv.unwrapped.core.mission_steps + 1
-            for _ in range(count):
-                venv.step(actions)
-            episode[world] = max(episode[world], n * count / (time.perf_counter() - t0))
-    return (stepping["nominal"], stepping["ocean"]), (episode["nominal"], episode["ocean"])
+            timed((world, "episode"), venv.unwrapped.core.mission_steps + 1, venv)
+    return best
 
 
 def render_times(env_id, frames=600):
@@ -130,13 +133,15 @@ def main():
     for n in (16, 256):
         print(f"| SB3 VecEnv, N = {n} | {sb3_throughput(n, 4096 // n * 10):,.0f} env-steps/s | |")
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    (nominal, ocean), (nominal_ep, ocean_ep) = ocean_ratio()
-    print(f'| native vector env, N = 1024, nominal / "ocean" | {nominal:,.0f} / {ocean:,.0f} env-steps/s | |')
-    print(f'| ratio "ocean" / nominal, N = 1024 (load {load}) | {ocean / nominal:.2f} | >= 0.70 |')
-    print(
-        f"| same over a whole episode with its 1024 autoresets | {ocean_ep / nominal_ep:.2f} "
-        f"({nominal_ep:,.0f} / {ocean_ep:,.0f} env-steps/s) | |"
-    )
+    r = ocean_ratio()
+    for what, label in (("stepping", "stepping"), ("episode", "a whole episode with its 1024 autoresets")):
+        for clock in ("cpu", "wall"):
+            nominal, ocean = r[("nominal", what, clock)], r[("ocean", what, clock)]
+            target = ">= 0.70" if (what, clock) == ("stepping", "cpu") else ""
+            print(
+                f'| "ocean" / nominal, native vector env N = 1024, {label}, per {clock} second '
+                f"(load {load}) | {ocean / nominal:.2f} ({ocean:,.0f} / {nominal:,.0f} env-steps/s) | {target} |"
+            )
     for env_id in ("AUVSurvey-v0", "AUVHeave-v0"):  # the two layouts: views stacked, side by side
         first, mean, median = render_times(env_id)
         value = f"{mean * 1e3:.1f} ms (median {median * 1e3:.1f} ms)"

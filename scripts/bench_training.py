@@ -45,11 +45,14 @@ class ZeroCostVecEnv(InProcessVecEnv):
         return self.obs.copy(), np.zeros(self.num_envs, dtype=np.float32), dones, infos
 
 
-def timed_learn(venv, timesteps, hp):
+def timed_learn(venv, timesteps, hp, cpu=False):
+    """PPO steps per second of wall-clock time, or with ``cpu`` (wall, CPU) pair: steps per second of
+    this process's CPU time too, which other jobs on a shared machine disturb far less."""
     model = PPO("MlpPolicy", VecNormalize(venv), seed=0, device="cpu", **_model_kwargs(hp, venv.action_space.shape[0]))
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=timesteps)
-    return timesteps / (time.perf_counter() - start)
+    wall, used = time.perf_counter() - start, time.process_time() - start_cpu
+    return (timesteps / wall, timesteps / used) if cpu else timesteps / wall
 
 
 def main():
@@ -66,11 +69,11 @@ def main():
     # that a changing machine load hits both alike.
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     worlds = {"nominal": auv, "ocean-train": AUVSB3VecEnv("AUVHeave-v0", hp["n_envs"], disturbances="ocean-train")}
-    best = {world: 0.0 for world in worlds}
+    best = {world: np.zeros(2) for world in worlds}
     for _ in range(2):
         for world, venv in worlds.items():
-            best[world] = max(best[world], timed_learn(venv, args.timesteps // 2, hp))
-    rate_ocean, rate_nominal = best["ocean-train"], best["nominal"]
+            best[world] = np.maximum(best[world], timed_learn(venv, args.timesteps // 2, hp, cpu=True))
+    (rate_ocean, cpu_ocean), (rate_nominal, cpu_nominal) = best["ocean-train"], best["nominal"]
     share = 1 - rate_auv / rate_zero
     print(f"torch threads: {torch.get_num_threads()}, n_envs: {hp['n_envs']}, timesteps: {args.timesteps}")
     print("| env | PPO steps/s |\n|---|---|")
@@ -80,7 +83,8 @@ def main():
     print(f"\nsimulator share of training time: {100 * share:.1f}% (target < 20%)")
     print(
         f"ocean-train / nominal PPO speed: {rate_ocean / rate_nominal:.2f} ({rate_ocean:,.0f} / {rate_nominal:,.0f} "
-        f"steps/s, alternated; target >= 0.80; load {load})"
+        f"steps/s, alternated; target >= 0.80; load {load}); per CPU second: {cpu_ocean / cpu_nominal:.2f} "
+        f"({cpu_ocean:,.0f} / {cpu_nominal:,.0f})"
     )
 
 

@@ -209,12 +209,12 @@ def has_tuned_gains(mission_gains: str) -> bool:
 
 def load_gains(mission_gains: str, which: str = "tuned") -> GeometricGains:
     """Gains by preset: ``"thesis"`` (the thesis' for the mission's gain set) or ``"tuned"`` (this
-    package's tuned gains, ``auv_gym/tuned_gains.json``, written by ``scripts/tune_baselines.py``)."""
+    package's tuned gains, ``auv_gym/tuned_gains.json``, written by ``auv-gym tune``)."""
     if which == "thesis":
         return GeometricGains.thesis(mission_gains)
     if which != "tuned":
         raise ValueError(f"gains must be 'thesis' or 'tuned', got {which!r}")
     table = tuned_table()
     if mission_gains not in table.get("geometric", {}):
-        raise ValueError(f"no tuned gains for {mission_gains!r} in {TUNED_GAINS_FILE}; run scripts/tune_baselines.py")
+        raise ValueError(f"no tuned gains for {mission_gains!r} in {TUNED_GAINS_FILE}; run auv-gym tune")
     return GeometricGains(**table["geometric"][mission_gains]["gains"])

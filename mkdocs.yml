@@ -9,6 +9,7 @@ nav:
   - Home: index.md
   - Tutorial: tutorial.md
   - The model: model.md
+  - The disturbed world: disturbances.md
   - Results: results.md
   - Performance: performance.md
   - Sweeps on Ray: sweeps.md

@@ -62,13 +62,14 @@ def main():
     hp = load_hyperparams("ppo", "AUVHeave-v0")
     auv = AUVSB3VecEnv("AUVHeave-v0", hp["n_envs"])
     zero = ZeroCostVecEnv(auv)
-    timed_learn(zero, 4096, hp)  # warm-up (numba compilation, torch)
+    worlds = {"nominal": auv, "ocean-train": AUVSB3VecEnv("AUVHeave-v0", hp["n_envs"], disturbances="ocean-train")}
+    for venv in (zero, *worlds.values()):
+        timed_learn(venv, 4096, hp)  # warm-up (numba compilation, torch)
     rate_zero = timed_learn(zero, args.timesteps, hp)
     rate_auv = timed_learn(auv, args.timesteps, hp)
     # The world comparison in alternation (nominal, ocean-train, twice; best of each), half as long, so
     # that a changing machine load hits both alike.
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    worlds = {"nominal": auv, "ocean-train": AUVSB3VecEnv("AUVHeave-v0", hp["n_envs"], disturbances="ocean-train")}
     best = {world: np.zeros(2) for world in worlds}
     for _ in range(2):
         for world, venv in worlds.items():

@@ -436,16 +436,6 @@ def fill_normals(S, out, raw):
                     out[j, i] = _finish_normal(S, i, raw[j, i])
 
 
-@njit(cache=True, error_model="numpy")
-def fill_uniforms(S, out):
-    """Uniforms in [0, 1) (53 bits) into ``out`` (M, n), entry (j, i) from stream i of ``S`` (4, n)."""
-    M, n = out.shape
-    for j in range(M):
-        for i in range(n):
-            r, S[0, i], S[1, i], S[2, i], S[3, i] = _xoshiro(S[0, i], S[1, i], S[2, i], S[3, i])
-            out[j, i] = np.float64(r >> _U11) * _TO_DOUBLE
-
-
 # --------------------------------------------------------------------------- episode draws
 
 # Uniforms drawn from the world stream at each reset, whatever parts are on (so turning one part off
@@ -474,10 +464,10 @@ _C_SIZE = 26
 # packed M, M^-1, J, J^-1 (copied when a draw leaves a matrix unchanged).
 _N_MA, _N_JB, _N_JA, _N_DRAG, _N_RCB, _N_DIAG, _N_M, _N_MINV, _N_J, _N_JINV, _N_SIZE = (
     3, 12, 21, 30, 36, 39, 42, 51, 60, 69, 78)  # fmt: skip
-# The episode constants (:meth:`DisturbanceState._episode_constants`): which parts are on, their ranges.
+# The episode constants (:func:`episode_constants`): which parts are on, their ranges, dt.
 (_E_MISMATCH, _E_MASS, _E_ADDED, _E_INERTIA, _E_DRAG, _E_TRIM, _E_RCB, _E_CURRENT, _E_SPEED, _E_VERTICAL,
  _E_BOUND, _E_EXTERNAL, _E_AMPLITUDE, _E_PMIN, _E_PMAX, _E_RATIO, _E_DT, _E_SIZE) = range(18)  # fmt: skip
-# What each vehicle's draw reports (one row per vehicle): m, W, B, trim, r_cb, M_A, J_b, J_A, drag,
+# What a vehicle's draw reports (:func:`_draw_episode`): m, W, B, trim, r_cb, M_A, J_b, J_A, drag,
 # the current's mean, then amplitude, period and phase of the six sinusoids.
 _R_RCB, _R_MA, _R_JB, _R_JA, _R_DRAG, _R_CURRENT, _R_AMP, _R_PERIOD, _R_PHASE, _R_SIZE = (
     4, 7, 16, 25, 34, 40, 43, 49, 55, 61)  # fmt: skip
@@ -511,17 +501,8 @@ def _perturb(nom, at, diagonal, r, s, out, out_at):
 @njit(cache=True, error_model="numpy")
 def _inverse(A, at, out, out_at):
     """out[out_at:+9] = the inverse of the 3x3 block A[at:+9] (cofactors over the determinant)."""
-    a, b, c, d, e, f, g, h, i = (
-        A[at],
-        A[at + 1],
-        A[at + 2],
-        A[at + 3],
-        A[at + 4],
-        A[at + 5],
-        A[at + 6],
-        A[at + 7],
-        A[at + 8],
-    )
+    m = A[at : at + 9]
+    a, b, c, d, e, f, g, h, i = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]
     c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
     det = a * c0 + b * c1 + c * c2
     out[out_at : out_at + 9] = np.array([c0, c * h - b * i, b * f - c * e, c1, a * i - c * g, c * d - a * f, c2,

@@ -410,3 +410,14 @@ def test_pid_and_open_loop_read_the_track_layout():
         assert action.shape == (6,) and np.all(np.abs(action) <= 1)
     with pytest.raises(ValueError, match=r"observation must have shape \(34,\)"):
         GeometricController("surge").predict(obs)
+
+
+def test_docs_page_shows_the_observation_table_of_the_code():
+    from pathlib import Path
+
+    from auv_gym.envs.track import AUVTrackEnv, _observation_table, make_track_core
+
+    table = _observation_table(make_track_core(1).fields)[0]
+    assert table in AUVTrackEnv.__doc__
+    page = (Path(__file__).parents[1] / "docs" / "track.md").read_text()
+    assert table.replace("    |", "|") in page

@@ -177,8 +177,10 @@ _DOC = """Trajectory tracking of the ODIN AUV on references it has never seen.
     vehicle in the body frame: the position R^T (b_r(t+h) - b) (clipped to 10 m) and the attitude
     R^T R_r(t+h) as a row-major matrix (clipped entry-wise to [-1, 1]; a matrix, not a rotation vector,
     since it has no jump at pi). Past the reference's end the preview shows its final pose. The phase
-    is t / (this episode's reference duration). Every field is bounded or clipped, so observations
-    always lie in the space. With the default horizons:
+    is t / (this episode's reference duration). Observations always lie in the space: the errors stay
+    well inside their bounds until the episode terminates (as in the other envs), the reference rates
+    within half theirs (checked when the reference is drawn), and the rest is clipped. With the default
+    horizons:
 
 {obs_table}
     ## Rewards

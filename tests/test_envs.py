@@ -284,3 +284,10 @@ def test_user_defined_mission_env():
     venv = AUVVectorEnv(3, mission=dive_turn)
     obs, _ = venv.reset(seed=0)
     assert obs.shape == (3, 34)
+
+
+def test_reference_takes_a_time_or_an_array_of_times():
+    env = gym.make("AUVSurge-v0").unwrapped
+    one, many = env.reference(3.0), env.reference(np.array([1.0, 3.0]))
+    assert one["b"].shape == (3,) and many["b"].shape == (2, 3) and many["R"].shape == (2, 3, 3)
+    assert np.array_equal(many["b"][1], one["b"])

@@ -142,9 +142,10 @@ class AUVTrackingEnv(gym.Env):
         """The vehicle's state now: b, R, nu, Omega (copies)."""
         return self.core.state(0)
 
-    def reference(self, t: float) -> dict:
-        """The reference at time t: b, R, nu, Omega, dnu, dOmega."""
-        return unpack(self.core.reference_rows(t), squeeze=True)
+    def reference(self, t) -> dict:
+        """The reference at time t (s): b (3,), R (3, 3), nu, Omega, dnu, dOmega (3,); for a 1-D array
+        of M times, each with a leading axis of M."""
+        return unpack(self.core.reference_rows(t), squeeze=np.ndim(t) == 0)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         reset_kwargs = self.core.parse_reset_options(options)  # before anything changes

@@ -11,17 +11,12 @@ from __future__ import annotations
 
 import numbers
 
-import numpy as np
-from gymnasium import spaces
-from gymnasium.vector.utils import batch_space
-
 from .. import trajectories
 from ..trajectories import ReferenceBatch
 from ..validation import positive_number
 from . import reward
-from .core import TrackingCore, field_slices
+from .core import TrackingCore
 from .registry import ENVS
-from .render import TrackingRenderer
 from .tracking import AUVTrackingEnv
 from .vector import AUVVectorEnv
 
@@ -88,15 +83,7 @@ class AUVTrackEnv(AUVTrackingEnv):
                                     integrator=integrator, action_mode=action_mode, residual_scale=residual_scale,
                                     residual_gains=residual_gains, disturbances=disturbances)  # fmt: skip
         self.difficulty = difficulty
-        self.render_mode = render_mode
-        self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
-        self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
-        self.observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)
-        self.obs_slices = field_slices(self.core.fields)
-        self._renderer = None
-        if render_mode is not None:
-            self._renderer = TrackingRenderer(self.core, 0, render_mode, self.metadata["render_fps"])
-        self._needs_reset = True
+        self._attach_core(render_mode)
 
     @property
     def episode(self) -> dict:
@@ -132,17 +119,7 @@ class AUVTrackVectorEnv(AUVVectorEnv):
                                     action_mode=action_mode, residual_scale=residual_scale,
                                     residual_gains=residual_gains, disturbances=disturbances)  # fmt: skip
         self.difficulty = difficulty
-        self.num_envs = int(num_envs)
-        self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
-        self.single_observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.render_mode = render_mode
-        self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
-        self._renderer = None
-        if render_mode is not None:
-            self._renderer = TrackingRenderer(self.core, 0, render_mode, self.metadata["render_fps"])
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._attach_core(render_mode)
 
 
 # ---------------------------------------------------------------------------------------- docstring

@@ -121,6 +121,10 @@ class AUVTrackingEnv(gym.Env):
                                  duration=duration, action_mode=action_mode, residual_scale=residual_scale,
                                  residual_gains=residual_gains, disturbances=disturbances,
                                  severity=severity)  # fmt: skip
+        self._attach_core(render_mode)
+
+    def _attach_core(self, render_mode) -> None:
+        """Spaces, render settings and state derived from ``self.core`` (shared with subclasses)."""
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1 / self.core.control_dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)

@@ -64,7 +64,11 @@ class AUVVectorEnv(VectorEnv):
                                  action_mode=action_mode, residual_scale=residual_scale,
                                  residual_gains=residual_gains, disturbances=disturbances,
                                  severity=severity)  # fmt: skip
-        self.num_envs = int(num_envs)
+        self._attach_core(render_mode)
+
+    def _attach_core(self, render_mode) -> None:
+        """Spaces, render settings and autoreset state derived from ``self.core`` (shared with subclasses)."""
+        self.num_envs = self.core.num_envs
         self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
         self.single_observation_space = spaces.Box(self.core.obs_low, self.core.obs_high, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

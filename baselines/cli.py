@@ -89,6 +89,27 @@ def _disturbance_options(args) -> dict:
     return options
 
 
+def _split_and_seeds(args) -> tuple[str | None, list[int]]:
+    """``--split`` as the harness takes it (None on a thesis env, which has no split) and the episodes'
+    seeds: SEED..SEED+EPISODES-1, SEED 1000 by default; on the test split they are test episodes, from 0
+    by default. ``ValueError`` for ``--split test`` on an env without a test set."""
+    from auv_gym.envs.registry import env_entry
+
+    has_split = env_entry(args.env).mission is None  # the envs that draw their references (AUVTrack-v0)
+    if args.split == "test" and not has_split:
+        raise ValueError(f"--split test: {args.env} tracks one fixed mission and has no test set; "
+                         "only AUVTrack-v0 has one")  # fmt: skip
+    first = args.seed if args.seed is not None else (0 if args.split == "test" else 1000)
+    seeds = _seeds(first, args.episodes)
+    if args.split == "test":
+        from auv_gym.trajectories import TEST_SET_SIZE
+
+        if seeds[-1] >= TEST_SET_SIZE:
+            raise ValueError(f"--seed/--episodes: on the test split they name test episodes in [0, {TEST_SET_SIZE}), "
+                             f"got {seeds[0]}..{seeds[-1]}")  # fmt: skip
+    return (args.split if has_split else None), seeds
+
+
 _SEVERITY_HELP = "multiply every disturbance range by this: 0 nominal, 1 the preset (default), 2 doubled"
 
 
@@ -117,13 +138,14 @@ def cmd_evaluate(args) -> None:
     from baselines.harness.evaluation import metric_definitions, summary_lines
     from baselines.harness.specs import evaluate_spec
 
-    seeds = _seeds(args.seed, args.episodes)
-    result = evaluate_spec(args.policy, args.env, seeds, extra_options=_disturbance_options(args))
+    split, seeds = _split_and_seeds(args)
+    result = evaluate_spec(args.policy, args.env, seeds, extra_options=_disturbance_options(args), split=split)
     s = result["summary"]
-    print(f"{result['label']} on {args.env}, {s['episodes']} episodes (mean ± std, worst 10% mean):")
+    where = f"{args.env} ({split} split)" if split else args.env
+    print(f"{result['label']} on {where}, {s['episodes']} episodes (mean ± std, worst 10% mean):")
     print("\n".join(summary_lines(s)))
     if args.json:
-        payload = {"env": args.env, "policy": args.policy, "label": result["label"], "seeds": seeds,
+        payload = {"env": args.env, "split": split, "policy": args.policy, "label": result["label"], "seeds": seeds,
                    "metrics": metric_definitions(), "summary": s,
                    "episodes": {k: v.tolist() for k, v in result["episodes"].items()},
                    "provenance": provenance(seeds)}  # fmt: skip
@@ -134,7 +156,8 @@ def cmd_compare(args) -> None:
     from baselines.harness.compare import compare
 
     specs = [s.strip() for s in args.policies.split(",") if s.strip()]
-    result = compare(args.env, specs, _seeds(args.seed, args.episodes), args.out, _disturbance_options(args))
+    split, seeds = _split_and_seeds(args)
+    result = compare(args.env, specs, seeds, args.out, _disturbance_options(args), split=split)
     print(result["table"])
     print(f"table, JSON and figures in {args.out}")
 
@@ -215,8 +238,12 @@ def cmd_tune_rl(args) -> None:
 def _add_eval_arguments(p) -> None:
     p.add_argument("--env", required=True, help="env id, e.g. AUVHeave-v0")
     p.add_argument("--episodes", type=_positive_int, default=20, help="evaluation episodes (default 20)")
-    p.add_argument("--seed", type=_nonnegative_int, default=1000,
-                   help="first evaluation seed: seeds SEED..SEED+EPISODES-1 (default 1000)")  # fmt: skip
+    p.add_argument("--seed", type=_nonnegative_int, default=None,
+                   help="first evaluation seed: seeds SEED..SEED+EPISODES-1 (default 1000); on the test split "
+                   "the test episodes SEED..SEED+EPISODES-1 of 0-99 (default 0)")  # fmt: skip
+    p.add_argument("--split", choices=["train", "test"], default="train",
+                   help="AUVTrack-v0: train-split references drawn from the seeds (default) or the fixed "
+                   "test set (docs/track.md); the thesis envs have no test split")  # fmt: skip
     p.add_argument("--disturbances", default=None,
                    help="evaluation world: nominal (default), ocean or ocean-train (auv_gym.disturbances)")  # fmt: skip
     p.add_argument("--severity", type=_severity, default=1.0, help=_SEVERITY_HELP)

@@ -139,6 +139,24 @@ def test_pid_integrates_resets_and_clamps():
         (["quickstart", "--episodes", "0"], "--episodes"),
         (["evaluate", "--env", "AUVHeave-v0", "--policy", "geometric", "--json", "BLOCKER/x.json"], "--json"),
         (["compare", "--env", "AUVHeave-v0", "--policies", "geometric", "--out", "BLOCKER/out"], "--out"),
+        (["evaluate", "--env", "AUVHeave-v0", "--policy", "geometric", "--split", "test"], "--split test"),
+        (["compare", "--env", "AUVSurge-v0", "--policies", "geometric", "--split", "test"], "--split test"),
+        (
+            [
+                "evaluate",
+                "--env",
+                "AUVTrack-v0",
+                "--policy",
+                "geometric",
+                "--split",
+                "test",
+                "--seed",
+                "99",
+                "--episodes",
+                "2",
+            ],
+            "test episodes in [0, 100)",
+        ),  # fmt: skip
     ],
 )
 def test_cli_errors_come_before_any_work(argv, message, capsys, tmp_path, monkeypatch):
@@ -165,3 +183,29 @@ def test_output_file_where_a_folder_is_needed(tmp_path, capsys):
     (tmp_path / "taken").write_text("")
     rc = main(["compare", "--env", "AUVHeave-v0", "--policies", "geometric", "--out", str(tmp_path / "taken")])
     assert rc == 2 and "is a file, expected a folder" in capsys.readouterr().err
+
+
+def test_evaluate_track_test_split_is_reproducible(tmp_path, capsys):
+    """AUVTrack-v0's test split: fixed episodes, so two runs give the same numbers, bit for bit."""
+    outputs = []
+    for k in range(2):
+        out = tmp_path / f"track{k}.json"
+        argv = ["evaluate", "--env", "AUVTrack-v0", "--policy", "geometric", "--episodes", "2", "--split", "test"]
+        assert main(argv + ["--json", str(out)]) == 0
+        outputs.append(json.loads(out.read_text()))
+        assert "AUVTrack-v0 (test split), 2 episodes" in capsys.readouterr().out
+    assert outputs[0]["split"] == "test" and outputs[0]["seeds"] == [0, 1]
+    assert outputs[0]["episodes"] == outputs[1]["episodes"]
+    train = tmp_path / "train.json"
+    assert main(argv[:-2] + ["--json", str(train)]) == 0  # the train split
+    assert json.loads(train.read_text())["episodes"]["return"] != outputs[0]["episodes"]["return"]
+
+
+def test_compare_on_track(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    rc = main(["compare", "--env", "AUVTrack-v0", "--policies", "geometric,pid", "--episodes", "2", "--split", "test",
+               "--out", str(out)])  # fmt: skip
+    assert rc == 0
+    payload = json.loads((out / "AUVTrack-v0_results.json").read_text())
+    assert payload["split"] == "test" and [p["label"] for p in payload["policies"]] == ["geometric", "pid"]
+    assert all(len(p["episodes"]["return"]) == 2 for p in payload["policies"])

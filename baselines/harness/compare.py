@@ -85,16 +85,16 @@ def _plot(results, env_id, out_dir: Path) -> list[str]:
 
 
 def compare(env: str, specs: list[str], seeds=DEFAULT_EVAL_SEEDS, out_dir="runs/compare", extra_options=None,
-            progress=print) -> dict:  # fmt: skip
+            progress=print, split=None) -> dict:  # fmt: skip
     """Evaluate every policy on the same seeds; write ``{env}_table.md``, ``{env}_results.json`` and
-    figures into ``out_dir``; returns the results."""
+    figures into ``out_dir``; returns the results. ``split`` (AUVTrack-v0): as :func:`evaluate_spec` takes it."""
     env_id = env_id_of(env)
     out = Path(out_dir)
     resolved = resolve_specs(specs, env_id, extra_options)  # every spec checked before any work
     results = []
     for spec, policy in zip(specs, resolved, strict=True):
         progress(f"evaluating {spec} on {env_id} ({len(seeds)} seeds)")
-        results.append(evaluate_spec(policy, env_id, seeds, record=True, extra_options=extra_options))
+        results.append(evaluate_spec(policy, env_id, seeds, record=True, extra_options=extra_options, split=split))
     table = markdown_table(results)
     figures = _plot(results, env_id, out)
     write_atomic(out / f"{env_id}_table.md", f"# {env_id}\n\n{table}\n" + "".join(f"![{f}]({f})\n" for f in figures))
@@ -102,6 +102,7 @@ def compare(env: str, specs: list[str], seeds=DEFAULT_EVAL_SEEDS, out_dir="runs/
         "env": env_id,
         "seeds": list(map(int, seeds)),
         "extra_options": extra_options or {},
+        "split": split,
         "metrics": metric_definitions(),
         "policies": [{"label": r["label"], "spec": r["spec"], "models": r["models"], "summary": r["summary"],
                       "episodes": {k: v.tolist() for k, v in r["episodes"].items()}} for r in results],

@@ -30,8 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_gym.control import load_gains
-from auv_gym.envs.registry import env_id_of, mission_for
-from auv_gym.missions import get_mission
+from auv_gym.envs.registry import env_id_of, make_core
 
 from ..policies.geometric import GeometricController
 from ..policies.geometric_integral import GeometricIntegralController
@@ -63,16 +62,8 @@ def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
         raise ValueError(f"policy spec must be a non-empty string, got {spec!r}")
     label, body = _split_label(spec)
     env_id = env_id_of(env)
-    mission = get_mission(mission_for(env_id))
-    builtins = {
-        "open-loop": lambda: OpenLoopController(mission),
-        "pid": lambda: PIDController(mission, control_dt=control_dt),
-        "geometric": lambda: GeometricController(mission),
-        "geometric-tuned": lambda: GeometricController(mission, gains=load_gains(mission.gains, "tuned")),
-        "geometric-integral": lambda: GeometricIntegralController.tuned(mission, control_dt=control_dt),
-    }
-    if body in builtins:
-        return ResolvedSpec(spec, label or body, [builtins[body]()])
+    if body in BUILTIN:
+        return ResolvedSpec(spec, label or body, [_builtin(body, env_id, control_dt)])
     prefix, sep, path = body.partition(":")
     if not sep or prefix not in ALGOS:
         prefix, path = "", body
@@ -93,6 +84,25 @@ def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
             raise ValueError(f"policy {spec!r}: pooled models differ ({paths[0]}: {first.algo} {first.env_options}, "
                              f"{where}: {p.algo} {p.env_options}); give them separately")  # fmt: skip
     return ResolvedSpec(spec, label or _default_label(first, path, pattern), policies, first.env_options)
+
+
+def _builtin(name: str, env_id: str, control_dt: float):
+    """The built-in controller ``name`` for ``env_id``: the mission, actuator limits and observation layout
+    of the env's own core (AUVTrack-v0's observation adds a preview; its mission is its first reference's)."""
+    core = make_core(env_id, control_dt=control_dt)
+    mission, scale = core.mission, core.action_scale
+    if name == "open-loop":
+        policy = OpenLoopController(mission, action_scale=scale)
+    elif name == "pid":
+        policy = PIDController(mission, action_scale=scale, control_dt=control_dt)
+    elif name == "geometric":
+        policy = GeometricController(mission, action_scale=scale)
+    elif name == "geometric-tuned":
+        policy = GeometricController(mission, gains=load_gains(mission.gains, "tuned"), action_scale=scale)
+    else:
+        policy = GeometricIntegralController.tuned(mission, action_scale=scale, control_dt=control_dt)
+    policy.set_layout(core.fields)
+    return policy
 
 
 def _split_label(spec: str) -> tuple[str, str]:
@@ -129,14 +139,15 @@ def resolve_specs(specs, env: str, extra_options: dict | None = None) -> list[Re
     return resolved
 
 
-def evaluate_spec(spec, env: str, seeds=DEFAULT_EVAL_SEEDS, record=False, extra_options=None) -> dict:
+def evaluate_spec(spec, env: str, seeds=DEFAULT_EVAL_SEEDS, record=False, extra_options=None, split=None) -> dict:
     """Evaluate a specification (a string or a :class:`ResolvedSpec`) on the seeds: pooled per-episode
-    metrics and their aggregates."""
+    metrics and their aggregates. ``split`` (AUVTrack-v0): ``"train"`` or ``"test"``, as
+    :func:`~baselines.harness.evaluation.run_episodes` takes it (on ``"test"`` the seeds are test episodes)."""
     if isinstance(spec, str):
         spec = resolve(spec, env, (extra_options or {}).get("control_dt", 0.05))
     # Evaluation conditions (the disturbances and their severity) override those a model was trained under.
     options = {k: v for k, v in spec.options.items() if k not in ("disturbances", "severity")}
-    runs = [run_episodes(p, env_id_of(env), seeds, {**options, **(extra_options or {})}, record=record)
+    runs = [run_episodes(p, env_id_of(env), seeds, {**options, **(extra_options or {})}, record=record, split=split)
             for p in spec.policies]  # fmt: skip
     pooled = {k: np.concatenate([r[k] for r in runs]) for k in runs[0] if k != "series"}
     out = {"label": spec.label, "spec": spec.spec, "models": len(spec.policies), "episodes": pooled,

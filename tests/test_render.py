@@ -12,7 +12,17 @@ import numpy as np
 import pytest
 
 import auv_gym  # noqa: F401
-from auv_gym.envs.render import FRAME_SIZE, HULL_FACE, MARGIN, ODIN_RADIUS, TrackingRenderer, layout
+from auv_gym.envs.render import (
+    _VIEWS,
+    AXIS_LENGTH,
+    FRAME_SIZE,
+    HULL_FACE,
+    MARGIN,
+    ODIN_RADIUS,
+    REFERENCE_COLOR,
+    TrackingRenderer,
+    layout,
+)
 
 pytest.importorskip("matplotlib")
 
@@ -134,6 +144,45 @@ def test_views_widen_when_the_vehicle_leaves_them():
     env.reset(seed=0, options={"initial_error": "thesis"})
     env.render()
     np.testing.assert_array_equal(renderer.view_box, renderer.mission_box)
+
+
+def reference_path_pixels(frame: np.ndarray, box, b) -> int:
+    """How many pixels of the panels show the reference's grey (within 12 levels per channel) farther
+    than AXIS_LENGTH + 0.2 m from the vehicle at b (3,): the reference path away from the vehicle, its
+    reference pose and their axes (the views fitted to the world box (2, 3))."""
+    grey = np.array([int(REFERENCE_COLOR[k : k + 2], 16) for k in (1, 3, 5)])
+    mask = np.all(np.abs(frame.astype(float) - grey) <= 12, axis=2)
+    rows, cols = np.indices(mask.shape)
+    total = 0
+    for (i, j, *_), ((left, bottom, w, h), xlim, ylim) in zip(_VIEWS, layout(*box), strict=True):
+        top = FRAME_SIZE[0] - bottom - h  # matplotlib counts from the bottom; ylim[0] is the panel's bottom
+        inside = (cols > left + 2) & (cols < left + w - 2) & (rows > top + 2) & (rows < top + h - 2)  # no spines
+        scale = w / (xlim[1] - xlim[0])  # px/m, one scale on both axes
+        cx, cy = left + (b[i] - xlim[0]) * scale, top + (b[j] - ylim[1]) * scale
+        far = np.hypot(cols - cx, rows - cy) > (AXIS_LENGTH + 0.2) * scale
+        total += int((mask & inside & far).sum())
+    return total
+
+
+def test_track_frames_show_each_episodes_reference():
+    """AUVTrack-v0 draws a reference per episode: each reset's frame shows that episode's path (not the
+    placeholder at the origin the env is built with) in views fitted to it. A path that is a dot under
+    the vehicle (AUVAttitude-v0's) has none; a drawn one has tens or more (58 and 107 for seeds 0 and 1
+    when written, 28 for seed 2's short path), so 20 separates them."""
+    env = gym.make("AUVTrack-v0", render_mode="rgb_array")
+    renderer = env.unwrapped._renderer
+    frames, boxes = [], []
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        frames.append(env.render())
+        boxes.append(renderer.view_box)
+        np.testing.assert_array_equal(renderer.view_box, renderer.mission_box)
+        assert np.ptp(renderer.reference_path, axis=0).max() > 0.5  # m: a path, not a point
+        assert reference_path_pixels(frames[-1], boxes[-1], env.unwrapped.state["b"]) > 20
+    assert not np.array_equal(frames[0], frames[1]) and not np.array_equal(boxes[0], boxes[1])
+    still = gym.make("AUVAttitude-v0", render_mode="rgb_array")
+    still.reset(seed=0)
+    assert reference_path_pixels(still.render(), still.unwrapped._renderer.view_box, still.unwrapped.state["b"]) == 0
 
 
 def test_layout_one_scale_and_the_box_inside():

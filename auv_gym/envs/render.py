@@ -9,7 +9,8 @@ A frame (480 x 480 pixels, :data:`FRAME_SIZE`) holds two orthographic views draw
 Both views are right-handed and share e1 horizontally. They sit one above the other when the
 mission's path is long along e1 (surge, survey) and side by side otherwise (heave, attitude):
 whichever draws the mission at the larger scale. The views are fitted to the reference path at
-each reset and widened if the vehicle leaves them.
+each reset (where the core draws a reference per episode, AUVTrack-v0, to that episode's) and widened
+if the vehicle leaves them.
 
 Each view shows ODIN as the sphere it is (radius :data:`ODIN_RADIUS`: an orthographic view of a
 sphere is a circle of the same radius), its body axes b1, b2, b3 (red, green, blue, solid,
@@ -249,11 +250,7 @@ class TrackingRenderer:
             raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
         self.core, self.index, self.mode, self.fps = core, int(index), mode, float(fps)
         self.trail = Trail((core.max_episode_steps or core.mission_steps) + 1)  # grows past that if need be
-        self.reference_path = core.mission.reference(np.linspace(0.0, core.duration, 401))["b"]
-        """The reference's positions over the mission, (401, 3), m."""
-        path = self.reference_path
-        self.mission_box = np.stack([path.min(axis=0) - MARGIN, path.max(axis=0) + MARGIN])
-        """The world box (2, 3) the views are fitted to at each reset: the reference path and MARGIN."""
+        self._fit_reference()
         self._figure = None
         self._label = None
         self._window = None
@@ -268,11 +265,29 @@ class TrackingRenderer:
 
     # ------------------------------------------------------------------ recording (every step)
 
+    def _fit_reference(self) -> None:
+        """Sample the reference path of vehicle ``index`` and fit the mission box to it: the mission's, or,
+        where the core draws per-vehicle references (AUVTrack-v0), the one drawn for the current episode."""
+        core = self.core
+        if core.references is None:
+            mission, duration = core.mission, core.duration
+        else:
+            mission, duration = core.references.missions[self.index], core.references.drawn[self.index].duration
+        self.reference_path = mission.reference(np.linspace(0.0, duration, 401))["b"]
+        """The reference's positions over the mission (the episode's reference), (401, 3), m."""
+        path = self.reference_path
+        self.mission_box = np.stack([path.min(axis=0) - MARGIN, path.max(axis=0) + MARGIN])
+        """The world box (2, 3) the views are fitted to at each reset: the reference path and MARGIN."""
+
     def restart(self) -> None:
-        """A new episode began: the trail restarts at the current position, the views at the mission's box."""
+        """A new episode began: the trail restarts at the current position, the views at the mission's box
+        (with per-vehicle references, the path and box of the reference drawn for this episode)."""
         self.trail.clear()
         self.trail.append(self.core.sim.state_array[self.index, 0:3])
-        if self._figure is not None and not np.array_equal(self._box, self.mission_box):
+        redraw = self.core.references is not None  # a new reference path: the background shows it
+        if redraw:
+            self._fit_reference()
+        if self._figure is not None and (redraw or not np.array_equal(self._box, self.mission_box)):
             self._box = self.mission_box
             self._build_background()
 

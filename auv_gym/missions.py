@@ -173,7 +173,8 @@ def parse_initial_errors(value, mission: Mission, batched: bool = False) -> dict
     if np.max(so3.orthogonality_error(Q.reshape(-1, 3, 3))) > 1e-9 or np.any(np.linalg.det(Q) < 0):
         raise ValueError("initial_error['Q'] must be a rotation matrix (use auv_gym.so3.project)")
     for key, limit in INITIAL_ERROR_LIMITS.items():
-        norm = np.linalg.norm(out[key], axis=-1).max()
+        with np.errstate(over="ignore"):  # an absurd entry (1e300) overflows to inf: still rejected
+            norm = np.linalg.norm(out[key], axis=-1).max()
         if norm > limit:
             raise ValueError(f"initial_error[{key!r}] must have norm <= {limit:g}, got {norm:.3g}")
     if mission.attitude_only and (np.any(out["x"] != 0) or np.any(out["v"] != 0)):

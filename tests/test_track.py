@@ -421,3 +421,18 @@ def test_docs_page_shows_the_observation_table_of_the_code():
     assert table in AUVTrackEnv.__doc__
     page = (Path(__file__).parents[1] / "docs" / "track.md").read_text()
     assert table.replace("    |", "|") in page
+
+
+def test_track_takes_the_disturbance_severity():
+    """severity reaches the core as in the thesis envs: 0 gives the nominal world's episode exactly."""
+    nominal = gym.make("AUVTrack-v0")
+    scaled = gym.make("AUVTrack-v0", disturbances="ocean", severity=0.0)
+    a, _ = nominal.reset(seed=4)
+    b, _ = scaled.reset(seed=4)
+    for _ in range(20):
+        action = np.full(6, 0.1, np.float32)
+        a = nominal.step(action)[0]
+        b = scaled.step(action)[0]
+    assert np.array_equal(a, b)
+    with pytest.raises(ValueError, match="severity"):
+        gym.make("AUVTrack-v0", disturbances="ocean", severity=-1.0)

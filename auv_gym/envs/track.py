@@ -44,7 +44,7 @@ def make_track_core(num_envs: int = 1, difficulty: str = "mixed", preview_horizo
     """The batched core of ``num_envs`` AUVTrack vehicles: per-vehicle references of ``difficulty``, a
     preview at ``preview_horizons`` (s), and the :class:`~auv_gym.envs.core.TrackingCore` keyword
     arguments (``control_dt``, ``sim_dt``, ``integrator``, ``max_episode_steps``, ``action_mode``,
-    ``residual_scale``, ``residual_gains``, ``disturbances``). ``duration`` is refused: each episode's
+    ``residual_scale``, ``residual_gains``, ``disturbances``, ``severity``). ``duration`` is refused: each episode's
     comes with its reference."""
     if "duration" in core_kwargs:
         raise ValueError("duration: AUVTrack-v0 draws each episode's duration with its reference (20-60 s)")
@@ -77,11 +77,13 @@ class AUVTrackEnv(AUVTrackingEnv):
         residual_scale: float = 0.2,
         residual_gains=None,
         disturbances=None,
+        severity: float = 1.0,
     ):
         _check_render_mode(render_mode, self.metadata["render_modes"])
         self.core = make_track_core(1, difficulty, preview_horizons, control_dt=control_dt, sim_dt=sim_dt,
                                     integrator=integrator, action_mode=action_mode, residual_scale=residual_scale,
-                                    residual_gains=residual_gains, disturbances=disturbances)  # fmt: skip
+                                    residual_gains=residual_gains, disturbances=disturbances,
+                                    severity=severity)  # fmt: skip
         self.difficulty = difficulty
         self._attach_core(render_mode)
 
@@ -110,14 +112,16 @@ class AUVTrackVectorEnv(AUVVectorEnv):
 
     def __init__(self, num_envs: int = 1, difficulty: str = "mixed", preview_horizons=DEFAULT_PREVIEW,
                  control_dt=0.05, sim_dt=0.01, integrator="rkcg4", render_mode=None, action_mode="direct",
-                 residual_scale=0.2, residual_gains=None, disturbances=None, max_episode_steps=None):  # fmt: skip
+                 residual_scale=0.2, residual_gains=None, disturbances=None, max_episode_steps=None,
+                 severity=1.0):  # fmt: skip
         _check_render_mode(render_mode, self.metadata["render_modes"])
         if max_episode_steps is None:  # the registered upper bound: the longest drawn reference
             max_episode_steps = max(1, int(round(ENVS["AUVTrack-v0"].max_duration / control_dt)))
         self.core = make_track_core(num_envs, difficulty, preview_horizons, control_dt=control_dt, sim_dt=sim_dt,
                                     integrator=integrator, max_episode_steps=max_episode_steps,
                                     action_mode=action_mode, residual_scale=residual_scale,
-                                    residual_gains=residual_gains, disturbances=disturbances)  # fmt: skip
+                                    residual_gains=residual_gains, disturbances=disturbances,
+                                    severity=severity)  # fmt: skip
         self.difficulty = difficulty
         self._attach_core(render_mode)
 
@@ -209,6 +213,8 @@ _DOC = """Trajectory tracking of the ODIN AUV on references it has never seen.
       ``"thesis"`` (the surge preset), a ``GeometricGains`` or a dict of its fields.
     - ``disturbances=None``: ``"nominal"``, ``"ocean"``, ``"ocean-train"``, a dict of parts or an
       ``auv_gym.disturbances.Disturbances``.
+    - ``severity=1.0``: every disturbance range times this (``auv_gym.disturbances.scaled``; 0 is the
+      nominal world), only with ``disturbances``.
     - ``max_episode_steps``: read by ``gym.make`` (the TimeLimit, an upper bound here).
 
     ``info`` holds ``t``, ``position_error``, ``attitude_error``, ``velocity_error``,

@@ -86,7 +86,9 @@ class Simulator:
         self.num_envs = int(num_envs)
         self.dt = float(dt)
         self.attitude_only = bool(attitude_only)
-        self._X = np.zeros((self.num_envs, dyn.STATE_SIZE))
+        self._X = np.zeros((self.num_envs, dyn.STATE_SIZE))  # updated in place only: the view below stays valid
+        self._X_view = self._X.view()
+        self._X_view.flags.writeable = False
         self._X[:, 3:12] = np.eye(3).ravel()
         self._current = np.zeros((self.num_envs, 3))
         self.set_params(params)
@@ -200,9 +202,7 @@ class Simulator:
 
         For loops that read every vehicle's state each step (the envs' observation kernel); change
         the state through :meth:`reset` or :meth:`set_state`."""
-        view = self._X.view()
-        view.flags.writeable = False
-        return view
+        return self._X_view
 
     def set_state(self, X) -> None:
         """Restore a packed state from :meth:`get_state`: checked like :meth:`reset` (finite, within

@@ -62,13 +62,35 @@ class ObservationPolicy:
         self.fields = slices
         self.obs_dim = max(s.stop for s in slices.values())
 
+    uses_control_dt = False
+    """True for policies that integrate over time (their constructor takes ``control_dt``)."""
+
     @classmethod
     def for_env(cls, env, **kwargs):
-        """The policy for the mission, actuator limits and observation layout of ``env``."""
+        """The policy for the mission, actuator limits and observation layout of ``env`` (and its
+        control interval, for the policies that integrate)."""
         core = env_core(env)
+        if cls.uses_control_dt:
+            kwargs.setdefault("control_dt", core.control_dt)
         policy = cls(core.mission, action_scale=core.action_scale, **kwargs)
         policy.set_layout(core.fields)
         return policy
+
+    @staticmethod
+    def integral_state(state, episode_start, n: int, size: int = 6) -> np.ndarray:
+        """The recurrent integrator state as a fresh (n, size) array: zeros when ``state`` is None, and
+        zeroed for the vehicles whose ``episode_start`` is set (SB3's recurrent-policy convention)."""
+        if state is None:
+            integral = np.zeros((n, size))
+        else:
+            integral = np.array(state, dtype=np.float64)
+            if integral.size != size * n:
+                raise ValueError(f"state must have shape ({size},) or ({n}, {size}) for {n} observations, "
+                                 f"got {integral.shape}")  # fmt: skip
+            integral = integral.reshape(n, size)
+        if episode_start is not None:
+            integral[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+        return integral
 
     def parse(self, obs: np.ndarray) -> dict:
         out = {name: obs[:, s] for name, s in self.fields.items()}

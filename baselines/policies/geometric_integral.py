@@ -93,6 +93,8 @@ class GeometricIntegralController(GeometricController):
     ``predict``'s ``state`` is the (6,) or (N, 6) array (a_x, a_Q) of integral actions; pass back what it returns.
     """
 
+    uses_control_dt = True
+
     def __init__(self, mission, gains: GeometricIntegralGains | None = None, action_scale=None, params=None,
                  control_dt=0.05):  # fmt: skip
         super().__init__(mission, None, action_scale, params)
@@ -124,26 +126,12 @@ class GeometricIntegralController(GeometricController):
                              f"auv-gym tune --controllers geometric-integral --missions {name}")  # fmt: skip
         return cls(mission, gains=GeometricIntegralGains(**tuned["gains"]), **kwargs)
 
-    @classmethod
-    def for_env(cls, env, **kwargs):
-        from .base import env_core
-
-        return super().for_env(env, control_dt=env_core(env).control_dt, **kwargs)
-
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Normalised actions and the new integral state for one observation (dim,) or a batch (N, dim)."""
         obs, single = self.as_batch(observation)
         f = self.parse(obs)
         n = obs.shape[0]
-        if state is None:
-            integral = np.zeros((n, 6))
-        else:
-            integral = np.array(state, dtype=np.float64)
-            if integral.size != 6 * n:
-                raise ValueError(f"state must have shape (6,) or ({n}, 6) for {n} observations, got {integral.shape}")
-            integral = integral.reshape(n, 6)
-        if episode_start is not None:
-            integral[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+        integral = self.integral_state(state, episode_start, n)
         force, torque = self.forces(f)
         Q = f["Q"]
         QT = np.swapaxes(Q, -1, -2)

@@ -47,6 +47,8 @@ class PIDController(ObservationPolicy):
         control_dt (float): the env's control interval (s), for the integrals.
     """
 
+    uses_control_dt = True
+
     def __init__(self, mission, gains: PIDGains | None = None, action_scale=None, params=None, control_dt=0.05):
         super().__init__(mission, action_scale, params)
         if gains is None:
@@ -57,19 +59,11 @@ class PIDController(ObservationPolicy):
         self.gains = gains
         self.control_dt = float(control_dt)
 
-    @classmethod
-    def for_env(cls, env, **kwargs):
-        from .base import env_core
-
-        return super().for_env(env, control_dt=env_core(env).control_dt, **kwargs)
-
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs, single = self.as_batch(observation)
         f = self.parse(obs)
         n = obs.shape[0]
-        integral = np.zeros((n, 6)) if state is None else np.array(state, dtype=np.float64).reshape(n, 6)
-        if episode_start is not None:
-            integral[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+        integral = self.integral_state(state, episode_start, n)
         e_b = np.einsum("nji,nj->ni", f["Q"], f["x"])  # Q^T x
         zeta = so3.log(f["Q"])
         g = self.gains

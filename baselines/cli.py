@@ -55,13 +55,15 @@ def _seeds(first: int, episodes: int) -> list[int]:
 def _int_at_least(minimum: int):
     """An argparse type: an integer >= ``minimum`` (``inf``, ``1.5`` and words are refused)."""
 
+    bound = "> 0" if minimum == 1 else f">= {minimum}"
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected an integer {bound}, got {text!r}") from None
         if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {text}")
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {text}")
         return value
 
     return parse

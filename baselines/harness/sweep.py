@@ -47,6 +47,7 @@ from auv_gym.io import provenance, save_figure_atomic, write_atomic, write_json_
 from auv_gym.validation import positive_int, positive_number
 
 from ..policies.rl import ALGOS
+from .aggregates import aggregates_tables, mission_aggregates, plot_aggregates
 from .specs import BUILTIN
 
 MARKER = "complete.json"
@@ -328,8 +329,14 @@ def build_sweep(spec: dict, spec_path: str = "<spec>", base_dir: str | os.PathLi
     hyperparams = _hyperparams(spec, algos, modes, envs, Path(base_dir)) if algos else {}
     exclude = _exclude_rules(spec)
 
+    # Controllers first (seconds each; the aggregates normalise by them), then training world outermost:
+    # a sweep cut short has whole worlds done, not a few seeds of each.
     jobs = []
-    for algo, mode, env, world, seed in itertools.product(algos, modes, envs, worlds, seeds):
+    for name, env in itertools.product(controllers, envs):
+        config = {"kind": "controller", "policy": name, "env": env, "env_options": env_options.get(env, {}),
+                  "evaluate": evaluation}  # fmt: skip
+        jobs.append(Job("controller", f"controllers/{name}/{env}", config))
+    for world, algo, mode, env, seed in itertools.product(worlds, algos, modes, envs, seeds):
         point = {"algo": algo, "env": env, "mode": mode, "world": world, "seed": seed}
         if _excluded(exclude, point):
             continue
@@ -344,10 +351,6 @@ def build_sweep(spec: dict, spec_path: str = "<spec>", base_dir: str | os.PathLi
             "evaluate": evaluation,
         }  # fmt: skip
         jobs.append(Job("train", f"{algo}/{mode}/{env}/{world}/seed{seed}", config))
-    for name, env in itertools.product(controllers, envs):
-        config = {"kind": "controller", "policy": name, "env": env, "env_options": env_options.get(env, {}),
-                  "evaluate": evaluation}  # fmt: skip
-        jobs.append(Job("controller", f"controllers/{name}/{env}", config))
     if not jobs:
         raise SpecError("the grid is empty: exclude removes every run and no controllers are named")
     inject = {}
@@ -856,12 +859,15 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
         except (OSError, ValueError):
             pass
     entries, curves = _entries(sweep, out)
-    figures = _plot_curves(curves, out) if curves else []
+    aggregates = mission_aggregates(entries, BOOTSTRAP_REPS)
+    figures = (_plot_curves(curves, out) if curves else []) + (plot_aggregates(aggregates, out)
+                                                              if aggregates["rows"] else [])  # fmt: skip
     summary = {
         "state": state, "spec": sweep.spec_path, "description": sweep.description, "jobs": len(sweep.jobs),
         "done": sum(job_status(out, j) == "done" for j in sweep.jobs), "failed": failed,
         "bootstrap": {"reps": BOOTSTRAP_REPS, "method": "percentile", "confidence": 0.95, "library": "rliable"},
-        "entries": entries, "curves": curves, "figures": figures, "provenance": provenance(),
+        "entries": entries, "aggregates": aggregates, "curves": curves, "figures": figures,
+        "provenance": provenance(),
     }  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
     wall = sum(json.loads((out / j.path / MARKER).read_text())["wall_time_s"] for j in sweep.jobs
@@ -879,10 +885,13 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
         f"Machine-readable: `summary.json`.", "",
         results_tables(entries) if entries else "No job finished yet.\n",
     ]  # fmt: skip
-    if figures:
+    if aggregates["rows"]:
+        text += ["## Aggregates over missions", "", aggregates_tables(aggregates)]
+        text += [f"![{f}]({f})" for f in figures if "aggregates_" in f] + [""]
+    if curves:
         text += ["## Learning curves", "", "Periodic evaluation during training (the training world, seeds "
                  "SEED+10000...), IQM across training seeds with 95% CI.", ""]  # fmt: skip
-        text += [f"![{f}]({f})" for f in figures] + [""]
+        text += [f"![{f}]({f})" for f in figures if "_learning_curves" in f] + [""]
     if failed:
         text += ["## Failed jobs", ""] + [f"- `{p}`: {e}" for p, e in failed] + [""]
     write_atomic(out / "results.md", "\n".join(text))

@@ -45,13 +45,14 @@ def search_space(algo: str) -> dict:
 
     if algo not in ALGOS:
         raise ValueError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
-    common = {
-        "gamma": tune.choice([0.98, 0.99, 0.995, 0.999]),
-        "net_arch": tune.choice(["small", "medium", "large"]),
-    }
+    # The compute per env step is part of the benchmark's budget (each run <= 10 minutes on one core), not
+    # searched: PPO picks between the small and medium nets; SAC and TD3 keep their files' network size and
+    # update-to-data ratio (n_envs, train_freq, gradient_steps; docs/results.md states them).
+    common = {"gamma": tune.choice([0.98, 0.99, 0.995, 0.999])}
     if algo == "ppo":
         return {
             **common,
+            "net_arch": tune.choice(["small", "medium"]),
             "learning_rate": tune.loguniform(1e-5, 1e-3),
             "n_steps": tune.choice([64, 128, 256, 512]),
             "batch_size": tune.choice([128, 256, 512]),
@@ -66,8 +67,7 @@ def search_space(algo: str) -> dict:
         "learning_rate": tune.loguniform(1e-4, 3e-3),
         "batch_size": tune.choice([128, 256, 512]),
         "tau": tune.choice([0.005, 0.01, 0.02]),
-        "train_freq": tune.choice([1, 4, 8]),
-        "gradient_steps": tune.choice([1, 4, 8]),  # with n_envs, sets the update-to-data ratio
+        "learning_starts": tune.choice([1000, 5000, 10000]),
     }
     if algo == "sac":
         return {**off_policy, "log_std_init": tune.uniform(-3.0, -0.5)}

@@ -1,0 +1,153 @@
+"""Aggregates over missions of a sweep's summary entries, computed with rliable (Agarwal et al., 2021).
+
+Returns are not comparable across missions (episodes last 160 to 1,200 steps), so each agent's mean
+return on a mission is first normalised by two controllers evaluated on the same seeds:
+
+    score = (R - R_open-loop) / (R_geometric-tuned - R_open-loop)
+
+0 is the feed-forward open loop, 1 the CEM-tuned geometric law. Over the (training seeds x missions)
+score matrix of each group of agents, rliable gives the IQM, the mean, the optimality gap (the mean
+shortfall below 1, the tuned law) and the probability of improvement P(agent > geometric-tuned)
+(Mann-Whitney, averaged over missions), each with a 95 % stratified-bootstrap confidence interval
+(resampling training seeds within each mission). A controller is one deterministic run per mission: its
+row has point values and no interval.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+FLOOR = "open-loop"
+"""The controller whose normalised score is 0."""
+REFERENCE = "geometric-tuned"
+"""The controller whose normalised score is 1, and the baseline of the probability of improvement."""
+STATISTICS = ("iqm", "mean", "optimality_gap", "p_improvement")
+"""The aggregate statistics, in the order of the tables' columns."""
+
+
+def _controller_returns(entries: list[dict], world: str, name: str) -> dict:
+    """{env: mean return over the evaluation episodes} of controller ``name`` in ``world``."""
+    return {e["env"]: e["mean_return"] for e in entries if e["world"] == world and e["algo"] is None
+            and e["policy"] == name}  # fmt: skip
+
+
+def score_matrices(entries: list[dict], world: str) -> dict:
+    """{policy label: (missions, seeds, (seeds, missions) normalised scores)} in evaluation ``world``, over
+    the missions where the policy and both normalising controllers were evaluated; agents keep the training
+    seeds present on all of those missions, controllers are one run."""
+    floor, ref = _controller_returns(entries, world, FLOOR), _controller_returns(entries, world, REFERENCE)
+    groups: dict = {}
+    for e in entries:
+        if e["world"] == world and e["env"] in floor and e["env"] in ref and ref[e["env"]] != floor[e["env"]]:
+            groups.setdefault(e["policy"], {})[e["env"]] = e
+    out = {}
+    for label, by_env in groups.items():
+        envs = sorted(by_env)
+        seeds = sorted(set.intersection(*(set(by_env[env]["train_seeds"] or [0]) for env in envs)))
+        if not seeds:
+            continue
+        columns = []
+        for env in envs:
+            e = by_env[env]
+            per_seed = dict(zip(e["train_seeds"] or [0], e["per_seed_return"], strict=True))
+            returns = np.array([per_seed[s] for s in seeds])
+            columns.append((returns - floor[env]) / (ref[env] - floor[env]))
+        out[label] = (envs, seeds if by_env[envs[0]]["train_seeds"] else None, np.stack(columns, axis=1))
+    return out
+
+
+def _statistics(scores: np.ndarray) -> np.ndarray:
+    """IQM, mean, optimality gap (below 1) and P(scores > the reference's 1) of a (runs, missions) matrix."""
+    from rliable import metrics
+
+    reference = np.ones((1, scores.shape[1]))
+    return np.array([metrics.aggregate_iqm(scores), metrics.aggregate_mean(scores),
+                     metrics.aggregate_optimality_gap(scores, 1.0),
+                     metrics.probability_of_improvement(scores, reference)])  # fmt: skip
+
+
+def mission_aggregates(entries: list[dict], reps: int = 2000) -> dict:
+    """The aggregates over missions of every policy in every evaluation world (see the module docstring);
+    empty ``rows`` when the normalising controllers were not evaluated."""
+    from rliable import library as rly
+
+    rows = []
+    for world in sorted({e["world"] for e in entries}):
+        meta = {e["policy"]: e for e in entries if e["world"] == world}
+        for label, (envs, seeds, scores) in score_matrices(entries, world).items():
+            point = _statistics(scores)
+            ci = None
+            if seeds is not None and len(seeds) > 1:
+                _, intervals = rly.get_interval_estimates({label: scores}, _statistics, reps=reps,
+                                                          random_state=np.random.RandomState(0))  # fmt: skip
+                ci = intervals[label]  # (2, statistics)
+            e = meta[label]
+            row = {"world": world, "policy": label, "algo": e["algo"], "mode": e["mode"],
+                   "train_world": e["train_world"], "missions": envs, "train_seeds": seeds}  # fmt: skip
+            for i, name in enumerate(STATISTICS):
+                row[name] = float(point[i])
+                row[f"ci95_{name}"] = None if ci is None else [float(ci[0, i]), float(ci[1, i])]
+            rows.append(row)
+    return {"floor": FLOOR, "reference": REFERENCE, "score": f"(R - R_{FLOOR}) / (R_{REFERENCE} - R_{FLOOR})",
+            "bootstrap": {"reps": reps, "method": "percentile", "confidence": 0.95, "over": "training seeds"},
+            "rows": rows}  # fmt: skip
+
+
+def aggregates_tables(aggregates: dict) -> str:
+    """Markdown tables of :func:`mission_aggregates`, one per evaluation world."""
+    blocks = []
+    for world in sorted({r["world"] for r in aggregates["rows"]}):
+        lines = [
+            f"### Aggregates over missions, evaluation world `{world}`", "",
+            f"Normalised score {aggregates['score']}; P(improvement) is over `{aggregates['reference']}`.", "",
+            "| policy | missions | seeds | IQM [95% CI] | mean [95% CI] | optimality gap [95% CI] "
+            f"| P(improvement over {aggregates['reference']}) [95% CI] |",
+            "|---|---|---|---|---|---|---|",
+        ]  # fmt: skip
+        for r in (r for r in aggregates["rows"] if r["world"] == world):
+            cells = []
+            for name in STATISTICS:
+                ci = r[f"ci95_{name}"]
+                cells.append(f"{r[name]:.2f}" + (f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else ""))
+            seeds = len(r["train_seeds"]) if r["train_seeds"] else "-"
+            lines.append(f"| {r['policy']} | {len(r['missions'])} | {seeds} | " + " | ".join(cells) + " |")
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks) + "\n"
+
+
+def plot_aggregates(aggregates: dict, out: Path) -> list[str]:
+    """One figure per evaluation world: each statistic's point and 95 % CI per policy (rliable's interval
+    plot, drawn here with matplotlib alone); names relative to ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from auv_gym.io import save_figure_atomic
+
+    titles = {"iqm": "IQM", "mean": "mean", "optimality_gap": "optimality gap",
+              "p_improvement": f"P(> {aggregates['reference']})"}  # fmt: skip
+    names = []
+    for world in sorted({r["world"] for r in aggregates["rows"]}):
+        rows = [r for r in aggregates["rows"] if r["world"] == world]
+        fig, axes = plt.subplots(1, len(STATISTICS), figsize=(12, 0.35 * len(rows) + 1.2), sharey=True)
+        y = np.arange(len(rows))
+        for ax, name in zip(axes, STATISTICS, strict=True):
+            for i, r in enumerate(rows):
+                ci = r[f"ci95_{name}"]
+                if ci:
+                    ax.plot(ci, [i, i], lw=6, alpha=0.45, solid_capstyle="butt")
+                ax.plot([r[name]], [i], "k|", ms=12)
+            ax.set_title(titles[name], fontsize=9)
+            ax.grid(True, axis="x", alpha=0.3)
+        axes[0].set_yticks(y, [r["policy"] for r in rows], fontsize=8)
+        fig.suptitle(f"normalised score over missions, evaluation world {world} (95% stratified-bootstrap CI)",
+                     fontsize=9)  # fmt: skip
+        fig.tight_layout()
+        name = f"figures/aggregates_{world}.png"
+        save_figure_atomic(fig, out / name, dpi=110)
+        plt.close(fig)
+        names.append(name)
+    return names

@@ -48,9 +48,9 @@ def apply_to_all_missions(path: Path) -> None:
     """Rewrite ``path`` (tune-rl's YAML holding the tuning env's entry) with that entry for every env id."""
     text = path.read_text()
     entry = yaml.safe_load(text)[TUNING_ENV]
-    header = "".join(line + "\n" for line in text.splitlines() if line.startswith("#"))
+    header = "".join(line + "\n" for line in text.splitlines() if line.startswith("#") and "Tuned on" not in line)
     header += f"# Tuned on {TUNING_ENV}; the same entry is used for every mission (scripts/tune_benchmark.py).\n"
-    table = {env_id: dict(entry) for env_id in ENV_IDS}
+    table = {env_id: dict(entry) for env_id in ENV_IDS.values()}
     write_atomic(path, header + yaml.safe_dump(table, sort_keys=False, width=1000))
 
 

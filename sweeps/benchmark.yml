@@ -1,10 +1,11 @@
-# The full comparison grid of issue 14 (docs/results.md): PPO, SAC and TD3 in direct mode on the four
-# missions, PPO and SAC in residual mode on the three SE(3) missions, trained in the nominal and the
-# ocean-train worlds, 5 training seeds each, every agent evaluated on seeds 1000-1019 in the nominal and
-# the ocean worlds beside the four controllers.
-#   auv-gym sweep sweeps/benchmark.yml --out runs/benchmark --dry-run     # the grid (180 runs + 16 evaluations)
+# The comparison of issue 14 (docs/results.md): PPO, SAC and TD3 in direct mode on the four thesis
+# missions, PPO and SAC in residual mode on the three SE(3) missions, 5 training seeds each, trained in the
+# nominal world and then in the ocean-train world (jobs run world by world), every agent evaluated on
+# seeds 1000-1019 in the nominal and the ocean worlds beside five controllers.
+#   auv-gym sweep sweeps/benchmark.yml --out runs/benchmark --dry-run     # the grid (180 runs + 18 evaluations)
 #   auv-gym sweep sweeps/benchmark.yml --out runs/benchmark               # here (resumable: re-run to resume)
 #   auv-gym sweep sweeps/benchmark.yml --out runs/benchmark --address auto   # on a Ray cluster (docs/sweeps.md)
+#   python scripts/publish_benchmark.py runs/benchmark   # ship agents/, docs/results/summary.json and the tables
 description: PPO, SAC and TD3 against the controllers, 5 seeds, nominal and ocean-train training worlds
 algos: [ppo, sac, td3]
 envs: [AUVHeave-v0, AUVSurge-v0, AUVSurvey-v0, AUVAttitude-v0]
@@ -14,16 +15,27 @@ seeds: [0, 1, 2, 3, 4]
 exclude:
   - {mode: residual, algo: td3}                # residual mode: PPO and SAC only
   - {mode: residual, env: AUVAttitude-v0}      # residual mode: the SE(3) missions only
-# Env steps per run; sized so one run takes at most 10 minutes here (PPO: 150-300 s per 1e6 steps with
-# two runs in parallel, docs/results.md). Tuned hyperparameter files from `auv-gym tune-rl` go under
-# `hyperparams` (paths relative to this file), e.g. {ppo: ../runs/tune-rl/ppo.yml, ppo/residual: ...}.
+  - {controller: [geometric-tuned, geometric-integral], env: AUVAttitude-v0}   # CEM tunes the SE(3) missions only
+# Env steps per run, sized so that one run takes at most 10 minutes on one core here (measured with two
+# runs side by side: PPO ~9,000 steps/s; SAC ~550 and TD3 ~850 steps/s at their update-to-data ratio
+# of 0.25, 4 envs x train_freq 4 per 4 gradient steps, 128x128 networks). SAC and TD3 get far fewer
+# steps than PPO: their cost is in the gradient steps, and this budget is what one core allows.
 timesteps:
   ppo: 1000000
-  sac: 100000
-  td3: 100000
-# hyperparams: {ppo: ../runs/tune-rl/ppo.yml, ppo/residual: ../runs/tune-rl/ppo-residual.yml}
-# env_options: {AUVAttitude-v0: {duration: 120}}   # a shorter attitude episode, if 12,000 steps do not fit
-controllers: [open-loop, pid, geometric, geometric-tuned]
+  sac: 80000
+  td3: 80000
+# Hyperparameters tuned by `python scripts/tune_benchmark.py` (auv-gym tune-rl, Optuna + ASHA, validation
+# seeds 500-509); paths relative to this file.
+hyperparams:
+  ppo: tuned/ppo.yml
+  ppo/residual: tuned/ppo-residual.yml
+  sac: tuned/sac.yml
+  sac/residual: tuned/sac-residual.yml
+  td3: tuned/td3.yml
+# The attitude mission's first 60 s (1,200 steps; the thesis' 600 s are 12,000 steps, too long for the
+# budget): the initial-error convergence and the start of the slow tracking.
+env_options: {AUVAttitude-v0: {duration: 60}}
+controllers: [open-loop, pid, geometric, geometric-tuned, geometric-integral]
 evaluate:
   episodes: 20
   seed: 1000

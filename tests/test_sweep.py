@@ -113,7 +113,7 @@ def test_benchmark_spec_is_the_grid_of_the_comparison():
     # direct: 3 algos x 4 envs; residual: ppo, sac x 3 SE(3) envs; x 2 training worlds x 5 seeds
     assert len(train) == (3 * 4 + 2 * 3) * 2 * 5
     assert not any(c["mode"] == "residual" and (c["algo"] == "td3" or c["env"] == "AUVAttitude-v0") for c in train)
-    assert sum(j.kind == "controller" for j in s.jobs) == 4 * 4
+    assert sum(j.kind == "controller" for j in s.jobs) == 5 * 4 - 2  # no tuned laws on the attitude mission
     assert {c["seed"] for c in train} == set(range(5)) and {c["world"] for c in train} == {"nominal", "ocean-train"}
     assert train[0]["evaluate"] == {"episodes": 20, "seed": 1000, "worlds": ["nominal", "ocean"]}
 

@@ -64,7 +64,8 @@ SPEC_KEYS = {
     "n_envs": "parallel envs per run (default: the hyperparameters' n_envs)",
     "hyperparams": "{algo or algo/mode: rl-zoo3 YAML file, or a mapping of overrides of the shipped entry}",
     "env_options": "{env: {option: value}}: extra env options (e.g. duration), for training and evaluation",
-    "exclude": "list of {algo, env, mode, world, seed: value or list}: grid points to drop",
+    "exclude": "list of {algo, env, mode, world, seed, controller: value or list}: grid points to drop (a rule "
+    "matches the points that have all its keys: training runs, or controller evaluations)",
     "controllers": "list of controllers evaluated beside the agents (open-loop, pid, geometric, geometric-tuned)",
     "evaluate": "{episodes (20), seed (1000), worlds ([nominal])}: evaluation of every agent",
     "resources": "{cpus (1)}: CPUs per run",
@@ -79,7 +80,8 @@ SPEC_KEYS = {
 MODES = ("direct", "residual")
 EVALUATE_KEYS = {"episodes": 20, "seed": 1000, "worlds": ["nominal"]}
 RESOURCE_KEYS = {"cpus": 1}
-GRID_KEYS = {"algo": "algos", "env": "envs", "mode": "modes", "world": "worlds", "seed": "seeds"}
+GRID_KEYS = {"algo": "algos", "env": "envs", "mode": "modes", "world": "worlds", "seed": "seeds",
+             "controller": "controllers"}  # fmt: skip
 # Keys of an rl-zoo3 entry that are not constructor arguments of the SB3 class (training.py reads them).
 _ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std", "policy_kwargs"}
 _ENV_OPTION_KEYS = ("residual_scale", "residual_gains", "control_dt", "sim_dt", "integrator", "duration")
@@ -244,7 +246,7 @@ def _check_timesteps_keys(spec: dict, algos: list[str], envs: list[str]) -> None
 
 def _excluded(exclude: list[dict], point: dict) -> bool:
     for rule in exclude:
-        if all(point[k] in (v if isinstance(v, list) else [v]) for k, v in rule.items()):
+        if all(k in point and point[k] in (v if isinstance(v, list) else [v]) for k, v in rule.items()):
             return True
     return False
 
@@ -333,6 +335,8 @@ def build_sweep(spec: dict, spec_path: str = "<spec>", base_dir: str | os.PathLi
     # a sweep cut short has whole worlds done, not a few seeds of each.
     jobs = []
     for name, env in itertools.product(controllers, envs):
+        if _excluded(exclude, {"controller": name, "env": env}):
+            continue
         config = {"kind": "controller", "policy": name, "env": env, "env_options": env_options.get(env, {}),
                   "evaluate": evaluation}  # fmt: skip
         jobs.append(Job("controller", f"controllers/{name}/{env}", config))

@@ -70,7 +70,10 @@ def search_space(algo: str) -> dict:
         "learning_starts": tune.choice([1000, 5000, 10000]),
     }
     if algo == "sac":
-        return {**off_policy, "log_std_init": tune.uniform(-3.0, -0.5)}
+        # the entropy coefficient's start: rewards lie in [0, 1] per step, so SB3's default start of 1 lets
+        # the entropy bonus outweigh the task for most of a short run (measured: returns fall as it learns)
+        ent = tune.choice(["auto_0.001", "auto_0.01", "auto_0.1"])
+        return {**off_policy, "log_std_init": tune.uniform(-3.0, -0.5), "ent_coef": ent}
     return {**off_policy, "noise_std": tune.uniform(0.05, 0.5)}
 
 

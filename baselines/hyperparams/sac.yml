@@ -1,13 +1,16 @@
-# Default SAC hyperparameters per env (rl-zoo3 format).
+# Default SAC hyperparameters per env (rl-zoo3 format). Rewards lie in [0, 1] per step: no reward
+# normalisation (a replay buffer would keep stale scales) and a small start for the entropy coefficient
+# (SB3 starts it at 1, which outweighs the task for a whole short run: returns fell while it learned).
 AUVHeave-v0: &se3
   n_envs: 4
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 8e4
   policy: 'MlpPolicy'
-  normalize: true
+  normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: !!float 3e-4
   buffer_size: 200000
   batch_size: 256
   gamma: 0.99
+  ent_coef: 'auto_0.01'
   learning_starts: 2000
   train_freq: 4
   gradient_steps: 4

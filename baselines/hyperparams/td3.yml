@@ -1,9 +1,10 @@
-# Default TD3 hyperparameters per env (rl-zoo3 format).
+# Default TD3 hyperparameters per env (rl-zoo3 format). No reward normalisation: rewards lie in [0, 1]
+# per step, and a replay buffer would keep stale scales.
 AUVHeave-v0: &se3
   n_envs: 4
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 8e4
   policy: 'MlpPolicy'
-  normalize: true
+  normalize: "dict(norm_obs=True, norm_reward=False)"
   learning_rate: !!float 1e-3
   buffer_size: 200000
   batch_size: 256

@@ -2,9 +2,9 @@
 
 One Optuna/ASHA search per (algorithm, mode) of the benchmark, on one tuning mission (AUVSurge-v0, the
 middle-length SE(3) mission), trained on seed 0 and scored on the validation seeds 500-509 (disjoint
-from the evaluation seeds 1000-1019). The best entry is then applied to every mission, as rl-zoo3's
-per-benchmark defaults are, and written to ``sweeps/tuned/ALGO[-residual].yml``, which the benchmark
-spec reads; each search's trials and budget stay beside it in ``..._AUVSurge-v0_trials.json``.
+from the evaluation seeds 1000-1019). The best entry is then applied to every mission (AUVTrack-v0
+included), as rl-zoo3's per-benchmark defaults are, and written to ``sweeps/tuned/ALGO[-residual].yml``,
+which the benchmark spec reads; each search's trials and budget stay beside it in ``..._AUVSurge-v0_trials.json``.
 
     python scripts/tune_benchmark.py            # every search not yet done (resumable)
     python scripts/tune_benchmark.py --only sac  # one algorithm
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import yaml
 
-from auv_gym.envs.registry import ENV_IDS
+from auv_gym.envs.registry import ENVS
 from auv_gym.io import write_atomic
 from baselines.harness.tune_rl import tune_rl
 
@@ -50,7 +50,7 @@ def apply_to_all_missions(path: Path) -> None:
     entry = yaml.safe_load(text)[TUNING_ENV]
     header = "".join(line + "\n" for line in text.splitlines() if line.startswith("#") and "Tuned on" not in line)
     header += f"# Tuned on {TUNING_ENV}; the same entry is used for every mission (scripts/tune_benchmark.py).\n"
-    table = {env_id: dict(entry) for env_id in ENV_IDS.values()}
+    table = {env_id: dict(entry) for env_id in ENVS}
     write_atomic(path, header + yaml.safe_dump(table, sort_keys=False, width=1000))
 
 

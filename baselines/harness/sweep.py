@@ -720,21 +720,29 @@ def policy_label(algo: str, mode: str, train_world: str) -> str:
     return label if train_world == "nominal" else f"{label} [{train_world}]"
 
 
-def _entries(sweep: Sweep, out: Path) -> tuple[list[dict], list[dict]]:
-    """Summary entries (one per env, evaluation world, policy) and learning curves of the done jobs."""
+def _group_key(job: Job) -> tuple:
+    c = job.config
+    if job.kind == "controller":
+        return (c["env"], c["policy"], None, None)
+    return (c["env"], policy_label(c["algo"], c["mode"], c["world"]), c["algo"], c["mode"], c["world"])
+
+
+def _entries(sweep: Sweep, out: Path) -> tuple[list[dict], list[dict], list[dict]]:
+    """Summary entries (one per env, evaluation world, policy) and learning curves of the groups whose
+    jobs are all done (a group of agents is all its training seeds: an IQM over a few of them would be
+    another statistic), and ``{env, policy, done, of}`` for the groups still incomplete."""
     groups: dict = {}
+    sizes: dict = {}
     for job in sweep.jobs:
+        sizes[_group_key(job)] = sizes.get(_group_key(job), 0) + 1
         if job_status(out, job) != "done":
             continue
         folder = out / job.path
         evaluation = json.loads((folder / "evaluation.json").read_text())["worlds"]
-        c = job.config
-        key = (
-            (c["env"], c["policy"], None, None)
-            if job.kind == "controller"
-            else (c["env"], policy_label(c["algo"], c["mode"], c["world"]), c["algo"], c["mode"], c["world"])
-        )
-        groups.setdefault(key, []).append((job, folder, evaluation))
+        groups.setdefault(_group_key(job), []).append((job, folder, evaluation))
+    incomplete = [{"env": key[0], "policy": key[1], "done": len(groups.get(key, [])), "of": size}
+                  for key, size in sizes.items() if 0 < len(groups.get(key, [])) < size]  # fmt: skip
+    groups = {key: members for key, members in groups.items() if len(members) == sizes[key]}
     entries, curves = [], []
     for key, members in groups.items():
         members.sort(key=lambda m: m[0].config.get("seed", 0))
@@ -766,7 +774,7 @@ def _entries(sweep: Sweep, out: Path) -> tuple[list[dict], list[dict]]:
             if curve is not None:
                 curves.append({"env": env, "policy": label, "algo": first["algo"], "mode": first["mode"],
                                "train_world": first["world"], **curve})  # fmt: skip
-    return entries, curves
+    return entries, curves, incomplete
 
 
 def _curve(members) -> dict | None:
@@ -862,7 +870,7 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
                 return previous
         except (OSError, ValueError):
             pass
-    entries, curves = _entries(sweep, out)
+    entries, curves, incomplete = _entries(sweep, out)
     aggregates = mission_aggregates(entries, BOOTSTRAP_REPS)
     figures = (_plot_curves(curves, out) if curves else []) + (plot_aggregates(aggregates, out)
                                                               if aggregates["rows"] else [])  # fmt: skip
@@ -870,7 +878,7 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
         "state": state, "spec": sweep.spec_path, "description": sweep.description, "jobs": len(sweep.jobs),
         "done": sum(job_status(out, j) == "done" for j in sweep.jobs), "failed": failed,
         "bootstrap": {"reps": BOOTSTRAP_REPS, "method": "percentile", "confidence": 0.95, "library": "rliable"},
-        "entries": entries, "aggregates": aggregates, "curves": curves, "figures": figures,
+        "incomplete": incomplete, "entries": entries, "aggregates": aggregates, "curves": curves, "figures": figures,
         "provenance": provenance(),
     }  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
@@ -896,6 +904,9 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
         text += ["## Learning curves", "", "Periodic evaluation during training (the training world, seeds "
                  "SEED+10000...), IQM across training seeds with 95% CI.", ""]  # fmt: skip
         text += [f"![{f}]({f})" for f in figures if "_learning_curves" in f] + [""]
+    if incomplete:
+        text += ["## Groups still running (left out above)", ""]
+        text += [f"- {g['policy']} on {g['env']}: {g['done']} of {g['of']} runs done" for g in incomplete] + [""]
     if failed:
         text += ["## Failed jobs", ""] + [f"- `{p}`: {e}" for p, e in failed] + [""]
     write_atomic(out / "results.md", "\n".join(text))

@@ -108,10 +108,9 @@ def policies(core, runs, tuned):
     if runs:
         from baselines.policies.rl import TrainedPolicy
 
-        for run in runs:
-            path = Path(run)
-            name = path.name if path.is_dir() else f"{path.parent.name}/{path.stem}"  # a run, or one of its models
-            out[f"{TrainedPolicy(run).config['algo']}:{name}"] = TrainedPolicy(run)
+        for run in runs:  # a run folder, or one of its models; labelled as `auv-gym evaluate --policy` takes it
+            policy = TrainedPolicy(run)
+            out[f"{policy.config['algo']}:{run}"] = policy
     return out
 
 

@@ -66,7 +66,8 @@ SPEC_KEYS = {
     "env_options": "{env: {option: value}}: extra env options (e.g. duration), for training and evaluation",
     "exclude": "list of {algo, env, mode, world, seed, controller: value or list}: grid points to drop (a rule "
     "matches the points that have all its keys: training runs, or controller evaluations)",
-    "controllers": "list of controllers evaluated beside the agents (open-loop, pid, geometric, geometric-tuned)",
+    "controllers": "list of controllers evaluated beside the agents (open-loop, pid, geometric, geometric-tuned, "
+    "geometric-integral)",
     "evaluate": "{episodes (20), seed (1000), worlds ([nominal])}: evaluation of every agent",
     "resources": "{cpus (1)}: CPUs per run",
     "retries": "retries of a failing run (default 2)",

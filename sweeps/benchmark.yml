@@ -7,7 +7,7 @@
 #   auv-gym sweep sweeps/benchmark.yml --out runs/benchmark --address auto   # on a Ray cluster (docs/sweeps.md)
 #   python scripts/publish_benchmark.py runs/benchmark   # ship agents/, docs/results/summary.json and the tables
 description: PPO, SAC and TD3 against the controllers, 5 seeds, nominal and ocean-train training worlds
-algos: [ppo, sac, td3]
+algos: [ppo, td3, sac]    # this order runs the cheaper TD3 before SAC
 envs: [AUVHeave-v0, AUVSurge-v0, AUVSurvey-v0, AUVAttitude-v0]
 modes: [direct, residual]
 worlds: [nominal, ocean-train]

@@ -1,0 +1,79 @@
+"""The published comparison: docs/results/summary.json, the agents it names, and the tables of docs/results.md.
+
+The agents' per-episode numbers must come back exactly from the shipped folders (the issue's promise to a
+reader who checks one number without retraining), and the results page must be the one generated from
+the summary (nobody edits a table by hand).
+"""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from baselines.harness.specs import evaluate_spec
+
+ROOT = Path(__file__).resolve().parent.parent
+SUMMARY = json.loads((ROOT / "docs" / "results" / "summary.json").read_text())
+ENTRY_KEYS = {"env", "world", "policy", "algo", "mode", "train_world", "eval_seeds", "train_seeds", "agents",
+              "per_seed_return", "iqm_return", "ci95_return", "per_seed_rms_position_error",
+              "iqm_rms_position_error", "ci95_rms_position_error", "per_seed_rms_attitude_error",
+              "iqm_rms_attitude_error", "ci95_rms_attitude_error"}  # fmt: skip
+
+
+def _publisher():
+    spec = importlib.util.spec_from_file_location("publish_benchmark", ROOT / "scripts" / "publish_benchmark.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_summary_entries_have_the_documented_fields():
+    assert SUMMARY["entries"]
+    for e in SUMMARY["entries"]:
+        assert ENTRY_KEYS <= set(e), e["policy"]
+        low, high = e["ci95_return"]
+        assert low <= e["iqm_return"] <= high
+        if e["algo"] is not None:
+            assert len(e["per_seed_return"]) == len(e["train_seeds"]) == len(e["agents"])
+            assert all((ROOT / a / "model.zip").is_file() for a in e["agents"])
+
+
+def test_agent_groups_have_at_least_five_training_seeds():
+    groups = [e for e in SUMMARY["entries"] if e["algo"] is not None]
+    assert groups and all(len(e["train_seeds"]) >= 5 for e in groups)
+
+
+def _agents_to_check():
+    """One agent per algorithm and mode on the shortest mission (a few seconds each)."""
+    seen, out = set(), []
+    for e in SUMMARY["entries"]:
+        if e["algo"] and e["env"] == "AUVHeave-v0" and (e["algo"], e["mode"]) not in seen:
+            seen.add((e["algo"], e["mode"]))
+            out.append(e["agents"][0])
+    return out
+
+
+@pytest.mark.parametrize("folder", _agents_to_check())
+def test_shipped_agent_reproduces_its_published_episodes_exactly(folder):
+    record = json.loads((ROOT / folder / "evaluation.json").read_text())["worlds"]
+    config = json.loads((ROOT / folder / "config.json").read_text())
+    for world, published in record.items():
+        extra = None if world == "nominal" else {"disturbances": world}
+        spec = f"{config['algo']}:{ROOT / folder}"
+        result = evaluate_spec(spec, config["env"], published["seeds"], extra_options=extra)
+        np.testing.assert_array_equal(result["episodes"]["return"], published["episodes"]["return"], err_msg=world)
+        entry = next(e for e in SUMMARY["entries"] if e["world"] == world and e["agents"] and folder in e["agents"])
+        seed_mean = entry["per_seed_return"][entry["agents"].index(folder)]
+        assert float(np.mean(published["episodes"]["return"])) == pytest.approx(seed_mean, rel=1e-12)
+
+
+def test_results_page_holds_the_tables_generated_from_the_summary():
+    publisher = _publisher()
+    page = (ROOT / "docs" / "results.md").read_text()
+    assert publisher.generated_block(SUMMARY) in page
+
+
+def test_readme_holds_the_headline_table_generated_from_the_summary():
+    assert _publisher().headline_table(SUMMARY) in (ROOT / "README.md").read_text()

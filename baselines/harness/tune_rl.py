@@ -39,7 +39,7 @@ NET_ARCH["td3"] = NET_ARCH["sac"]
 
 
 def search_space(algo: str) -> dict:
-    """The Ray Tune search space of ``algo``: SB3 constructor arguments, plus ``net_arch`` (a size
+    """The Ray Tune search space of ``algo``: SB3 constructor arguments, plus ``net_arch`` (PPO: a size
     name of :data:`NET_ARCH`) and ``log_std_init`` (PPO, SAC), which go into ``policy_kwargs``."""
     from ray import tune
 

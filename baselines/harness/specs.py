@@ -87,22 +87,19 @@ def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
 
 
 def _builtin(name: str, env_id: str, control_dt: float):
-    """The built-in controller ``name`` for ``env_id``: the mission, actuator limits and observation layout
-    of the env's own core (AUVTrack-v0's observation adds a preview; its mission is its first reference's)."""
+    """The built-in controller ``name`` for ``env_id``, made by ``for_env`` on the env's own core (its
+    mission, actuator limits and observation layout; AUVTrack-v0's adds a preview, and its mission is its
+    first reference's)."""
     core = make_core(env_id, control_dt=control_dt)
-    mission, scale = core.mission, core.action_scale
     if name == "open-loop":
-        policy = OpenLoopController(mission, action_scale=scale)
-    elif name == "pid":
-        policy = PIDController(mission, action_scale=scale, control_dt=control_dt)
-    elif name == "geometric":
-        policy = GeometricController(mission, action_scale=scale)
-    elif name == "geometric-tuned":
-        policy = GeometricController(mission, gains=load_gains(mission.gains, "tuned"), action_scale=scale)
-    else:
-        policy = GeometricIntegralController.tuned(mission, action_scale=scale, control_dt=control_dt)
-    policy.set_layout(core.fields)
-    return policy
+        return OpenLoopController.for_env(core)
+    if name == "pid":
+        return PIDController.for_env(core)
+    if name == "geometric":
+        return GeometricController.for_env(core)
+    if name == "geometric-tuned":
+        return GeometricController.for_env(core, gains=load_gains(core.mission.gains, "tuned"))
+    return GeometricIntegralController.for_env(core, gains=GeometricIntegralController.tuned_gains(core.mission))
 
 
 def _split_label(spec: str) -> tuple[str, str]:

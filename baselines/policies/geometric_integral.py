@@ -112,10 +112,10 @@ class GeometricIntegralController(GeometricController):
         self._integrates_x = not self.attitude_only and bool(np.any(gains.K_ix))
         self._integrates_Q = bool(np.any(gains.K_iQ))
 
-    @classmethod
-    def tuned(cls, mission, **kwargs) -> GeometricIntegralController:
-        """The controller with this package's tuned gains (``auv_gym/tuned_gains.json``); ``ValueError``
-        if none ship for the mission. ``kwargs``: the constructor's other arguments."""
+    @staticmethod
+    def tuned_gains(mission) -> GeometricIntegralGains:
+        """This package's tuned gains for ``mission`` (``auv_gym/tuned_gains.json``); ``ValueError`` if none
+        ship for it."""
         from auv_gym.control import TUNED_GAINS_FILE, tuned_table
         from auv_gym.missions import get_mission
 
@@ -124,7 +124,13 @@ class GeometricIntegralController(GeometricController):
         if tuned is None:
             raise ValueError(f"no tuned geometric-integral gains for {name!r} in {TUNED_GAINS_FILE}; run "
                              f"auv-gym tune --controllers geometric-integral --missions {name}")  # fmt: skip
-        return cls(mission, gains=GeometricIntegralGains(**tuned["gains"]), **kwargs)
+        return GeometricIntegralGains(**tuned["gains"])
+
+    @classmethod
+    def tuned(cls, mission, **kwargs) -> GeometricIntegralController:
+        """The controller with this package's tuned gains (:meth:`tuned_gains`). ``kwargs``: the
+        constructor's other arguments."""
+        return cls(mission, gains=cls.tuned_gains(mission), **kwargs)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Normalised actions and the new integral state for one observation (dim,) or a batch (N, dim)."""

@@ -205,7 +205,7 @@ def replace_block(page: str, block: str) -> str:
 def main(argv=None) -> None:
     """Aggregate, ship the agents, write the summary and regenerate the results page's block."""
     from auv_gym.io import write_atomic, write_json_atomic
-    from baselines.harness.sweep import MARKER, aggregate, job_status, load_sweep
+    from baselines.harness.sweep import aggregate, load_sweep
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", type=Path, help="the sweep's --out folder")
@@ -222,8 +222,6 @@ def main(argv=None) -> None:
         if entry["agents"]:
             entry["agents"] = [shipped[path] for path in entry["agents"]]
     summary["spec"] = "sweeps/benchmark.yml"
-    summary["job_times_s"] = [json.loads((args.runs / j.path / MARKER).read_text())["wall_time_s"]
-                              for j in sweep.jobs if job_status(args.runs, j) == "done"]  # fmt: skip
     FIGURES.mkdir(parents=True, exist_ok=True)
     for figure in summary["figures"]:
         shutil.copy2(args.runs / figure, FIGURES / Path(figure).name)

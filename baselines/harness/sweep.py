@@ -875,16 +875,17 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     aggregates = mission_aggregates(entries, BOOTSTRAP_REPS)
     figures = (_plot_curves(curves, out) if curves else []) + (plot_aggregates(aggregates, out)
                                                               if aggregates["rows"] else [])  # fmt: skip
+    job_times = [json.loads((out / j.path / MARKER).read_text())["wall_time_s"] for j in sweep.jobs
+                 if job_status(out, j) == "done"]  # fmt: skip
     summary = {
         "state": state, "spec": sweep.spec_path, "description": sweep.description, "jobs": len(sweep.jobs),
-        "done": sum(job_status(out, j) == "done" for j in sweep.jobs), "failed": failed,
+        "done": len(done), "failed": failed, "job_times_s": job_times,
         "bootstrap": {"reps": BOOTSTRAP_REPS, "method": "percentile", "confidence": 0.95, "library": "rliable"},
         "incomplete": incomplete, "entries": entries, "aggregates": aggregates, "curves": curves, "figures": figures,
         "provenance": provenance(),
     }  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
-    wall = sum(json.loads((out / j.path / MARKER).read_text())["wall_time_s"] for j in sweep.jobs
-               if job_status(out, j) == "done")  # fmt: skip
+    wall = sum(job_times)
     evaluate = sweep.jobs[0].config["evaluate"]
     text = [
         f"# Sweep results{': ' + sweep.description if sweep.description else ''}", "",

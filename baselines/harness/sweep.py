@@ -595,7 +595,7 @@ def run_sweep(spec_path, out, *, address=None, max_concurrent=None, dry_run=Fals
         started = init_ray(address, num_cpus)
         try:
             out.mkdir(parents=True, exist_ok=True)
-            _drive(sweep, todo, out, max_concurrent, report, progress, echo)
+            _drive(sweep, todo, out, max_concurrent, report, progress, echo, cancel_on_interrupt=not started)
         finally:
             if started:
                 import ray
@@ -617,7 +617,8 @@ def run_sweep(spec_path, out, *, address=None, max_concurrent=None, dry_run=Fals
     return report
 
 
-def _drive(sweep: Sweep, todo: list[Job], out: Path, max_concurrent, report: dict, progress: bool, echo) -> None:
+def _drive(sweep: Sweep, todo: list[Job], out: Path, max_concurrent, report: dict, progress: bool, echo,
+           cancel_on_interrupt: bool) -> None:  # fmt: skip
     """Submit the jobs to Ray, at most ``max_concurrent`` at a time, retry, install, show progress."""
     import ray
     from ray.exceptions import RayError, RayTaskError
@@ -673,8 +674,12 @@ def _drive(sweep: Sweep, todo: list[Job], out: Path, max_concurrent, report: dic
                 show()
     except KeyboardInterrupt:
         report["interrupted"] = True
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        # Nothing a cancelled job did reaches ``out`` (the driver installs results), so cancelling only
+        # frees the workers. A local Ray's shutdown ends them; a cluster's are asked to stop. Never
+        # force=True: a force-kill racing the task's own completion trips a Ray CHECK and aborts the driver.
+        if cancel_on_interrupt:
+            for ref in pending:
+                ray.cancel(ref, force=False)
         pending.clear()
     finally:
         bar.close()

@@ -9,9 +9,10 @@ It aggregates the sweep's finished jobs (as the sweep does when it ends), then
 - copies every finished agent into ``agents/<algo>/<mode>/<env-id>/seed<k>/`` (nominal training world) or
   ``agents/<algo>/<mode>/<env-id>/<train-world>/seed<k>/``: the files ``auv-gym train`` writes that the
   published numbers use (``config.json``, ``model.zip``, ``vecnormalize.pkl``, ``evaluations.npz``) and the
-  sweep's ``evaluation.json`` (the per-episode numbers ``auv-gym evaluate`` reproduces). The models'
-  optimizer moments are emptied (acting never reads them; they are half of an SAC model's size), and the
-  best-so-far checkpoints are left out (the numbers are the final models');
+  sweep's ``evaluation.json`` (the per-episode numbers ``auv-gym evaluate`` reproduces). The models are
+  made acting-only (:func:`strip_for_acting`: critics, target networks, value heads and optimizer moments,
+  which acting never reads, are zeroed; they are four fifths of an SAC model), and the best-so-far
+  checkpoints are left out (the numbers are the final models');
 - writes ``docs/results/summary.json`` (the sweep's summary, its ``agents`` naming the shipped folders) and
   copies its figures to ``docs/results/benchmark/``;
 - regenerates the block of ``docs/results.md`` between the markers below from that summary, with the
@@ -27,6 +28,8 @@ import json
 import shutil
 import zipfile
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "sweeps" / "benchmark.yml"
@@ -46,23 +49,43 @@ def agent_folder(config: dict) -> str:
     return f"agents/{config['algo']}/{config['mode']}/{config['env']}/{world}seed{config['seed']}"
 
 
-def strip_optimizers(model_zip: Path) -> None:
-    """Empty the optimizer moments of an SB3 model (``*optimizer.pth``), in place: loading and acting are
-    unchanged, training from it would restart its optimizers' moments."""
+LEARNING_ONLY = ("critic.", "critic_target.", "actor_target.", "mlp_extractor.value_net.", "value_net.")
+"""Prefixes of the SB3 parameters that only learning reads (SAC's and TD3's critics and target networks,
+PPO's value head): ``predict`` never touches them."""
+
+
+def strip_for_acting(model_zip: Path, algo: str) -> None:
+    """Make an SB3 model acting-only, in place: zero the :data:`LEARNING_ONLY` parameters, empty the
+    optimizer moments, compress. It loads as before and ``predict`` is unchanged (checked here, bit for bit,
+    on 256 sampled observations; ``ValueError`` otherwise), at a fifth of an SAC model's size; training
+    from it would start from zeroed critics, so continue training from the run's own folder instead."""
     import torch
+
+    from baselines.policies.rl import algo_class
 
     with zipfile.ZipFile(model_zip) as z:
         members = [(info, z.read(info)) for info in z.infolist()]
     tmp = model_zip.with_name(f".{model_zip.name}.tmp")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
+    with zipfile.ZipFile(tmp, "w") as z:
         for info, data in members:
-            if info.filename.endswith("optimizer.pth"):
+            if info.filename == "policy.pth" or info.filename.endswith("optimizer.pth"):
                 state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=False)
-                state["state"] = {}
+                if info.filename == "policy.pth":
+                    state = {k: torch.zeros_like(v) if k.startswith(LEARNING_ONLY) else v for k, v in state.items()}
+                else:
+                    state["state"] = {}
                 buffer = io.BytesIO()
                 torch.save(state, buffer)
                 data = buffer.getvalue()
+            info.compress_type = zipfile.ZIP_DEFLATED
             z.writestr(info, data)
+    model_class = algo_class(algo)
+    before, after = model_class.load(str(model_zip), device="cpu"), model_class.load(str(tmp), device="cpu")
+    before.observation_space.seed(0)
+    obs = np.stack([before.observation_space.sample() for _ in range(256)])
+    if not np.array_equal(before.predict(obs, deterministic=True)[0], after.predict(obs, deterministic=True)[0]):
+        tmp.unlink()
+        raise ValueError(f"{model_zip}: the acting-only model acts differently; the LEARNING_ONLY prefixes are wrong")
     tmp.replace(model_zip)
 
 
@@ -81,7 +104,7 @@ def ship_agents(sweep, out: Path, paths: set) -> dict:
         for name in AGENT_FILES:
             if (out / job.path / name).exists():
                 shutil.copy2(out / job.path / name, staged / name)
-        strip_optimizers(staged / "model.zip")
+        strip_for_acting(staged / "model.zip", job.config["algo"])
         shutil.rmtree(target, ignore_errors=True)
         staged.rename(target)
         shipped[job.path] = agent_folder(job.config)
@@ -208,9 +231,17 @@ def main(argv=None) -> None:
     from baselines.harness.sweep import aggregate, load_sweep
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", type=Path, help="the sweep's --out folder")
+    parser.add_argument("runs", type=Path, nargs="?", default=ROOT / "runs" / "benchmark",
+                        help="the sweep's --out folder (default: runs/benchmark)")
     parser.add_argument("--restore", action="store_true", help="only copy the shipped agents back into RUNS")
+    parser.add_argument("--strip", nargs="+", type=Path, metavar="FOLDER",
+                        help="only make these agent folders' models acting-only (agents shipped by hand)")
     args = parser.parse_args(argv)
+    if args.strip:
+        for folder in args.strip:
+            strip_for_acting(folder / "model.zip", json.loads((folder / "config.json").read_text())["algo"])
+        print(f"made {len(args.strip)} models acting-only")
+        return
     sweep = load_sweep(SPEC)
     if args.restore:
         print(f"restored {restore(sweep, args.runs)} finished runs into {args.runs}; resume with auv-gym sweep")

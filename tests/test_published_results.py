@@ -77,3 +77,34 @@ def test_results_page_holds_the_tables_generated_from_the_summary():
 
 def test_readme_holds_the_headline_table_generated_from_the_summary():
     assert _publisher().headline_table(SUMMARY) in (ROOT / "README.md").read_text()
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_acting_only_models_act_exactly_as_the_full_ones(algo, tmp_path, monkeypatch):
+    import zipfile
+
+    import gymnasium as gym
+    import torch
+
+    import auv_gym  # noqa: F401  (registers the envs)
+    from baselines.policies.rl import algo_class
+
+    publisher = _publisher()
+    env = gym.make("AUVHeave-v0")
+    model = algo_class(algo)("MlpPolicy", env, policy_kwargs={"net_arch": [64, 64]}, device="cpu", seed=0)
+    full = tmp_path / "model.zip"
+    model.save(full)
+    size = full.stat().st_size
+    publisher.strip_for_acting(full, algo)  # raises unless predict is bit-for-bit unchanged
+    assert full.stat().st_size < 0.6 * size
+    with zipfile.ZipFile(full) as z:
+        state = torch.load(z.open("policy.pth"), weights_only=False)
+    learning = [k for k in state if k.startswith(publisher.LEARNING_ONLY)]
+    assert learning and all(not state[k].any() for k in learning)
+    assert any(state[k].any() for k in state if k not in learning)
+    # A prefix list that zeroes part of the actor is caught, and the model is left as it was.
+    monkeypatch.setattr(publisher, "LEARNING_ONLY", ("",))
+    before = full.read_bytes()
+    with pytest.raises(ValueError, match="acts differently"):
+        publisher.strip_for_acting(full, algo)
+    assert full.read_bytes() == before

@@ -287,10 +287,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("tune", help="tune the geometric and PID gains by the cross-entropy method",
-                       description="Tune the geometric and PID gains on the SE(3) missions (training seeds "
-                       "only) by the cross-entropy method of baselines/harness/tuning.py; about 6 minutes "
-                       "on 2 cores with the defaults.")  # fmt: skip
-    p.add_argument("--missions", default="heave,surge,survey", help="comma-separated (default heave,surge,survey)")
+                       description="Tune the geometric and PID gains on the missions (training seeds only) by "
+                       "the cross-entropy method of baselines/harness/tuning.py; about 7 minutes on 2 cores "
+                       "with the defaults.")  # fmt: skip
+    p.add_argument("--missions", default="heave,surge,survey,attitude",
+                   help="comma-separated (default heave,surge,survey,attitude)")  # fmt: skip
     p.add_argument("--controllers", default="geometric,pid",
                    help="comma-separated, of geometric, pid, geometric-integral (default geometric,pid)")  # fmt: skip
     p.add_argument("--iterations", type=_positive_int, default=16, help="CEM iterations (default 16)")

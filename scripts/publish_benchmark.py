@@ -148,7 +148,7 @@ def tuning_budgets() -> list[dict]:
     for controller in ("geometric", "pid", "geometric-integral"):
         for mission, result in table.get(controller, {}).items():
             episodes = result["evaluations"] * len(result["train_seeds"])
-            steps = episodes * ENVS[ENV_IDS[mission]].max_episode_steps
+            steps = episodes * result.get("episode_steps", ENVS[ENV_IDS[mission]].max_episode_steps)
             name = "geometric-tuned" if controller == "geometric" else controller
             rows.append({"method": name, "tuned_on": ENV_IDS[mission],
                          "what": f"CEM, {result['evaluations']} gain sets", "env_steps": steps,
@@ -198,12 +198,12 @@ def generated_block(summary: dict) -> str:
 
 
 def headline_table(summary: dict, env: str = "AUVHeave-v0") -> str:
-    """The README's table: every policy's IQM return on ``env`` in each evaluation world (agents trained
-    in the nominal world), between the same markers as the results page's block."""
+    """The README's table: every policy's IQM return on ``env`` in each evaluation world (a label ending
+    in ``[world]`` names agents trained in that world), between the same markers as the results page's block."""
     worlds = sorted({e["world"] for e in summary["entries"]}, key=lambda w: (w != "nominal", w))
     rows = {}
     for e in summary["entries"]:
-        if e["env"] == env and e["train_world"] in (None, "nominal"):
+        if e["env"] == env:
             rows.setdefault(e["policy"], {})[e["world"]] = e
     lines = [BEGIN, "", f"| policy | {' | '.join(f'{w} world' for w in worlds)} |", "|---" * (len(worlds) + 1) + "|"]
     for policy, by_world in rows.items():
@@ -232,7 +232,7 @@ def main(argv=None) -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", type=Path, nargs="?", default=ROOT / "runs" / "benchmark",
-                        help="the sweep's --out folder (default: runs/benchmark)")
+                        help="the sweep's --out folder (default: runs/benchmark)")  # fmt: skip
     parser.add_argument("--restore", action="store_true", help="only copy the shipped agents back into RUNS")
     parser.add_argument("--strip", nargs="+", type=Path, metavar="FOLDER",
                         help="only make these agent folders' models acting-only (agents shipped by hand)")

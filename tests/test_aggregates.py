@@ -58,7 +58,26 @@ def test_missions_without_both_controllers_are_left_out_and_tables_render():
     aggregates = mission_aggregates(entries, reps=100)
     assert {r["policy"]: r["missions"] for r in aggregates["rows"]}["ppo"] == ["A", "B"]
     text = aggregates_tables(aggregates)
-    assert "### Aggregates over missions, evaluation world `nominal`" in text and "| ppo | 2 | 4 |" in text
+    assert "### Aggregates over 2 missions, evaluation world `nominal`" in text and "| ppo | 4 |" in text
+    assert "Missions: A, B." in text
+
+
+def test_each_mission_set_is_aggregated_over_the_policies_that_cover_it():
+    """A policy without mission C (a residual agent without the attitude mission) enters the table of the
+    common missions A, B only; the others enter both, each statistic over that set's missions alone."""
+    entries = [*_entries(), _controller("C", "open-loop", 0.0), _controller("C", "geometric-tuned", 10.0),
+               _controller("C", "pid", 10.0), _agents("A", "sac", [110.0] * 4), _agents("B", "sac", [50.0] * 4),
+               _agents("C", "ppo", [20.0] * 4)]  # fmt: skip
+    rows = mission_aggregates(entries, reps=100)["rows"]
+    assert {(r["policy"], tuple(r["missions"])) for r in rows} == {
+        *((p, ("A", "B")) for p in ("open-loop", "geometric-tuned", "pid", "ppo", "sac")),
+        *((p, ("A", "B", "C")) for p in ("open-loop", "geometric-tuned", "pid", "ppo")),
+    }
+    by = {(r["policy"], len(r["missions"])): r for r in rows}
+    assert by["ppo", 2]["mean"] == pytest.approx(0.8125, abs=1e-12)  # A, B as above
+    assert by["ppo", 3]["mean"] == pytest.approx((0.8125 * 8 + 2.0 * 4) / 12, abs=1e-12)  # C scores 2
+    text = aggregates_tables(mission_aggregates(entries, reps=100))
+    assert text.count("### Aggregates over") == 2 and "Missions: A, B, C." in text
 
 
 def test_only_seeds_present_on_every_mission_enter():

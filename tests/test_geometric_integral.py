@@ -208,7 +208,7 @@ def test_tuning_world_reaches_every_episode(monkeypatch):
     assert entry["train_mean_return"] == max(entry["history"])
 
 
-def test_builtin_spec_uses_the_tuned_gains():
+def test_builtin_spec_uses_the_tuned_gains(monkeypatch):
     """``geometric-integral`` in a policy spec is the controller with the shipped gains and the env's control_dt;
     a mission without tuned gains is refused by name."""
     resolved = resolve("geometric-integral", "AUVHeave-v0", control_dt=0.1)
@@ -216,5 +216,10 @@ def test_builtin_spec_uses_the_tuned_gains():
     shipped = GeometricIntegralGains(**tuned_table()["geometric-integral"]["heave"]["gains"])
     assert isinstance(policy, GeometricIntegralController) and policy.control_dt == 0.1
     assert all(np.array_equal(getattr(policy.gains, k), getattr(shipped, k)) for k in shipped.to_dict())
+    import auv_gym.control
+
+    table = tuned_table()
+    del table["geometric-integral"]["attitude"]
+    monkeypatch.setattr(auv_gym.control, "tuned_table", lambda: table)
     with pytest.raises(ValueError, match="no tuned geometric-integral gains for 'attitude'"):
         resolve("geometric-integral", "AUVAttitude-v0")

@@ -54,6 +54,35 @@ def test_cross_entropy_finds_a_quadratics_optimum(seed):
     assert history[-1] == best and np.all(np.diff(history) >= 0)  # the best ever scored, never forgotten
 
 
+def test_cross_entropy_holds_fixed_entries_at_their_start():
+    """Entries named ``fixed`` are the start's in every candidate (exactly: their spread is zero), and the
+    free ones still reach the optimum (the same 0.15 as above)."""
+    optimum = np.array([1.5, -2.0, 0.5])
+    seen = []
+
+    def objective(z):
+        seen.append(z.copy())
+        return -float(np.sum((z - optimum) ** 2))
+
+    z0 = np.array([0.0, 0.7, 0.0])
+    z, _, _ = cross_entropy(objective, z0, population=32, elite=8, iterations=20, fixed=(1,))
+    assert all(c[1] == 0.7 for c in seen) and z[1] == 0.7
+    assert np.abs(z[[0, 2]] - optimum[[0, 2]]).max() < 0.15
+
+
+def test_attitude_tuning_searches_only_the_gains_that_act():
+    """On the attitude-only plant the tuner holds PID's force gains (translation is locked) at their start
+    and scores 60 s episodes (1,200 steps), the benchmark's; 1e-12 relative: exp(log(g)) round-off."""
+    from baselines.harness.tuning import tune_mission
+
+    result = tune_mission("attitude", "pid", iterations=1, population=3, progress=lambda _: None)
+    start = PIDGains()
+    for name in ("kp_force", "kd_force", "ki_force"):
+        assert result["gains"][name] == pytest.approx(getattr(start, name), rel=1e-12)
+    assert result["env_options"] == {"duration": 60.0} and result["episode_steps"] == 1200
+    assert result["evaluations"] == 4 and result["train_mean_return"] >= result["start_mean_return"]
+
+
 def test_geometric_gains_vector_round_trip():
     """vector_to_geometric and geometric_to_vector are inverse (to round-off, 1e-12 on O(1) entries)
     on the parameterised family, and the base gains map to the origin; the gains satisfy the law's

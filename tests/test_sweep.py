@@ -113,7 +113,7 @@ def test_benchmark_spec_is_the_grid_of_the_comparison():
     # direct: 3 algos x 4 envs; residual: ppo, sac x 3 SE(3) envs; x 2 training worlds x 5 seeds
     assert len(train) == (3 * 4 + 2 * 3) * 2 * 5
     assert not any(c["mode"] == "residual" and (c["algo"] == "td3" or c["env"] == "AUVAttitude-v0") for c in train)
-    assert sum(j.kind == "controller" for j in s.jobs) == 5 * 4 - 2  # no tuned laws on the attitude mission
+    assert sum(j.kind == "controller" for j in s.jobs) == 5 * 4  # every controller on every mission
     assert {c["seed"] for c in train} == set(range(5)) and {c["world"] for c in train} == {"nominal", "ocean-train"}
     assert train[0]["evaluate"] == {"episodes": 20, "seed": 1000, "worlds": ["nominal", "ocean"]}
 
@@ -214,6 +214,27 @@ def test_rerun_skips_everything_in_seconds(smoke_out, monkeypatch, capsys):
     assert report["done"] == 0 and report["skipped"] == 5 and not report["failed"]
     assert wall < 10, wall  # nothing trains, and the unchanged results are not recomputed
     assert "5 skipped" in capsys.readouterr().out
+
+
+def test_retuned_gains_make_exactly_the_jobs_that_read_them_stale(smoke_out, monkeypatch):
+    """Each marker records the tuned gains its job read (a spec's hash cannot see them); new gains for the
+    heave law make geometric-tuned and the residual runs stale, and leave the direct runs done."""
+    import copy
+
+    from auv_gym import control
+
+    s = sw.load_sweep(SMOKE)
+    heave = control.tuned_table()["geometric"]["heave"]["gains"]
+    marker = json.loads((smoke_out / "controllers/geometric-tuned/AUVHeave-v0" / sw.MARKER).read_text())
+    assert marker["inputs"] == {"tuned_gains": {"geometric": heave}}
+    direct = json.loads((smoke_out / SMOKE_RUNS[0] / sw.MARKER).read_text())
+    assert direct["inputs"] == {} and direct["inputs_hash"] == sw.config_hash({})
+    table = copy.deepcopy(control.tuned_table())
+    table["geometric"]["heave"]["gains"]["K"] = [1.0, 2.0, 3.5]
+    monkeypatch.setattr(control, "tuned_table", lambda: table)
+    stale = {j.path for j in s.jobs if sw.job_status(smoke_out, j) == "stale"}
+    assert stale == {"controllers/geometric-tuned/AUVHeave-v0", *SMOKE_RUNS[2:]}  # the residual runs
+    assert all(sw.job_status(smoke_out, j) == "done" for j in s.jobs if j.path not in stale)
 
 
 def test_failing_run_is_retried_then_completes(local_ray, tmp_path):

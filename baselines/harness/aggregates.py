@@ -11,6 +11,11 @@ shortfall below 1, the tuned law) and the probability of improvement P(agent > g
 (Mann-Whitney, averaged over missions), each with a 95 % stratified-bootstrap confidence interval
 (resampling training seeds within each mission). A controller is one deterministic run per mission: its
 row has point values and no interval.
+
+Policies need not cover the same missions (residual agents skip the attitude mission), and an aggregate
+is only comparable across policies over the same missions. So each evaluation world has one table per
+mission set: the missions every policy covers (all policies), then all the world's missions (the
+policies that cover them all).
 """
 
 from __future__ import annotations
@@ -33,15 +38,36 @@ def _controller_returns(entries: list[dict], world: str, name: str) -> dict:
             and e["policy"] == name}  # fmt: skip
 
 
-def score_matrices(entries: list[dict], world: str) -> dict:
-    """{policy label: (missions, seeds, (seeds, missions) normalised scores)} in evaluation ``world``, over
-    the missions where the policy and both normalising controllers were evaluated; agents keep the training
-    seeds present on all of those missions, controllers are one run."""
+def _normalisable(entries: list[dict], world: str) -> dict:
+    """{policy label: {env: entry}} in ``world`` on the missions where both normalising controllers ran."""
     floor, ref = _controller_returns(entries, world, FLOOR), _controller_returns(entries, world, REFERENCE)
     groups: dict = {}
     for e in entries:
         if e["world"] == world and e["env"] in floor and e["env"] in ref and ref[e["env"]] != floor[e["env"]]:
             groups.setdefault(e["policy"], {})[e["env"]] = e
+    return groups
+
+
+def mission_sets(entries: list[dict], world: str) -> list[list[str]]:
+    """The mission sets aggregated in ``world``: the missions every policy covers, then all of them (if
+    they differ); see the module docstring."""
+    covered = [set(by_env) for by_env in _normalisable(entries, world).values()]
+    if not covered:
+        return []
+    common, every = sorted(set.intersection(*covered)), sorted(set.union(*covered))
+    return ([common] if common else []) + ([every] if every != common else [])
+
+
+def score_matrices(entries: list[dict], world: str, missions=None) -> dict:
+    """{policy label: (missions, seeds, (seeds, missions) normalised scores)} in evaluation ``world``, over
+    the missions where the policy and both normalising controllers were evaluated (with ``missions``: over
+    exactly those, for the policies that cover them all); agents keep the training seeds present on all of
+    those missions, controllers are one run."""
+    floor, ref = _controller_returns(entries, world, FLOOR), _controller_returns(entries, world, REFERENCE)
+    groups = _normalisable(entries, world)
+    if missions is not None:
+        groups = {label: {env: by_env[env] for env in missions} for label, by_env in groups.items()
+                  if set(missions) <= set(by_env)}  # fmt: skip
     out = {}
     for label, by_env in groups.items():
         envs = sorted(by_env)
@@ -74,9 +100,9 @@ def mission_aggregates(entries: list[dict], reps: int = 2000) -> dict:
     from rliable import library as rly
 
     rows = []
-    for world in sorted({e["world"] for e in entries}):
+    for world, missions in ((w, m) for w in sorted({e["world"] for e in entries}) for m in mission_sets(entries, w)):
         meta = {e["policy"]: e for e in entries if e["world"] == world}
-        for label, (envs, seeds, scores) in score_matrices(entries, world).items():
+        for label, (envs, seeds, scores) in score_matrices(entries, world, missions).items():
             point = _statistics(scores)
             ci = None
             if seeds is not None and len(seeds) > 1:
@@ -96,30 +122,40 @@ def mission_aggregates(entries: list[dict], reps: int = 2000) -> dict:
 
 
 def aggregates_tables(aggregates: dict) -> str:
-    """Markdown tables of :func:`mission_aggregates`, one per evaluation world."""
+    """Markdown tables of :func:`mission_aggregates`, one per evaluation world and mission set."""
     blocks = []
-    for world in sorted({r["world"] for r in aggregates["rows"]}):
+    for world, missions in _tables(aggregates):
         lines = [
-            f"### Aggregates over missions, evaluation world `{world}`", "",
+            f"### Aggregates over {len(missions)} missions, evaluation world `{world}`", "",
+            f"Missions: {', '.join(missions)}.", "",
             f"Normalised score {aggregates['score']}; P(improvement) is over `{aggregates['reference']}`.", "",
-            "| policy | missions | seeds | IQM [95% CI] | mean [95% CI] | optimality gap [95% CI] "
+            "| policy | seeds | IQM [95% CI] | mean [95% CI] | optimality gap [95% CI] "
             f"| P(improvement over {aggregates['reference']}) [95% CI] |",
-            "|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|",
         ]  # fmt: skip
-        for r in (r for r in aggregates["rows"] if r["world"] == world):
+        for r in (r for r in aggregates["rows"] if (r["world"], r["missions"]) == (world, missions)):
             cells = []
             for name in STATISTICS:
                 ci = r[f"ci95_{name}"]
                 cells.append(f"{r[name]:.2f}" + (f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else ""))
             seeds = len(r["train_seeds"]) if r["train_seeds"] else "-"
-            lines.append(f"| {r['policy']} | {len(r['missions'])} | {seeds} | " + " | ".join(cells) + " |")
+            lines.append(f"| {r['policy']} | {seeds} | " + " | ".join(cells) + " |")
         blocks.append("\n".join(lines))
     return "\n\n".join(blocks) + "\n"
 
 
+def _tables(aggregates: dict) -> list[tuple[str, list[str]]]:
+    """The (world, missions) of the aggregates' tables, in the rows' order."""
+    seen = []
+    for r in aggregates["rows"]:
+        if (r["world"], r["missions"]) not in seen:
+            seen.append((r["world"], r["missions"]))
+    return seen
+
+
 def plot_aggregates(aggregates: dict, out: Path) -> list[str]:
-    """One figure per evaluation world: each statistic's point and 95 % CI per policy (rliable's interval
-    plot, drawn here with matplotlib alone); names relative to ``out``."""
+    """One figure per evaluation world and mission set: each statistic's point and 95 % CI per policy
+    (rliable's interval plot, drawn here with matplotlib alone); names relative to ``out``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -130,8 +166,8 @@ def plot_aggregates(aggregates: dict, out: Path) -> list[str]:
     titles = {"iqm": "IQM", "mean": "mean", "optimality_gap": "optimality gap",
               "p_improvement": f"P(> {aggregates['reference']})"}  # fmt: skip
     names = []
-    for world in sorted({r["world"] for r in aggregates["rows"]}):
-        rows = [r for r in aggregates["rows"] if r["world"] == world]
+    for world, missions in _tables(aggregates):
+        rows = [r for r in aggregates["rows"] if (r["world"], r["missions"]) == (world, missions)]
         fig, axes = plt.subplots(1, len(STATISTICS), figsize=(12, 0.35 * len(rows) + 1.2), sharey=True)
         y = np.arange(len(rows))
         for ax, name in zip(axes, STATISTICS, strict=True):
@@ -143,10 +179,10 @@ def plot_aggregates(aggregates: dict, out: Path) -> list[str]:
             ax.set_title(titles[name], fontsize=9)
             ax.grid(True, axis="x", alpha=0.3)
         axes[0].set_yticks(y, [r["policy"] for r in rows], fontsize=8)
-        fig.suptitle(f"normalised score over missions, evaluation world {world} (95% stratified-bootstrap CI)",
-                     fontsize=9)  # fmt: skip
+        fig.suptitle(f"normalised score over {len(missions)} missions, evaluation world {world} (95% "
+                     f"stratified-bootstrap CI)", fontsize=9)  # fmt: skip
         fig.tight_layout()
-        name = f"figures/aggregates_{world}.png"
+        name = f"figures/aggregates_{world}_{len(missions)}_missions.png"
         save_figure_atomic(fig, out / name, dpi=110)
         plt.close(fig)
         names.append(name)

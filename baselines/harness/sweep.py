@@ -24,6 +24,7 @@ curves under ``figures/``.
 from __future__ import annotations
 
 import fnmatch
+import functools
 import hashlib
 import inspect
 import itertools
@@ -103,7 +104,8 @@ def config_hash(config: dict) -> str:
 @dataclass(eq=False)
 class Job:
     """One point of the grid: ``kind`` (``"train"`` or ``"controller"``), its folder ``path`` (relative
-    to the output directory) and its ``config`` (everything that determines its result; hashed)."""
+    to the output directory) and its ``config`` (everything of the spec that determines its result;
+    hashed). What it reads from the package besides, the tuned gains, is :func:`job_inputs`."""
 
     kind: str
     path: str
@@ -112,6 +114,41 @@ class Job:
     @property
     def hash(self) -> str:
         return config_hash(self.config)
+
+    @property
+    def inputs_hash(self) -> str:
+        return config_hash(job_inputs(self.config))
+
+
+TUNED_ENTRY = {"geometric-tuned": "geometric", "pid": "pid", "geometric-integral": "geometric-integral"}
+"""The ``auv_gym/tuned_gains.json`` table each tuned built-in controller reads."""
+
+
+@functools.cache
+def _mission_of(env_id: str):
+    """The mission whose gains ``env_id``'s built-in controllers use (AUVTrack-v0: its first reference's)."""
+    from auv_gym.envs.registry import make_core
+
+    return make_core(env_id).mission
+
+
+def job_inputs(config: dict) -> dict:
+    """The shipped tuned gains (``auv_gym/tuned_gains.json``) a job's result depends on: a tuned
+    controller's own entry for the env's mission, a residual agent's geometric law, else none. A job
+    whose marker recorded other inputs is stale, so re-tuning the gains reruns exactly the jobs that
+    use them (a spec's hash cannot see them: they are the package's, not the spec's)."""
+    from auv_gym.control import tuned_table
+
+    if config["kind"] == "controller":
+        table = TUNED_ENTRY.get(config["policy"])
+    else:
+        table = "geometric" if config["mode"] == "residual" else None
+    if table is None:
+        return {}
+    mission = _mission_of(config["env"])
+    key = mission.gains if table == "geometric" else mission.name  # the geometric laws key gain sets
+    entry = tuned_table().get(table, {}).get(key)
+    return {"tuned_gains": {table: entry["gains"] if entry else None}}
 
 
 @dataclass
@@ -388,13 +425,16 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
 
 
 def job_status(out: Path, job: Job) -> str:
-    """``"done"`` (a marker with this job's hash), ``"stale"`` (a marker of another configuration, or
-    an unreadable one: the job reruns) or ``"todo"``."""
+    """``"done"`` (a marker with this job's hash and inputs), ``"stale"`` (a marker of another
+    configuration or other tuned gains, or an unreadable one: the job reruns) or ``"todo"``. A marker
+    written before markers recorded inputs counts as done on its hash alone."""
     marker = out / job.path / MARKER
     if not marker.exists():
         return "todo"
     try:
-        return "done" if json.loads(marker.read_text()).get("config_hash") == job.hash else "stale"
+        record = json.loads(marker.read_text())
+        same_inputs = record.get("inputs_hash", job.inputs_hash) == job.inputs_hash
+        return "done" if record.get("config_hash") == job.hash and same_inputs else "stale"
     except (OSError, ValueError, AttributeError):
         return "stale"
 
@@ -430,9 +470,9 @@ def _evaluate_worlds(spec: str, env: str, evaluate: dict, env_options: dict) -> 
 
 def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoints: bool = False,
                 inject: dict | None = None) -> dict:  # fmt: skip
-    """Run one job (the body of its Ray task) in a scratch folder and return
-    ``{"files": {relative path: bytes}, "wall_time_s": float}``; ``attempt`` counts the driver's
-    retries (0 first), ``inject`` the test-only failures of the spec."""
+    """Run one job (the body of its Ray task) in a scratch folder and return ``{"files": {relative path:
+    bytes}, "wall_time_s": float, "inputs": job_inputs(config) as read at its start}``; ``attempt`` counts
+    the driver's retries (0 first), ``inject`` the test-only failures of the spec."""
     import yaml
 
     inject = inject or {}
@@ -444,7 +484,7 @@ def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoi
             flag.write_text("crashed once\n")
             os._exit(1)  # a worker death, as an OOM kill or a lost node would be
     _limit_threads(cpus)
-    start = time.time()
+    start, inputs = time.time(), job_inputs(config)  # the gains as this job reads them
     stage = Path(tempfile.mkdtemp(prefix="auv-gym-job-"))
     try:
         env, env_options = config["env"], dict(config["env_options"])
@@ -470,7 +510,7 @@ def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoi
         files = {p.relative_to(stage).as_posix(): p.read_bytes() for p in sorted(stage.rglob("*")) if p.is_file()}
     finally:
         shutil.rmtree(stage, ignore_errors=True)
-    return {"files": files, "wall_time_s": time.time() - start}
+    return {"files": files, "wall_time_s": time.time() - start, "inputs": inputs}
 
 
 def install(out: Path, job: Job, result: dict, attempts: int) -> None:
@@ -486,7 +526,8 @@ def install(out: Path, job: Job, result: dict, attempts: int) -> None:
         shutil.rmtree(final)
     os.replace(stage, final)
     write_json_atomic(final / MARKER, {
-        "config_hash": job.hash, "config": job.config, "attempts": attempts,
+        "config_hash": job.hash, "config": job.config, "inputs": result["inputs"],
+        "inputs_hash": config_hash(result["inputs"]), "attempts": attempts,
         "wall_time_s": result["wall_time_s"], "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     })  # fmt: skip
 

@@ -17,6 +17,10 @@ Geometric-integral (:mod:`baselines.policies.geometric_integral`): the geometric
 of two integral rates (1/s), K_ix = r_x N and K_iQ = r_Q I (the reciprocal integral times of the
 position and attitude springs); it starts from the *tuned* geometric gains and r_x = r_Q =
 ``INTEGRAL_RATE0``, so its first candidate is the tuned geometric law with slow integral action.
+
+The attitude mission (the SO(3) law on the attitude-only plant) is tuned on its first 60 s
+(:data:`MISSION_ENV_OPTIONS`), and the entries of each vector that its plant never reads are held
+fixed (:data:`INERT_ON_ATTITUDE`): the geometric search has four dimensions there, PID's three.
 """
 
 from __future__ import annotations
@@ -86,10 +90,14 @@ def mean_return(policy, env_id, seeds, env_kwargs=None) -> float:
     return float(run_episodes(policy, env_id, seeds, env_kwargs)["return"].mean())
 
 
-def cross_entropy(objective, z0, sigma0=1.5, population=16, elite=4, iterations=8, seed=0, progress=None):
-    """Maximise ``objective(z)`` by the cross-entropy method; returns (best z, best value, history)."""
+def cross_entropy(objective, z0, sigma0=1.5, population=16, elite=4, iterations=8, seed=0, progress=None,
+                  fixed=()):  # fmt: skip
+    """Maximise ``objective(z)`` by the cross-entropy method; returns (best z, best value, history).
+    The entries ``fixed`` (indices) are held at ``z0``: every candidate has them, so they are not searched."""
     rng = np.random.default_rng(seed)
-    mean, std = np.array(z0, dtype=float), np.full(len(z0), float(sigma0))
+    free = np.ones(len(z0), dtype=bool)
+    free[list(fixed)] = False
+    mean, std = np.array(z0, dtype=float), np.where(free, float(sigma0), 0.0)
     best_z, best = mean.copy(), objective(mean)
     history = [best]
     for it in range(iterations):
@@ -99,11 +107,23 @@ def cross_entropy(objective, z0, sigma0=1.5, population=16, elite=4, iterations=
         if scores[order[0]] > best:
             best, best_z = float(scores[order[0]]), Z[order[0]].copy()
         top = Z[order[:elite]]
-        mean, std = top.mean(axis=0), np.maximum(top.std(axis=0), 0.05)
+        mean = np.where(free, top.mean(axis=0), z0)  # fixed entries stay exact (a mean of copies may round)
+        std = np.where(free, np.maximum(top.std(axis=0), 0.05), 0.0)
         history.append(best)
         if progress:
             progress(f"  iteration {it + 1}/{iterations}: best mean return {best:.2f}")
     return best_z, best, history
+
+
+MISSION_ENV_OPTIONS = {"attitude": {"duration": 60.0}}
+"""Env options of a mission's tuning episodes: the attitude mission is tuned on its first 60 s (1,200
+steps instead of 12,000), the episode the benchmark (``sweeps/benchmark.yml``) evaluates."""
+
+INERT_ON_ATTITUDE = {"geometric": (0, 2), "geometric-integral": (0, 2, 6), "pid": (0, 1, 2)}
+"""Entries of each gains vector that the attitude-only plant never reads (translation is locked): the
+geometric law's L_nu and N scales, the integral law's position rate r_x, PID's three force gains. The
+tuner holds them at their start (:func:`cross_entropy`'s ``fixed``), so that it searches only what acts
+and ships those gains at their start values (to round-off)."""
 
 
 def tune_mission(mission_name: str, controller: str, iterations=16, population=16, progress=print,
@@ -149,10 +169,13 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
         except ValueError:  # a gain vector outside the valid set (e.g. overflow): worst score
             return -np.inf
 
-    env_kwargs = {"disturbances": disturbances} if disturbances is not None else None
+    env_options = dict(MISSION_ENV_OPTIONS.get(mission.name, {}))
+    env_kwargs = {**env_options, **({"disturbances": disturbances} if disturbances is not None else {})} or None
     world = f" in the {disturbances!r} world" if disturbances is not None else ""
+    fixed = INERT_ON_ATTITUDE[controller] if mission.attitude_only else ()
     progress(f"tuning {controller} gains on {env_id}{world} ({len(TRAIN_SEEDS)} training seeds)")
-    z, best, history = cross_entropy(objective, z0, population=population, iterations=iterations, progress=progress)
+    z, best, history = cross_entropy(objective, z0, population=population, iterations=iterations, progress=progress,
+                                     fixed=fixed)  # fmt: skip
     gains = decode(z)
     to_dict = gains.to_dict() if controller != "pid" else {k: float(v) for k, v in vars(gains).items()}
     result = {
@@ -162,6 +185,8 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
         "history": history,
         "train_seeds": list(TRAIN_SEEDS),
         "evaluations": 1 + iterations * population,
+        "env_options": env_options,
+        "episode_steps": episode_steps(env_id, env_options),
         "seconds": time.time() - start,
         "provenance": provenance(seeds=list(TRAIN_SEEDS)),
     }
@@ -170,7 +195,14 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
     return result
 
 
-TUNABLE_MISSIONS = ("heave", "surge", "survey")
+def episode_steps(env_id: str, env_options: dict) -> int:
+    """Control steps of one tuning (and evaluation) episode of ``env_id`` made with ``env_options``."""
+    from auv_gym.envs.registry import make_core
+
+    return int(make_core(env_id, **env_options).mission_steps)
+
+
+TUNABLE_MISSIONS = ("heave", "surge", "survey", "attitude")
 CONTROLLERS = ("geometric", "pid", "geometric-integral")
 
 

@@ -254,6 +254,8 @@ def main(argv=None) -> None:
             entry["agents"] = [shipped[path] for path in entry["agents"]]
     summary["spec"] = "sweeps/benchmark.yml"
     FIGURES.mkdir(parents=True, exist_ok=True)
+    for old in set(FIGURES.glob("*.png")) - {FIGURES / Path(f).name for f in summary["figures"]}:
+        old.unlink()  # a figure the summary no longer lists (renamed, or its group gone)
     for figure in summary["figures"]:
         shutil.copy2(args.runs / figure, FIGURES / Path(figure).name)
     write_json_atomic(SUMMARY, summary)

@@ -873,7 +873,10 @@ def results_tables(entries: list[dict]) -> str:
 
 
 def _plot_curves(curves: list[dict], out: Path) -> list[str]:
-    """One learning-curve figure per env (IQM across seeds, 95 % CI band); names relative to ``out``."""
+    """One learning-curve figure per env and training world (IQM across seeds, 95 % CI band; the curves
+    are evaluated in the training world, so worlds do not share axes); names relative to ``out``. The step
+    axis is logarithmic: PPO's million steps and SAC's and TD3's 80,000 side by side show the sample
+    efficiency as well as the end point."""
     try:
         import matplotlib
     except ImportError:
@@ -882,20 +885,22 @@ def _plot_curves(curves: list[dict], out: Path) -> list[str]:
     import matplotlib.pyplot as plt
 
     names = []
-    for env in sorted({c["env"] for c in curves}):
+    for env, world in sorted({(c["env"], c["train_world"]) for c in curves}, key=lambda k: (k[0], k[1] != "nominal")):
         fig, ax = plt.subplots(figsize=(6, 3.6))
-        for c in (c for c in curves if c["env"] == env):
+        for c in (c for c in curves if (c["env"], c["train_world"]) == (env, world)):
             t = np.array(c["timesteps"])
             ci = np.array(c["ci95_return"])
             (line,) = ax.plot(t, c["iqm_return"], label=f"{c['policy']} ({c['seeds']} seeds)")
             ax.fill_between(t, ci[:, 0], ci[:, 1], color=line.get_color(), alpha=0.2)
+        ax.set_xscale("log")
         ax.set_xlabel("env steps")
         ax.set_ylabel("evaluation return (IQM)")
-        ax.set_title(f"{env}: IQM across seeds, 95% CI", fontsize=9)
-        ax.grid(True, alpha=0.3)
+        ax.set_title(f"{env}, {world} world (training and evaluation): IQM across seeds, 95% CI", fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
         fig.tight_layout()
-        name = f"figures/{env}_learning_curves.png"
+        suffix = "" if world == "nominal" else f"_{world}"
+        name = f"figures/{env}{suffix}_learning_curves.png"
         save_figure_atomic(fig, out / name, dpi=110)
         plt.close(fig)
         names.append(name)

@@ -56,37 +56,56 @@ PPO's value head): ``predict`` never touches them."""
 
 def strip_for_acting(model_zip: Path, algo: str) -> None:
     """Make an SB3 model acting-only, in place: zero the :data:`LEARNING_ONLY` parameters, empty the
-    optimizer moments, compress. It loads as before and ``predict`` is unchanged (checked here, bit for bit,
-    on 256 sampled observations; ``ValueError`` otherwise), at a fifth of an SAC model's size; training
-    from it would start from zeroed critics, so continue training from the run's own folder instead."""
+    optimizer moments, compress. It loads as before and acts as before, deterministically and
+    stochastically (checked here, bit for bit, on 256 observations of the normalised scale; ``ValueError``
+    otherwise, the model left as it was), at a fifth of an SAC model's size; training from it would start
+    from zeroed critics, so continue training from the run's own folder instead."""
     import torch
-
-    from baselines.policies.rl import algo_class
 
     with zipfile.ZipFile(model_zip) as z:
         members = [(info, z.read(info)) for info in z.infolist()]
     tmp = model_zip.with_name(f".{model_zip.name}.tmp")
-    with zipfile.ZipFile(tmp, "w") as z:
-        for info, data in members:
-            if info.filename == "policy.pth" or info.filename.endswith("optimizer.pth"):
-                state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=False)
-                if info.filename == "policy.pth":
-                    state = {k: torch.zeros_like(v) if k.startswith(LEARNING_ONLY) else v for k, v in state.items()}
-                else:
-                    state["state"] = {}
-                buffer = io.BytesIO()
-                torch.save(state, buffer)
-                data = buffer.getvalue()
-            info.compress_type = zipfile.ZIP_DEFLATED
-            z.writestr(info, data)
-    model_class = algo_class(algo)
-    before, after = model_class.load(str(model_zip), device="cpu"), model_class.load(str(tmp), device="cpu")
-    before.observation_space.seed(0)
-    obs = np.stack([before.observation_space.sample() for _ in range(256)])
-    if not np.array_equal(before.predict(obs, deterministic=True)[0], after.predict(obs, deterministic=True)[0]):
-        tmp.unlink()
-        raise ValueError(f"{model_zip}: the acting-only model acts differently; the LEARNING_ONLY prefixes are wrong")
-    tmp.replace(model_zip)
+    try:
+        with zipfile.ZipFile(tmp, "w") as z:
+            for info, data in members:
+                if info.filename == "policy.pth" or info.filename.endswith("optimizer.pth"):
+                    state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=False)
+                    if info.filename == "policy.pth":
+                        state = {k: torch.zeros_like(v) if k.startswith(LEARNING_ONLY) else v for k, v in state.items()}
+                    else:
+                        state["state"] = {}
+                    buffer = io.BytesIO()
+                    torch.save(state, buffer)
+                    data = buffer.getvalue()
+                info.compress_type = zipfile.ZIP_DEFLATED
+                z.writestr(info, data)
+        if not _acts_alike(model_zip, tmp, algo):
+            raise ValueError(f"{model_zip}: the acting-only model acts differently; LEARNING_ONLY is wrong")
+        tmp.replace(model_zip)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _acts_alike(a: Path, b: Path, algo: str) -> bool:
+    """Whether the SB3 models ``a`` and ``b`` give the same actions, bit for bit, deterministic and sampled
+    (same torch seed), on 256 observations of the scale a normalised agent sees (N(0, 2^2), clipped to the
+    observation space)."""
+    import torch
+
+    from baselines.policies.rl import algo_class
+
+    first, second = (algo_class(algo).load(str(path), device="cpu") for path in (a, b))
+    space = first.observation_space
+    obs = np.clip(np.random.default_rng(0).normal(scale=2.0, size=(256, *space.shape)), space.low, space.high)
+    obs = obs.astype(space.dtype)
+    for deterministic in (True, False):
+        actions = []
+        for model in (first, second):
+            torch.manual_seed(0)
+            actions.append(model.predict(obs, deterministic=deterministic)[0])
+        if not np.array_equal(*actions):
+            return False
+    return True
 
 
 def ship_agents(sweep, out: Path, paths: set) -> dict:
@@ -104,7 +123,11 @@ def ship_agents(sweep, out: Path, paths: set) -> dict:
         for name in AGENT_FILES:
             if (out / job.path / name).exists():
                 shutil.copy2(out / job.path / name, staged / name)
-        strip_for_acting(staged / "model.zip", job.config["algo"])
+        try:
+            strip_for_acting(staged / "model.zip", job.config["algo"])
+        except ValueError:
+            shutil.rmtree(staged)
+            raise
         shutil.rmtree(target, ignore_errors=True)
         staged.rename(target)
         shipped[job.path] = agent_folder(job.config)
@@ -235,7 +258,7 @@ def main(argv=None) -> None:
                         help="the sweep's --out folder (default: runs/benchmark)")  # fmt: skip
     parser.add_argument("--restore", action="store_true", help="only copy the shipped agents back into RUNS")
     parser.add_argument("--strip", nargs="+", type=Path, metavar="FOLDER",
-                        help="only make these agent folders' models acting-only (agents shipped by hand)")
+                        help="only make these agent folders' models acting-only (agents shipped by hand)")  # fmt: skip
     args = parser.parse_args(argv)
     if args.strip:
         for folder in args.strip:

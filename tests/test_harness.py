@@ -70,17 +70,31 @@ def test_cross_entropy_holds_fixed_entries_at_their_start():
     assert np.abs(z[[0, 2]] - optimum[[0, 2]]).max() < 0.15
 
 
-def test_attitude_tuning_searches_only_the_gains_that_act():
-    """On the attitude-only plant the tuner holds PID's force gains (translation is locked) at their start
-    and scores 60 s episodes (1,200 steps), the benchmark's; 1e-12 relative: exp(log(g)) round-off."""
-    from baselines.harness.tuning import tune_mission
+@pytest.mark.parametrize("controller", ["pid", "geometric", "geometric-integral"])
+def test_attitude_tuning_searches_only_the_gains_that_act(controller, monkeypatch):
+    """On the attitude-only plant every candidate the tuner scores keeps the gains translation would read
+    (PID's force gains, the laws' L_nu and N, the integral law's K_ix) at their start, while the others
+    vary; episodes are the benchmark's 60 s (1,200 steps). 1e-12 relative: exp(log(g)) round-off."""
+    from baselines.harness import tuning
 
-    result = tune_mission("attitude", "pid", iterations=1, population=3, progress=lambda _: None)
-    start = PIDGains()
-    for name in ("kp_force", "kd_force", "ki_force"):
-        assert result["gains"][name] == pytest.approx(getattr(start, name), rel=1e-12)
+    scored = []
+
+    def record(policy, env_id, seeds, env_kwargs=None):
+        scored.append(policy.gains)
+        assert env_id == "AUVAttitude-v0" and env_kwargs == {"duration": 60.0}
+        return float(len(scored))  # any score: this test is about the candidates, not the optimum
+
+    monkeypatch.setattr(tuning, "mean_return", record)
+    result = tuning.tune_mission("attitude", controller, iterations=2, population=4, progress=lambda _: None)
+    inert = {"pid": ("kp_force", "kd_force", "ki_force"), "geometric": ("L_nu", "N"),
+             "geometric-integral": ("L_nu", "N", "K_ix")}[controller]  # fmt: skip
+    acting = {"pid": "kp_torque", "geometric": "L_Omega", "geometric-integral": "K_iQ"}[controller]
+    assert len(scored) == 9
+    for name in inert:
+        for g in scored[1:]:
+            np.testing.assert_allclose(getattr(g, name), getattr(scored[0], name), rtol=1e-12, atol=0)
+    assert len({np.asarray(getattr(g, acting)).tobytes() for g in scored}) == 9
     assert result["env_options"] == {"duration": 60.0} and result["episode_steps"] == 1200
-    assert result["evaluations"] == 4 and result["train_mean_return"] >= result["start_mean_return"]
 
 
 def test_geometric_gains_vector_round_trip():

@@ -91,7 +91,9 @@ def test_acting_only_models_act_exactly_as_the_full_ones(algo, tmp_path, monkeyp
 
     publisher = _publisher()
     env = gym.make("AUVHeave-v0")
-    model = algo_class(algo)("MlpPolicy", env, policy_kwargs={"net_arch": [64, 64]}, device="cpu", seed=0)
+    small = {"policy_kwargs": {"net_arch": [64, 64], "log_std_init": -0.5}} if algo == "ppo" else {
+        "policy_kwargs": {"net_arch": [64, 64]}, "buffer_size": 1000}  # fmt: skip
+    model = algo_class(algo)("MlpPolicy", env, device="cpu", seed=0, **small)
     full = tmp_path / "model.zip"
     model.save(full)
     size = full.stat().st_size
@@ -102,9 +104,11 @@ def test_acting_only_models_act_exactly_as_the_full_ones(algo, tmp_path, monkeyp
     learning = [k for k in state if k.startswith(publisher.LEARNING_ONLY)]
     assert learning and all(not state[k].any() for k in learning)
     assert any(state[k].any() for k in state if k not in learning)
-    # A prefix list that zeroes part of the actor is caught, and the model is left as it was.
-    monkeypatch.setattr(publisher, "LEARNING_ONLY", ("",))
+    # A prefix list that zeroes part of the actor is caught, and the model is left as it was; for PPO
+    # and SAC that includes the log-std alone, which only sampled actions read.
+    std = {"ppo": "log_std", "sac": "actor.log_std.", "td3": "actor."}[algo]
+    monkeypatch.setattr(publisher, "LEARNING_ONLY", (*publisher.LEARNING_ONLY, std))
     before = full.read_bytes()
     with pytest.raises(ValueError, match="acts differently"):
         publisher.strip_for_acting(full, algo)
-    assert full.read_bytes() == before
+    assert full.read_bytes() == before and not list(tmp_path.glob(".*.tmp"))

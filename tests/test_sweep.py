@@ -227,14 +227,50 @@ def test_retuned_gains_make_exactly_the_jobs_that_read_them_stale(smoke_out, mon
     heave = control.tuned_table()["geometric"]["heave"]["gains"]
     marker = json.loads((smoke_out / "controllers/geometric-tuned/AUVHeave-v0" / sw.MARKER).read_text())
     assert marker["inputs"] == {"tuned_gains": {"geometric": heave}}
-    direct = json.loads((smoke_out / SMOKE_RUNS[0] / sw.MARKER).read_text())
-    assert direct["inputs"] == {} and direct["inputs_hash"] == sw.config_hash({})
+    residual = json.loads((smoke_out / SMOKE_RUNS[2] / sw.MARKER).read_text())
+    assert residual["inputs"] == {"residual_gains": heave}  # as training recorded it in config.json
+    assert json.loads((smoke_out / SMOKE_RUNS[0] / sw.MARKER).read_text())["inputs"] == {}
     table = copy.deepcopy(control.tuned_table())
     table["geometric"]["heave"]["gains"]["K"] = [1.0, 2.0, 3.5]
     monkeypatch.setattr(control, "tuned_table", lambda: table)
     stale = {j.path for j in s.jobs if sw.job_status(smoke_out, j) == "stale"}
     assert stale == {"controllers/geometric-tuned/AUVHeave-v0", *SMOKE_RUNS[2:]}  # the residual runs
     assert all(sw.job_status(smoke_out, j) == "done" for j in s.jobs if j.path not in stale)
+
+
+def test_job_inputs_name_the_table_each_job_reads(tmp_path, monkeypatch):
+    """PID and geometric-integral read their tables by mission name, the geometric laws by gain set; a
+    residual run whose spec names its gains, and a direct run, read none. A marker from before markers
+    recorded inputs is judged by the run's config.json (training records the base law there); an old
+    tuned controller's is unknown, so it reruns."""
+    from auv_gym import control
+
+    table = {"pid": {"surge": {"gains": {"kp_force": 1.0}}}, "geometric": {"survey": {"gains": {"K": [1, 2, 3]}}}}
+    monkeypatch.setattr(control, "tuned_table", lambda: table)
+    controller = {"kind": "controller", "env": "AUVSurge-v0", "env_options": {}}
+    assert sw.job_inputs({**controller, "policy": "pid"}) == {"tuned_gains": {"pid": {"kp_force": 1.0}}}
+    integral = {**controller, "policy": "geometric-integral"}
+    assert sw.job_inputs(integral) == {"tuned_gains": {"geometric-integral": None}}
+    assert sw.job_inputs({**controller, "policy": "geometric"}) == {}
+    run = {"kind": "train", "env": "AUVSurvey-v0", "env_options": {}, "mode": "residual"}
+    assert sw.job_inputs(run) == {"residual_gains": {"K": [1, 2, 3]}}
+    assert sw.job_inputs({**run, "env_options": {"residual_gains": "thesis"}}) == {}
+    assert sw.job_inputs({**run, "mode": "direct"}) == {}
+    thesis = control.GeometricGains.thesis("heave").to_dict()
+    assert sw.job_inputs({**run, "env": "AUVHeave-v0"}) == {"residual_gains": thesis}  # none ship: the thesis'
+    # Old markers (no "inputs"): a residual run by its config.json, a tuned controller reruns.
+    spec = write_spec(tmp_path, modes=["residual"], envs=["AUVSurvey-v0"], controllers=["pid", "open-loop"])
+    jobs = {j.path: j for j in sw.load_sweep(spec).jobs}
+    for path, job in jobs.items():
+        (tmp_path / path).mkdir(parents=True)
+        (tmp_path / path / sw.MARKER).write_text(json.dumps({"config_hash": job.hash}))
+    run_folder = tmp_path / "ppo/residual/AUVSurvey-v0/nominal/seed0"
+    (run_folder / "config.json").write_text(json.dumps({"env_options": {"residual_gains": {"K": [1, 2, 3]}}}))
+    status = {path: sw.job_status(tmp_path, job) for path, job in jobs.items()}
+    assert status == {"controllers/pid/AUVSurvey-v0": "stale", "controllers/open-loop/AUVSurvey-v0": "done",
+                      "ppo/residual/AUVSurvey-v0/nominal/seed0": "done"}  # fmt: skip
+    (run_folder / "config.json").write_text(json.dumps({"env_options": {"residual_gains": {"K": [1, 2, 4]}}}))
+    assert sw.job_status(tmp_path, jobs["ppo/residual/AUVSurvey-v0/nominal/seed0"]) == "stale"
 
 
 def test_failing_run_is_retried_then_completes(local_ray, tmp_path):

@@ -262,7 +262,7 @@ class TrackingCore:
         residual_gains (str | GeometricGains | dict | None): the geometric law's gains in residual mode:
             ``"tuned"`` (this package's tuned gains for the mission), ``"thesis"``, a ``GeometricGains``,
             a dict of its fields (training runs record the gains they used that way), or None (default):
-            tuned where the package ships them (the SE(3) missions), else the thesis'.
+            tuned where the package ships them (every thesis mission), else the thesis'.
         disturbances (str | dict | Disturbances | None): None (the thesis' world), a preset name
             (``"nominal"``, ``"ocean"``, ``"ocean-train"``), a dict of parts or an
             ``auv_gym.disturbances.Disturbances``.

@@ -115,10 +115,6 @@ class Job:
     def hash(self) -> str:
         return config_hash(self.config)
 
-    @property
-    def inputs_hash(self) -> str:
-        return config_hash(job_inputs(self.config))
-
 
 TUNED_ENTRY = {"geometric-tuned": "geometric", "pid": "pid", "geometric-integral": "geometric-integral"}
 """The ``auv_gym/tuned_gains.json`` table each tuned built-in controller reads."""
@@ -133,22 +129,44 @@ def _mission_of(env_id: str):
 
 
 def job_inputs(config: dict) -> dict:
-    """The shipped tuned gains (``auv_gym/tuned_gains.json``) a job's result depends on: a tuned
-    controller's own entry for the env's mission, a residual agent's geometric law, else none. A job
-    whose marker recorded other inputs is stale, so re-tuning the gains reruns exactly the jobs that
-    use them (a spec's hash cannot see them: they are the package's, not the spec's)."""
-    from auv_gym.control import tuned_table
+    """The shipped tuned gains (``auv_gym/tuned_gains.json``) a job's result depends on, as they are now:
+    a tuned controller's own entry for the env's mission (None: none ships), a residual agent's base law
+    (the tuned geometric gains, or the thesis' where none ship, unless the spec's env options name the
+    gains), else none. A job whose marker recorded other inputs is stale, so re-tuning the gains reruns
+    exactly the jobs that use them (a spec's hash cannot see them: they are the package's, not the spec's)."""
+    from auv_gym.control import GeometricGains, tuned_table
 
+    mission = _mission_of(config["env"])
     if config["kind"] == "controller":
         table = TUNED_ENTRY.get(config["policy"])
-    else:
-        table = "geometric" if config["mode"] == "residual" else None
-    if table is None:
+        if table is None:
+            return {}
+        key = mission.gains if table == "geometric" else mission.name  # the geometric laws key gain sets
+        entry = tuned_table().get(table, {}).get(key)
+        return {"tuned_gains": {table: entry["gains"] if entry else None}}
+    if config["mode"] != "residual" or config["env_options"].get("residual_gains") is not None:
         return {}
-    mission = _mission_of(config["env"])
-    key = mission.gains if table == "geometric" else mission.name  # the geometric laws key gain sets
-    entry = tuned_table().get(table, {}).get(key)
-    return {"tuned_gains": {table: entry["gains"] if entry else None}}
+    entry = tuned_table().get("geometric", {}).get(mission.gains)
+    return {"residual_gains": entry["gains"] if entry else GeometricGains.thesis(mission.gains).to_dict()}
+
+
+def _trained_inputs(folder: Path, config: dict) -> dict:
+    """The inputs a finished training run read, from its own ``config.json``: training records a
+    residual agent's base law there (``env_options.residual_gains``), exactly as the agent used it."""
+    if config["mode"] != "residual" or config["env_options"].get("residual_gains") is not None:
+        return {}
+    return {"residual_gains": json.loads((folder / "config.json").read_text())["env_options"]["residual_gains"]}
+
+
+def _recorded_inputs(out: Path, job: Job, record: dict) -> dict | None:
+    """The inputs a finished job read: its marker's; for a marker from before markers recorded them, a
+    training run's from its ``config.json`` and a controller's none if it reads no tuned gains, else
+    None (unknown: it reruns, in seconds)."""
+    if "inputs" in record:
+        return record["inputs"]
+    if job.kind == "train":
+        return _trained_inputs(out / job.path, job.config)
+    return {} if not job_inputs(job.config) else None
 
 
 @dataclass
@@ -426,16 +444,16 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
 
 def job_status(out: Path, job: Job) -> str:
     """``"done"`` (a marker with this job's hash and inputs), ``"stale"`` (a marker of another
-    configuration or other tuned gains, or an unreadable one: the job reruns) or ``"todo"``. A marker
-    written before markers recorded inputs counts as done on its hash alone."""
+    configuration or other tuned gains, or an unreadable one: the job reruns) or ``"todo"``."""
     marker = out / job.path / MARKER
     if not marker.exists():
         return "todo"
     try:
         record = json.loads(marker.read_text())
-        same_inputs = record.get("inputs_hash", job.inputs_hash) == job.inputs_hash
-        return "done" if record.get("config_hash") == job.hash and same_inputs else "stale"
-    except (OSError, ValueError, AttributeError):
+        if record.get("config_hash") != job.hash:
+            return "stale"
+        return "done" if _recorded_inputs(out, job, record) == job_inputs(job.config) else "stale"
+    except (OSError, ValueError, AttributeError, KeyError):
         return "stale"
 
 
@@ -471,8 +489,8 @@ def _evaluate_worlds(spec: str, env: str, evaluate: dict, env_options: dict) -> 
 def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoints: bool = False,
                 inject: dict | None = None) -> dict:  # fmt: skip
     """Run one job (the body of its Ray task) in a scratch folder and return ``{"files": {relative path:
-    bytes}, "wall_time_s": float, "inputs": job_inputs(config) as read at its start}``; ``attempt`` counts
-    the driver's retries (0 first), ``inject`` the test-only failures of the spec."""
+    bytes}, "wall_time_s": float, "inputs": the tuned gains it read (see job_inputs)}``; ``attempt``
+    counts the driver's retries (0 first), ``inject`` the test-only failures of the spec."""
     import yaml
 
     inject = inject or {}
@@ -484,7 +502,7 @@ def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoi
             flag.write_text("crashed once\n")
             os._exit(1)  # a worker death, as an OOM kill or a lost node would be
     _limit_threads(cpus)
-    start, inputs = time.time(), job_inputs(config)  # the gains as this job reads them
+    start, inputs = time.time(), job_inputs(config)  # a controller's gains as it reads them
     stage = Path(tempfile.mkdtemp(prefix="auv-gym-job-"))
     try:
         env, env_options = config["env"], dict(config["env_options"])
@@ -500,6 +518,7 @@ def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoi
                 options["disturbances"] = config["world"]
             train(config["algo"], env, config["timesteps"], config["seed"], config["n_envs"], stage, options,
                   str(hp_file), progress_bar=False, n_evals=config["n_evals"])  # fmt: skip
+            inputs = _trained_inputs(stage, config)  # the base law as training recorded it
             if not keep_checkpoints:
                 shutil.rmtree(stage / "checkpoints", ignore_errors=True)
             spec = f"{config['algo']}:{stage}"
@@ -525,11 +544,11 @@ def install(out: Path, job: Job, result: dict, attempts: int) -> None:
     if final.exists():
         shutil.rmtree(final)
     os.replace(stage, final)
-    write_json_atomic(final / MARKER, {
-        "config_hash": job.hash, "config": job.config, "inputs": result["inputs"],
-        "inputs_hash": config_hash(result["inputs"]), "attempts": attempts,
-        "wall_time_s": result["wall_time_s"], "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-    })  # fmt: skip
+    marker = {"config_hash": job.hash, "config": job.config, "attempts": attempts, "wall_time_s": result["wall_time_s"],
+              "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}  # fmt: skip
+    if "inputs" in result:  # (a worker of an older version returns none: the status then reads config.json)
+        marker["inputs"] = result["inputs"]
+    write_json_atomic(final / MARKER, marker)
 
 
 # --------------------------------------------------------------------------- the driver
@@ -636,7 +655,9 @@ def run_sweep(spec_path, out, *, address=None, max_concurrent=None, dry_run=Fals
         started = init_ray(address, num_cpus)
         try:
             out.mkdir(parents=True, exist_ok=True)
-            _drive(sweep, todo, out, max_concurrent, report, progress, echo, cancel_on_interrupt=not started)
+            # Cancel on Ctrl-C unless this call started a local Ray (its shutdown ends the workers).
+            local = started and address is None
+            _drive(sweep, todo, out, max_concurrent, report, progress, echo, cancel_on_interrupt=not local)
         finally:
             if started:
                 import ray
@@ -885,7 +906,8 @@ def _plot_curves(curves: list[dict], out: Path) -> list[str]:
     import matplotlib.pyplot as plt
 
     names = []
-    for env, world in sorted({(c["env"], c["train_world"]) for c in curves}, key=lambda k: (k[0], k[1] != "nominal")):
+    figures = sorted({(c["env"], c["train_world"]) for c in curves}, key=lambda k: (k[0], k[1] != "nominal", k[1]))
+    for env, world in figures:
         fig, ax = plt.subplots(figsize=(6, 3.6))
         for c in (c for c in curves if (c["env"], c["train_world"]) == (env, world)):
             t = np.array(c["timesteps"])

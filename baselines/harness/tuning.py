@@ -8,10 +8,10 @@ best estimate, starting at the thesis' gains for the geometric law and at the PI
 PID, std ``sigma0`` shrinking by the elites' spread), scores them, and refits the Gaussian to the
 best ``elite`` of them. The best candidate ever scored is returned.
 
-Both searches have six dimensions. PID: its six gains. Geometric: one log-scale per gain matrix
-(L_nu, L_Omega, N, K) applied to the thesis' matrices (which keeps their axis proportions), and the
-two ratios of K, parameterised as k2 = k1 (1 + exp r1), k3 = k2 (1 + exp r2) so that 0 < k1 < k2 < k3
-holds by construction; positivity holds by the log.
+On the SE(3) missions both searches have six dimensions (attitude: below). PID: its six gains.
+Geometric: one log-scale per gain matrix (L_nu, L_Omega, N, K) applied to the thesis' matrices (which
+keeps their axis proportions), and the two ratios of K, parameterised as k2 = k1 (1 + exp r1),
+k3 = k2 (1 + exp r2) so that 0 < k1 < k2 < k3 holds by construction; positivity holds by the log.
 
 Geometric-integral (:mod:`baselines.policies.geometric_integral`): the geometric vector plus the logs
 of two integral rates (1/s), K_ix = r_x N and K_iQ = r_Q I (the reciprocal integral times of the
@@ -209,8 +209,8 @@ CONTROLLERS = ("geometric", "pid", "geometric-integral")
 def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, population=16,
              out=TUNED_GAINS_FILE, progress=print, disturbances=None) -> dict:  # fmt: skip
     """Tune each controller on each mission and write the table of gains to ``out`` (atomically, after
-    each mission, so an interrupted run keeps what it finished). About 6 minutes on 2 cores for
-    geometric and PID. Returns the table.
+    each mission, so an interrupted run keeps what it finished). About 7 minutes on 2 cores for
+    geometric and PID on the four missions. Returns the table.
 
     Each write re-reads ``out`` (the package's table if ``out`` does not exist yet) and replaces only
     the entry just tuned, so other controllers' tables, and runs of other missions in parallel, are

@@ -893,11 +893,17 @@ def results_tables(entries: list[dict]) -> str:
     return "\n\n".join(blocks) + "\n"
 
 
-def _plot_curves(curves: list[dict], out: Path) -> list[str]:
+REFERENCE_LINES = ("geometric-tuned", "open-loop")
+"""Controllers drawn as horizontal lines on the learning curves of the worlds they were evaluated in."""
+
+
+def _plot_curves(curves: list[dict], out: Path, entries: list[dict] = ()) -> list[str]:
     """One learning-curve figure per env and training world (IQM across seeds, 95 % CI band; the curves
     are evaluated in the training world, so worlds do not share axes); names relative to ``out``. The step
     axis is logarithmic: PPO's million steps and SAC's and TD3's 80,000 side by side show the sample
-    efficiency as well as the end point."""
+    efficiency as well as the end point. Where ``entries`` hold a :data:`REFERENCE_LINES` controller
+    evaluated in the figure's world, its mean return is a dashed line (on the evaluation seeds, not the
+    curves' own seeds: a level to read the curves against)."""
     try:
         import matplotlib
     except ImportError:
@@ -914,6 +920,10 @@ def _plot_curves(curves: list[dict], out: Path) -> list[str]:
             ci = np.array(c["ci95_return"])
             (line,) = ax.plot(t, c["iqm_return"], label=f"{c['policy']} ({c['seeds']} seeds)")
             ax.fill_between(t, ci[:, 0], ci[:, 1], color=line.get_color(), alpha=0.2)
+        for i, name in enumerate(REFERENCE_LINES):
+            for e in entries:
+                if (e["env"], e["world"], e["policy"], e["algo"]) == (env, world, name, None):
+                    ax.axhline(e["mean_return"], color="0.3", ls=("--", ":")[i], lw=1, label=f"{name} (evaluation)")
         ax.set_xscale("log")
         ax.set_xlabel("env steps")
         ax.set_ylabel("evaluation return (IQM)")
@@ -946,7 +956,7 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
             pass
     entries, curves, incomplete = _entries(sweep, out)
     aggregates = mission_aggregates(entries, BOOTSTRAP_REPS)
-    figures = (_plot_curves(curves, out) if curves else []) + (plot_aggregates(aggregates, out)
+    figures = (_plot_curves(curves, out, entries) if curves else []) + (plot_aggregates(aggregates, out)
                                                               if aggregates["rows"] else [])  # fmt: skip
     job_times = [json.loads((out / j.path / MARKER).read_text())["wall_time_s"] for j in sweep.jobs
                  if job_status(out, j) == "done"]  # fmt: skip

@@ -85,3 +85,15 @@ def test_only_seeds_present_on_every_mission_enter():
     entries[-1] = _agents("B", "ppo", [25.0, 25.0, 50.0], seeds=[0, 1, 3])
     _, seeds, scores = score_matrices(entries, "nominal")["ppo"]
     assert seeds == [0, 1, 3] and scores.shape == (3, 2)
+
+
+def test_intervals_do_not_depend_on_the_global_rng():
+    """rliable draws from NumPy's global RNG too: the published CIs must not depend on what ran before."""
+    results = []
+    for seed in (0, 1):
+        np.random.seed(seed)  # noqa: NPY002
+        results.append([r["ci95_iqm"] for r in mission_aggregates(_entries(), reps=200)["rows"]])
+    assert results[0] == results[1]
+    state = np.random.get_state()  # noqa: NPY002
+    mission_aggregates(_entries(), reps=50)
+    assert np.array_equal(np.random.get_state()[1], state[1])  # noqa: NPY002  (restored)

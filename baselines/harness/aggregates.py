@@ -94,6 +94,20 @@ def _statistics(scores: np.ndarray) -> np.ndarray:
                      metrics.probability_of_improvement(scores, reference)])  # fmt: skip
 
 
+def _bootstrap(rly, label: str, scores: np.ndarray, reps: int) -> np.ndarray:
+    """rliable's 95 % stratified-bootstrap intervals (2, statistics) of ``scores``, reproducible: rliable
+    also draws from NumPy's global RNG (its ``random_state`` does not cover every draw), so that is seeded
+    here and restored after."""
+    state = np.random.get_state()  # noqa: NPY002
+    np.random.seed(0)  # noqa: NPY002
+    try:
+        _, intervals = rly.get_interval_estimates({label: scores}, _statistics, reps=reps,
+                                                  random_state=np.random.RandomState(0))  # fmt: skip
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+    return intervals[label]
+
+
 def mission_aggregates(entries: list[dict], reps: int = 2000) -> dict:
     """The aggregates over missions of every policy in every evaluation world (see the module docstring);
     empty ``rows`` when the normalising controllers were not evaluated."""
@@ -106,9 +120,7 @@ def mission_aggregates(entries: list[dict], reps: int = 2000) -> dict:
             point = _statistics(scores)
             ci = None
             if seeds is not None and len(seeds) > 1:
-                _, intervals = rly.get_interval_estimates({label: scores}, _statistics, reps=reps,
-                                                          random_state=np.random.RandomState(0))  # fmt: skip
-                ci = intervals[label]  # (2, statistics)
+                ci = _bootstrap(rly, label, scores, reps)  # (2, statistics)
             e = meta[label]
             row = {"world": world, "policy": label, "algo": e["algo"], "mode": e["mode"],
                    "train_world": e["train_world"], "missions": envs, "train_seeds": seeds}  # fmt: skip

@@ -78,6 +78,10 @@ def test_each_mission_set_is_aggregated_over_the_policies_that_cover_it():
     assert by["ppo", 3]["mean"] == pytest.approx((0.8125 * 8 + 2.0 * 4) / 12, abs=1e-12)  # C scores 2
     text = aggregates_tables(mission_aggregates(entries, reps=100))
     assert text.count("### Aggregates over") == 2 and "Missions: A, B, C." in text
+    # A group with one mission so far adds its own table and does not shrink the others.
+    partial = mission_aggregates([*entries, _agents("A", "td3", [60.0] * 4)], reps=100)["rows"]
+    assert {tuple(r["missions"]) for r in partial} == {("A", "B"), ("A", "B", "C"), ("A",)}
+    assert [tuple(r["missions"]) for r in partial][0] == ("A", "B", "C")  # the largest first
 
 
 def test_only_seeds_present_on_every_mission_enter():

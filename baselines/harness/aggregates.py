@@ -14,8 +14,9 @@ row has point values and no interval.
 
 Policies need not cover the same missions (residual agents skip the attitude mission), and an aggregate
 is only comparable across policies over the same missions. So each evaluation world has one table per
-mission set: the missions every policy covers (all policies), then all the world's missions (the
-policies that cover them all).
+mission set that some policy covers (:func:`mission_sets`), over the policies that cover all of it:
+here all four missions (the direct agents and the controllers) and the three SE(3) missions (every
+policy).
 """
 
 from __future__ import annotations
@@ -49,13 +50,11 @@ def _normalisable(entries: list[dict], world: str) -> dict:
 
 
 def mission_sets(entries: list[dict], world: str) -> list[list[str]]:
-    """The mission sets aggregated in ``world``: the missions every policy covers, then all of them (if
-    they differ); see the module docstring."""
-    covered = [set(by_env) for by_env in _normalisable(entries, world).values()]
-    if not covered:
-        return []
-    common, every = sorted(set.intersection(*covered)), sorted(set.union(*covered))
-    return ([common] if common else []) + ([every] if every != common else [])
+    """The mission sets aggregated in ``world``: every set of missions some policy covers exactly (a
+    group still running on some missions adds its own), largest first; each is aggregated over the
+    policies that cover all of it."""
+    covered = {frozenset(by_env) for by_env in _normalisable(entries, world).values()}
+    return [sorted(m) for m in sorted(covered, key=lambda m: (-len(m), sorted(m)))]
 
 
 def score_matrices(entries: list[dict], world: str, missions=None) -> dict:

@@ -144,16 +144,22 @@ def job_inputs(config: dict) -> dict:
         key = mission.gains if table == "geometric" else mission.name  # the geometric laws key gain sets
         entry = tuned_table().get(table, {}).get(key)
         return {"tuned_gains": {table: entry["gains"] if entry else None}}
-    if config["mode"] != "residual" or config["env_options"].get("residual_gains") is not None:
+    if not _reads_package_base_law(config):
         return {}
     entry = tuned_table().get("geometric", {}).get(mission.gains)
     return {"residual_gains": entry["gains"] if entry else GeometricGains.thesis(mission.gains).to_dict()}
 
 
+def _reads_package_base_law(config: dict) -> bool:
+    """Whether a training job's agent adds to the package's geometric law (residual mode, gains not
+    named by the spec)."""
+    return config["mode"] == "residual" and config["env_options"].get("residual_gains") is None
+
+
 def _trained_inputs(folder: Path, config: dict) -> dict:
     """The inputs a finished training run read, from its own ``config.json``: training records a
     residual agent's base law there (``env_options.residual_gains``), exactly as the agent used it."""
-    if config["mode"] != "residual" or config["env_options"].get("residual_gains") is not None:
+    if not _reads_package_base_law(config):
         return {}
     return {"residual_gains": json.loads((folder / "config.json").read_text())["env_options"]["residual_gains"]}
 
@@ -945,7 +951,8 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     describes the same done jobs (their hashes), failures and spec."""
     out = Path(out)
     failed = (report or {}).get("failed", [])
-    done = sorted((j.path, j.hash) for j in sweep.jobs if job_status(out, j) == "done")
+    done_jobs = [j for j in sweep.jobs if job_status(out, j) == "done"]
+    done = sorted((j.path, j.hash) for j in done_jobs)
     state = config_hash({"spec": sweep.spec_path, "done": done, "failed": failed, "reps": BOOTSTRAP_REPS})
     if not force and (out / "results.md").exists():
         try:
@@ -958,8 +965,7 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     aggregates = mission_aggregates(entries, BOOTSTRAP_REPS)
     figures = (_plot_curves(curves, out, entries) if curves else []) + (plot_aggregates(aggregates, out)
                                                               if aggregates["rows"] else [])  # fmt: skip
-    job_times = [json.loads((out / j.path / MARKER).read_text())["wall_time_s"] for j in sweep.jobs
-                 if job_status(out, j) == "done"]  # fmt: skip
+    job_times = [json.loads((out / j.path / MARKER).read_text())["wall_time_s"] for j in done_jobs]
     summary = {
         "state": state, "spec": sweep.spec_path, "description": sweep.description, "jobs": len(sweep.jobs),
         "done": len(done), "failed": failed, "job_times_s": job_times,

@@ -202,6 +202,25 @@ def tuned_table() -> dict:
     return json.loads(TUNED_GAINS_FILE.read_text()) if TUNED_GAINS_FILE.exists() else {}
 
 
+TUNED_TABLES = ("geometric", "pid", "geometric-integral")
+"""The controllers whose tuning results ship, each a table of ``auv_gym/tuned_gains.json``."""
+
+
+def tuned_entry(controller: str, mission) -> dict | None:
+    """The shipped tuning result of ``controller`` (one of :data:`TUNED_TABLES`) for ``mission`` (a
+    :class:`~auv_gym.missions.Mission` or its name), or None if none ships. Its ``"gains"`` are the
+    controller's keyword dict. The one place that knows the keys: the geometric law's entries belong to a
+    gain set (``mission.gains``: missions sharing a gain set share its tuned gains, and a residual agent's
+    base law is looked up the same way), the others' to the mission (``mission.name``)."""
+    from .missions import get_mission
+
+    if controller not in TUNED_TABLES:
+        raise ValueError(f"controller must be one of {list(TUNED_TABLES)}, got {controller!r}")
+    mission = get_mission(mission)
+    key = mission.gains if controller == "geometric" else mission.name
+    return tuned_table().get(controller, {}).get(key)
+
+
 def has_tuned_gains(mission_gains: str) -> bool:
     """Whether tuned geometric gains ship for this gain set."""
     return mission_gains in tuned_table().get("geometric", {})

@@ -828,9 +828,9 @@ class DisturbanceState:
         """Start vehicle ``index``'s episode: both its streams seeded afresh with 512 bits of ``rng``
         (the env's np_random: eight raw 64-bit outputs of its bit generator), then its draws from the
         world stream in a fixed order (parameters into :attr:`param_rows`, current mean, sinusoids).
-        Returns the report of what was drawn (``info["disturbance"]``: parameters with the trim in N,
-        current mean in m/s, the sinusoids' amplitudes in N / Nm and periods in s, for the parts that
-        are on)."""
+        Returns the report of what was drawn (``info["disturbance"]``: the world's ``name`` and
+        ``severity``, then parameters with the trim in N, current mean in m/s, the sinusoids'
+        amplitudes in N / Nm and periods in s, for the parts that are on)."""
         c, i = self.config, index
         rep = self._rep
         words = rng.bit_generator.random_raw(8)
@@ -847,7 +847,7 @@ class DisturbanceState:
             self.param_rows[i],
             rep,
         )
-        report = {}
+        report = {"world": c.name, "severity": float(c.severity)}  # which world drew it, so a log says
         if c.mismatch is not None:
             report["params"] = {
                 "mass": float(rep[0]), "weight": float(rep[1]), "buoyancy": float(rep[2]), "trim": float(rep[3]),

@@ -87,8 +87,9 @@ def save_figure_atomic(fig, path, **kwargs) -> Path:
     return write_atomic(path, buf.getvalue())
 
 
-def provenance(seeds=None) -> dict:
-    """What produced a result: command line, package versions, seeds, machine, time (UTC)."""
+def provenance(seeds=None, command: str | None = None) -> dict:
+    """What produced a result: command line, package versions, seeds, machine, time (UTC). ``command``:
+    the command to record when this process's own is not it (a sweep's job runs in a Ray worker)."""
     versions = {}
     for name in ("auv_gym", "numpy", "scipy", "numba", "gymnasium", "stable_baselines3", "torch"):
         module = sys.modules.get(name)
@@ -99,7 +100,7 @@ def provenance(seeds=None) -> dict:
                 continue
         versions[name] = getattr(module, "__version__", "unknown")
     return {
-        "command": " ".join([Path(sys.argv[0]).name] + sys.argv[1:]),
+        "command": command or " ".join([Path(sys.argv[0]).name] + sys.argv[1:]),
         "versions": versions,
         "python": platform.python_version(),
         "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",

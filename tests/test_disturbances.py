@@ -395,7 +395,8 @@ def test_sensor_noise_leaves_the_world_draws_unchanged():
         core.rngs[0] = np.random.default_rng(5)
         core.reset_one(0)
         core.step(np.zeros((1, 6)))
-    assert with_noise.reset_reports[0] == without.reset_reports[0]
+    drawn = [{k: v for k, v in core.reset_reports[0].items() if k != "world"} for core in (with_noise, without)]
+    assert drawn[0] == drawn[1]  # the names differ: "ocean" and the override's
     assert np.array_equal(with_noise.dist.current, without.dist.current)
 
 
@@ -513,3 +514,14 @@ def test_severity_through_the_command_line(capsys):
     assert "--severity" in capsys.readouterr().err
     assert main(["evaluate", "--policy", "geometric", "--env", "AUVHeave-v0", "--severity", "2"]) == 2
     assert "disturbances" in capsys.readouterr().err
+
+
+def test_reset_report_names_the_world_and_its_severity():
+    """A logged draw says which world drew it: the preset's name, the severity it was scaled by."""
+    _, info = gym.make("AUVSurge-v0", disturbances="ocean", severity=0.5).reset(seed=0)
+    assert info["disturbance"]["world"] == "ocean" and info["disturbance"]["severity"] == 0.5
+    _, info = gym.make("AUVSurge-v0", disturbances="ocean-train").reset(seed=0)
+    assert info["disturbance"]["world"] == "ocean-train" and info["disturbance"]["severity"] == 1.0
+    custom = Disturbances(current=Current(mean_speed=0.25, vertical=0.0, sigma=0.0, bound=0.3))
+    _, info = gym.make("AUVHeave-v0", disturbances=custom).reset(seed=0)
+    assert info["disturbance"]["world"] == "custom" and set(info["disturbance"]) == {"world", "severity", "current_mean"}

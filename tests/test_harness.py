@@ -16,7 +16,7 @@ from baselines.harness import specs as specs_module
 from baselines.harness.compare import WORST_10, compare, markdown_table
 from baselines.harness.evaluation import METRIC_BY_KEY, METRICS, metric_definitions, summary_lines
 from baselines.harness.reproduction import CONVERGED_RAD, almost_global
-from baselines.harness.specs import BUILTIN, evaluate_spec, resolve, resolve_specs
+from baselines.harness.specs import BUILTIN, BUILTIN_TUNED_TABLE, evaluate_spec, resolve, resolve_specs
 from baselines.harness.training import _model_kwargs, normalize_kwargs, train
 from baselines.harness.tuning import (
     cross_entropy,
@@ -145,6 +145,32 @@ def test_builtins_resolve_to_their_controllers():
     assert isinstance(resolve("pid", ENV).policies[0], PIDController)
     assert resolve("mine=pid", ENV).label == "mine"
     assert resolve(" spaced = geometric", ENV).label == "spaced"
+
+
+@pytest.mark.parametrize("env_id", ["AUVHeave-v0", "AUVSurvey-v0", "AUVAttitude-v0", "AUVTrack-v0"])
+def test_builtin_tuned_table_names_the_gains_each_controller_uses(env_id):
+    """Sweeps record a controller job's inputs by BUILTIN_TUNED_TABLE; it must name what _builtin reads."""
+    from dataclasses import asdict
+
+    from auv_gym.control import tuned_entry
+    from auv_gym.envs.registry import make_core
+
+    mission = make_core(env_id).mission  # AUVTrack-v0: its first reference's, as its controllers use
+    for name, table in BUILTIN_TUNED_TABLE.items():
+        if tuned_entry(table, mission) is None:  # AUVTrack-v0 (mission "track"): PID's and the integral law's
+            if name == "pid":
+                assert resolve(name, env_id).policies[0].gains == PIDGains()  # PID falls back to its defaults
+            else:
+                with pytest.raises(ValueError, match="no tuned"):
+                    resolve(name, env_id)
+            continue
+        gains = resolve(name, env_id).policies[0].gains
+        used = gains.to_dict() if hasattr(gains, "to_dict") else asdict(gains)
+        shipped = tuned_entry(table, mission)["gains"]
+        assert used.keys() == shipped.keys(), name
+        for key, value in shipped.items():  # exact: the controller takes the shipped numbers as they are
+            np.testing.assert_array_equal(np.asarray(used[key], float), np.asarray(value, float), err_msg=f"{name} {key}")
+    assert set(BUILTIN_TUNED_TABLE) <= set(BUILTIN)
 
 
 def test_run_folders_and_globs_are_labelled_by_folder(runs):

@@ -46,11 +46,13 @@ def test_agent_groups_have_at_least_five_training_seeds():
 
 
 def _agents_to_check():
-    """One agent per algorithm and mode on the shortest mission (a few seconds each)."""
+    """One agent per algorithm, mode and training world on the shortest mission (a few seconds each):
+    an agent trained with disturbances is evaluated without them in the nominal world."""
     seen, out = set(), []
     for e in SUMMARY["entries"]:
-        if e["algo"] and e["env"] == "AUVHeave-v0" and (e["algo"], e["mode"]) not in seen:
-            seen.add((e["algo"], e["mode"]))
+        group = (e["algo"], e["mode"], e["train_world"])
+        if e["algo"] and e["env"] == "AUVHeave-v0" and group not in seen:
+            seen.add(group)
             out.append(e["agents"][0])
     return out
 

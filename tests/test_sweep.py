@@ -191,7 +191,10 @@ def test_grid_of_four_runs_completes(smoke_out):
         folder = smoke_out / run
         assert (folder / "model.zip").exists() and (folder / "config.json").exists()
         assert not (folder / "checkpoints").exists()  # dropped unless the spec keeps them
-        assert json.loads((folder / "config.json").read_text())["timesteps"] == 2048
+        config = json.loads((folder / "config.json").read_text())
+        assert config["timesteps"] == 2048
+        # The sweep's command, not the Ray worker's argv, is what the agent's provenance records.
+        assert config["provenance"]["command"] == f"auv-gym sweep {SMOKE} --out {smoke_out} (job {run})"
     summary = json.loads((smoke_out / "summary.json").read_text())
     by_policy = {e["policy"]: e for e in summary["entries"]}
     assert set(by_policy) == {"ppo", "ppo-residual", "geometric-tuned"}

@@ -41,6 +41,11 @@ from .evaluation import DEFAULT_EVAL_SEEDS, aggregate, run_episodes
 BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned", "geometric-integral")
 """The controllers named by a word; anything else is a trained run."""
 
+BUILTIN_TUNED_TABLE = {"geometric-tuned": "geometric", "pid": "pid", "geometric-integral": "geometric-integral"}
+"""The table of ``auv_gym/tuned_gains.json`` each built-in controller (:func:`_builtin`) takes its
+gains from, through :func:`auv_gym.control.tuned_entry`; the others read no tuned gains. Sweeps record
+what a job read by it (tests/test_harness.py checks it against the controllers made)."""
+
 
 @dataclass
 class ResolvedSpec:

@@ -49,7 +49,7 @@ from auv_gym.validation import positive_int, positive_number
 
 from ..policies.rl import ALGOS
 from .aggregates import aggregates_tables, mission_aggregates, plot_aggregates
-from .specs import BUILTIN
+from .specs import BUILTIN, BUILTIN_TUNED_TABLE
 
 MARKER = "complete.json"
 """The completion marker of a job folder: written last, atomically, with the configuration's hash."""
@@ -116,10 +116,6 @@ class Job:
         return config_hash(self.config)
 
 
-TUNED_ENTRY = {"geometric-tuned": "geometric", "pid": "pid", "geometric-integral": "geometric-integral"}
-"""The ``auv_gym/tuned_gains.json`` table each tuned built-in controller reads."""
-
-
 @functools.cache
 def _mission_of(env_id: str):
     """The mission whose gains ``env_id``'s built-in controllers use (AUVTrack-v0: its first reference's)."""
@@ -134,19 +130,18 @@ def job_inputs(config: dict) -> dict:
     (the tuned geometric gains, or the thesis' where none ship, unless the spec's env options name the
     gains), else none. A job whose marker recorded other inputs is stale, so re-tuning the gains reruns
     exactly the jobs that use them (a spec's hash cannot see them: they are the package's, not the spec's)."""
-    from auv_gym.control import GeometricGains, tuned_table
+    from auv_gym.control import GeometricGains, tuned_entry
 
     mission = _mission_of(config["env"])
     if config["kind"] == "controller":
-        table = TUNED_ENTRY.get(config["policy"])
+        table = BUILTIN_TUNED_TABLE.get(config["policy"])
         if table is None:
             return {}
-        key = mission.gains if table == "geometric" else mission.name  # the geometric laws key gain sets
-        entry = tuned_table().get(table, {}).get(key)
+        entry = tuned_entry(table, mission)
         return {"tuned_gains": {table: entry["gains"] if entry else None}}
     if not _reads_package_base_law(config):
         return {}
-    entry = tuned_table().get("geometric", {}).get(mission.gains)
+    entry = tuned_entry("geometric", mission)
     return {"residual_gains": entry["gains"] if entry else GeometricGains.thesis(mission.gains).to_dict()}
 
 
@@ -493,10 +488,11 @@ def _evaluate_worlds(spec: str, env: str, evaluate: dict, env_options: dict) -> 
 
 
 def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoints: bool = False,
-                inject: dict | None = None) -> dict:  # fmt: skip
+                inject: dict | None = None, command: str | None = None) -> dict:  # fmt: skip
     """Run one job (the body of its Ray task) in a scratch folder and return ``{"files": {relative path:
     bytes}, "wall_time_s": float, "inputs": the tuned gains it read (see job_inputs)}``; ``attempt``
-    counts the driver's retries (0 first), ``inject`` the test-only failures of the spec."""
+    counts the driver's retries (0 first), ``inject`` the test-only failures of the spec, ``command``
+    the sweep command a trained agent's provenance records (the worker's own argv says nothing)."""
     import yaml
 
     inject = inject or {}
@@ -523,7 +519,7 @@ def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoi
             if config["world"] != "nominal":
                 options["disturbances"] = config["world"]
             train(config["algo"], env, config["timesteps"], config["seed"], config["n_envs"], stage, options,
-                  str(hp_file), progress_bar=False, n_evals=config["n_evals"])  # fmt: skip
+                  str(hp_file), progress_bar=False, n_evals=config["n_evals"], command=command)  # fmt: skip
             inputs = _trained_inputs(stage, config)  # the base law as training recorded it
             if not keep_checkpoints:
                 shutil.rmtree(stage / "checkpoints", ignore_errors=True)
@@ -536,6 +532,11 @@ def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoi
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return {"files": files, "wall_time_s": time.time() - start, "inputs": inputs}
+
+
+def _job_command(sweep: Sweep, out: Path, job: Job) -> str:
+    """The command that ran ``job``, as its agent's provenance records it."""
+    return f"auv-gym sweep {sweep.spec_path} --out {out} (job {job.path})"
 
 
 def install(out: Path, job: Job, result: dict, attempts: int) -> None:
@@ -707,7 +708,7 @@ def _drive(sweep: Sweep, todo: list[Job], out: Path, max_concurrent, report: dic
             inject["crash_once"] = str((out / f".crash_once-{job.hash[:16]}").resolve())
         cpus = sweep.cpus if job.kind == "train" else min(sweep.cpus, 1.0)
         ref = remote.options(num_cpus=cpus, max_retries=sweep.retries, retry_exceptions=False).remote(
-            job.config, attempt, cpus, sweep.keep_checkpoints, inject
+            job.config, attempt, cpus, sweep.keep_checkpoints, inject, _job_command(sweep, out, job)
         )
         pending[ref] = (job, attempt)
 

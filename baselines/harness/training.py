@@ -113,10 +113,12 @@ def train(
     n_evals: int = 10,
     callbacks: list | None = None,
     progress=print,
+    command: str | None = None,
 ) -> dict:
     """Train ``algo`` on ``env`` and write the run folder; returns its config dict. ``callbacks``: extra SB3
     callbacks run beside the periodic evaluation and checkpoints (e.g. ``tune-rl``'s reporting).
     ``progress``: called with a line per periodic evaluation (``None``: silent); ``progress_bar``: SB3's bar.
+    ``command``: what the config's provenance records as the command (default: this process's command line).
 
     SB3 collects whole rollouts, so more steps than ``timesteps`` may run (PPO: a multiple of
     ``n_steps * n_envs``); the config's ``timesteps`` is the number that ran, ``requested_timesteps`` the
@@ -200,7 +202,7 @@ def train(
         "hyperparams": {k: (str(v) if k == "policy_kwargs" else v) for k, v in hp.items()},
         "wall_time_s": wall,
         "steps_per_s": model.num_timesteps / wall,
-        "provenance": provenance(seeds=[seed]),
+        "provenance": provenance(seeds=[seed], command=command),
     }
     write_json_atomic(out / "config.json", config)
     return config

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_gym.control import TUNED_GAINS_FILE, GeometricGains, tuned_table
+from auv_gym.control import TUNED_GAINS_FILE, GeometricGains, tuned_entry, tuned_table
 from auv_gym.envs.registry import ENV_IDS
 from auv_gym.io import provenance, write_atomic
 from auv_gym.missions import get_mission
@@ -141,7 +141,7 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
     if controller == "geometric-integral":
         baseline = GeometricGains.thesis(mission.gains)
         if start_gains is None:
-            start_gains = tuned_table().get("geometric", {}).get(mission.name, {}).get("gains")
+            start_gains = (tuned_entry("geometric", mission) or {}).get("gains")
             if start_gains is None:
                 raise ValueError(f"geometric-integral starts from the tuned geometric gains: tune 'geometric' "
                                  f"on {mission.name!r} first")  # fmt: skip

@@ -99,9 +99,9 @@ class GeometricIntegralController(GeometricController):
                  control_dt=0.05):  # fmt: skip
         super().__init__(mission, None, action_scale, params)
         if gains is None:
-            from auv_gym.control import tuned_table
+            from auv_gym.control import tuned_entry
 
-            tuned = tuned_table().get("geometric-integral", {}).get(self.mission.name)
+            tuned = tuned_entry("geometric-integral", self.mission)
             thesis = GeometricGains.thesis(self.mission.gains)
             gains = GeometricIntegralGains(**tuned["gains"]) if tuned else GeometricIntegralGains.from_geometric(thesis)
         if not isinstance(gains, GeometricIntegralGains):
@@ -116,12 +116,12 @@ class GeometricIntegralController(GeometricController):
     def tuned_gains(mission) -> GeometricIntegralGains:
         """This package's tuned gains for ``mission`` (``auv_gym/tuned_gains.json``); ``ValueError`` if none
         ship for it."""
-        from auv_gym.control import TUNED_GAINS_FILE, tuned_table
+        from auv_gym.control import TUNED_GAINS_FILE, tuned_entry
         from auv_gym.missions import get_mission
 
-        name = get_mission(mission).name
-        tuned = tuned_table().get("geometric-integral", {}).get(name)
+        tuned = tuned_entry("geometric-integral", mission)
         if tuned is None:
+            name = get_mission(mission).name
             raise ValueError(f"no tuned geometric-integral gains for {name!r} in {TUNED_GAINS_FILE}; run "
                              f"auv-gym tune --controllers geometric-integral --missions {name}")  # fmt: skip
         return GeometricIntegralGains(**tuned["gains"])

@@ -52,9 +52,9 @@ class PIDController(ObservationPolicy):
     def __init__(self, mission, gains: PIDGains | None = None, action_scale=None, params=None, control_dt=0.05):
         super().__init__(mission, action_scale, params)
         if gains is None:
-            from auv_gym.control import tuned_table
+            from auv_gym.control import tuned_entry
 
-            tuned = tuned_table().get("pid", {}).get(self.mission.name)
+            tuned = tuned_entry("pid", self.mission)
             gains = PIDGains(**tuned["gains"]) if tuned else PIDGains()
         self.gains = gains
         self.control_dt = float(control_dt)

@@ -524,4 +524,5 @@ def test_reset_report_names_the_world_and_its_severity():
     assert info["disturbance"]["world"] == "ocean-train" and info["disturbance"]["severity"] == 1.0
     custom = Disturbances(current=Current(mean_speed=0.25, vertical=0.0, sigma=0.0, bound=0.3))
     _, info = gym.make("AUVHeave-v0", disturbances=custom).reset(seed=0)
-    assert info["disturbance"]["world"] == "custom" and set(info["disturbance"]) == {"world", "severity", "current_mean"}
+    assert info["disturbance"]["world"] == "custom"
+    assert set(info["disturbance"]) == {"world", "severity", "current_mean"}

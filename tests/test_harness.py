@@ -169,7 +169,7 @@ def test_builtin_tuned_table_names_the_gains_each_controller_uses(env_id):
         shipped = tuned_entry(table, mission)["gains"]
         assert used.keys() == shipped.keys(), name
         for key, value in shipped.items():  # exact: the controller takes the shipped numbers as they are
-            np.testing.assert_array_equal(np.asarray(used[key], float), np.asarray(value, float), err_msg=f"{name} {key}")
+            np.testing.assert_array_equal(np.asarray(used[key], float), np.asarray(value, float), f"{name} {key}")
     assert set(BUILTIN_TUNED_TABLE) <= set(BUILTIN)
 
 

@@ -225,7 +225,8 @@ def cmd_tune_rl(args) -> None:
 
     try:
         tune_rl(args.algo, args.env, args.trials, address=args.address, timesteps=args.timesteps, out=args.out,
-                action_mode=args.action_mode, disturbances=args.disturbances, hyperparams=args.hyperparams,
+                action_mode=args.action_mode, disturbances=args.disturbances, duration=args.duration,
+                hyperparams=args.hyperparams,
                 train_seed=args.train_seed, reports=args.reports, max_concurrent=args.max_concurrent, cpus=args.cpus,
                 num_cpus=args.num_cpus, seed=args.seed)  # fmt: skip
     except RuntimeError as exc:
@@ -344,6 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="rl-zoo3 YAML to write or update (default runs/tune-rl/ALGO[-residual].yml)")
     p.add_argument("--action-mode", choices=["direct", "residual"], default="direct")
     p.add_argument("--disturbances", default=None, help="training (and validation) world, e.g. ocean-train")
+    p.add_argument("--duration", type=float, help="episode length in s, training and validation (default: the env's)")
     p.add_argument("--hyperparams", help="rl-zoo3 YAML the search starts from (default: the shipped one)")
     p.add_argument("--train-seed", type=_nonnegative_int, default=0, help="training seed of every trial (default 0)")
     p.add_argument("--reports", type=_positive_int, default=5, help="validation scores per trial, ASHA's rungs (5)")

@@ -163,7 +163,7 @@ def tuning_budgets() -> list[dict]:
     for record in sorted((ROOT / "sweeps" / "tuned").glob("*_trials.json")):
         r = json.loads(record.read_text())
         b = r["budget"]
-        steps = b["env_steps"] + b["validation_episodes"] * ENVS[r["env"]].max_episode_steps
+        steps = b["env_steps"] + b["validation_episodes"] * b.get("episode_steps", ENVS[r["env"]].max_episode_steps)
         episodes = b["train_episodes_approx"] + b["validation_episodes"]
         rows.append({"method": record.name.split("_")[0], "tuned_on": r["env"],
                      "what": f"Optuna, {b['trials']} trials", "env_steps": steps, "episodes": episodes})  # fmt: skip

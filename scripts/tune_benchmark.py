@@ -2,9 +2,13 @@
 
 One Optuna/ASHA search per (algorithm, mode) of the benchmark, on one tuning mission (AUVSurge-v0, the
 middle-length SE(3) mission), trained on seed 0 and scored on the validation seeds 500-509 (disjoint
-from the evaluation seeds 1000-1019). The best entry is then applied to every mission (AUVTrack-v0
-included), as rl-zoo3's per-benchmark defaults are, and written to ``sweeps/tuned/ALGO[-residual].yml``,
-which the benchmark spec reads; each search's trials and budget stay beside it in ``..._AUVSurge-v0_trials.json``.
+from the evaluation seeds 1000-1019). The best entry is applied to every SE(3) mission (AUVTrack-v0
+included), which share the plant, the action and the reward, as rl-zoo3's per-benchmark defaults are.
+The attitude mission is another plant (SO(3) only, three torques, no translation, no drag on the
+rotation to speak of): each direct algorithm gets its own search there, of the same size, on the
+benchmark's 60 s episode, as the controllers got their own CEM there. Entries are written to
+``sweeps/tuned/ALGO[-residual].yml``, which the benchmark spec reads; each search's trials and budget
+stay beside it in ``..._ENV_trials.json``.
 
     python scripts/tune_benchmark.py            # every search not yet done (resumable)
     python scripts/tune_benchmark.py --only sac  # one algorithm
@@ -36,7 +40,12 @@ SEARCHES = {
     ("sac", "residual"): (6, 30_000),
     ("td3", "direct"): (6, 30_000),
 }
-"""The searches: trials and env steps per trial of each (algorithm, mode)."""
+"""The searches on the tuning mission: trials and env steps per trial of each (algorithm, mode)."""
+
+OWN_SEARCH_ENVS = ("AUVAttitude-v0",)
+"""Envs whose direct-mode entries get their own search (the same trials and steps as on the tuning
+mission), with the episode the benchmark trains on (its spec's ``env_options``)."""
+BENCHMARK_SPEC = OUT_DIR.parent / "benchmark.yml"
 
 
 def stem(algo: str, mode: str) -> str:
@@ -44,14 +53,36 @@ def stem(algo: str, mode: str) -> str:
     return algo + ("-residual" if mode == "residual" else "")
 
 
+def record_path(algo: str, mode: str, env_id: str) -> Path:
+    """The trials-and-budget record of one search."""
+    return OUT_DIR / f"{stem(algo, mode)}_{env_id}_trials.json"
+
+
 def apply_to_all_missions(path: Path) -> None:
-    """Rewrite ``path`` (tune-rl's YAML holding the tuning env's entry) with that entry for every env id."""
+    """Rewrite ``path`` (tune-rl's YAML) with the tuning env's entry for every env id that had no search
+    of its own (whose record is absent), keeping the entries of those that had."""
     text = path.read_text()
-    entry = yaml.safe_load(text)[TUNING_ENV]
+    table = yaml.safe_load(text)
+    own = sorted(env_id for env_id in ENVS if path.with_name(f"{path.stem}_{env_id}_trials.json").exists())
+    others = [env_id for env_id in own if env_id != TUNING_ENV]
     header = "".join(line + "\n" for line in text.splitlines() if line.startswith("#") and "Tuned on" not in line)
-    header += f"# Tuned on {TUNING_ENV}; the same entry is used for every mission (scripts/tune_benchmark.py).\n"
-    table = {env_id: dict(entry) for env_id in ENVS}
+    header += f"# Tuned on {TUNING_ENV}; the same entry is used for every mission"
+    header += f" but {', '.join(others)}, searched on its own" if others else ""
+    header += " (scripts/tune_benchmark.py).\n"
+    table = {env_id: dict(table[env_id] if env_id in own else table[TUNING_ENV]) for env_id in ENVS}
     write_atomic(path, header + yaml.safe_dump(table, sort_keys=False, width=1000))
+
+
+def searches():
+    """Every search: (algo, mode, env id, trials, steps per trial, env options)."""
+    for (algo, mode), (trials, timesteps) in SEARCHES.items():
+        yield algo, mode, TUNING_ENV, trials, timesteps, {}
+    spec_options = yaml.safe_load(BENCHMARK_SPEC.read_text()).get("env_options", {})
+    for env_id in OWN_SEARCH_ENVS:
+        options = spec_options.get(env_id, {})
+        for (algo, mode), (trials, timesteps) in SEARCHES.items():
+            if mode == "direct":
+                yield algo, mode, env_id, trials, timesteps, options
 
 
 def main(argv=None) -> None:
@@ -61,23 +92,23 @@ def main(argv=None) -> None:
     parser.add_argument("--max-concurrent", type=int, default=2, help="trials at a time (default 2)")
     args = parser.parse_args(argv)
     OUT_DIR.mkdir(parents=True, exist_ok=True)
-    for (algo, mode), (trials, timesteps) in SEARCHES.items():
+    for algo, mode, env_id, trials, timesteps, options in searches():
         if args.only and algo != args.only:
             continue
         out = OUT_DIR / f"{stem(algo, mode)}.yml"
-        record = out.with_name(f"{out.stem}_{TUNING_ENV}_trials.json")
+        record = record_path(algo, mode, env_id)
         if record.exists():
-            print(f"{stem(algo, mode)}: done ({record.name}), skipped", flush=True)
+            print(f"{stem(algo, mode)} on {env_id}: done ({record.name}), skipped", flush=True)
             continue
-        print(f"{stem(algo, mode)}: {trials} trials of {timesteps} steps on {TUNING_ENV}", flush=True)
-        tune_rl(algo, TUNING_ENV, trials, timesteps=timesteps, out=out, action_mode=mode, reports=3,
-                max_concurrent=args.max_concurrent, echo=lambda line: print(line, flush=True))  # fmt: skip
+        print(f"{stem(algo, mode)}: {trials} trials of {timesteps} steps on {env_id} {options or ''}", flush=True)
+        tune_rl(algo, env_id, trials, timesteps=timesteps, out=out, action_mode=mode, reports=3,
+                duration=options.get("duration"), max_concurrent=args.max_concurrent,
+                echo=lambda line: print(line, flush=True))  # fmt: skip
         apply_to_all_missions(out)
-    for algo, mode in SEARCHES:
-        record = OUT_DIR / f"{stem(algo, mode)}_{TUNING_ENV}_trials.json"
+    for algo, mode, env_id, *_ in searches():
+        record = record_path(algo, mode, env_id)
         if record.exists():
-            print(stem(algo, mode), json.dumps(json.loads(record.read_text())["budget"]))
-
+            print(stem(algo, mode), env_id, json.dumps(json.loads(record.read_text())["budget"]))
 
 if __name__ == "__main__":
     main()

@@ -22,11 +22,16 @@ ENTRY_KEYS = {"env", "world", "policy", "algo", "mode", "train_world", "eval_see
               "iqm_rms_attitude_error", "ci95_rms_attitude_error"}  # fmt: skip
 
 
-def _publisher():
-    spec = importlib.util.spec_from_file_location("publish_benchmark", ROOT / "scripts" / "publish_benchmark.py")
+def _script(name):
+    """The module of scripts/NAME.py (the scripts are no package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _publisher():
+    return _script("publish_benchmark")
 
 
 def test_summary_entries_have_the_documented_fields():
@@ -69,6 +74,34 @@ def test_shipped_agent_reproduces_its_published_episodes_exactly(folder):
         entry = next(e for e in SUMMARY["entries"] if e["world"] == world and e["agents"] and folder in e["agents"])
         seed_mean = entry["per_seed_return"][entry["agents"].index(folder)]
         assert float(np.mean(published["episodes"]["return"])) == pytest.approx(seed_mean, rel=1e-12)
+
+
+def test_shipped_hyperparameters_are_each_searches_best():
+    """sweeps/tuned/*.yml hold, for each env, its own search's best if it had one, else the tuning
+    mission's: what scripts/tune_benchmark.py writes and the benchmark trains with."""
+    import yaml
+
+    tuner = _script("tune_benchmark")
+    for algo, mode in tuner.SEARCHES:
+        table = yaml.safe_load((tuner.OUT_DIR / f"{tuner.stem(algo, mode)}.yml").read_text())
+        for env_id, entry in table.items():
+            record = tuner.record_path(algo, mode, env_id)
+            source = record if record.exists() else tuner.record_path(algo, mode, tuner.TUNING_ENV)
+            assert entry == json.loads(source.read_text())["best"], (algo, mode, env_id)
+
+
+def test_apply_to_all_missions_keeps_the_entries_searched_on_their_own(tmp_path):
+    import yaml
+
+    tuner = _script("tune_benchmark")
+    path = tmp_path / "ppo.yml"
+    path.write_text("# head\n" + yaml.safe_dump({tuner.TUNING_ENV: {"n_envs": 8}, "AUVAttitude-v0": {"n_envs": 4}}))
+    (tmp_path / "ppo_AUVAttitude-v0_trials.json").write_text("{}")
+    (tmp_path / f"ppo_{tuner.TUNING_ENV}_trials.json").write_text("{}")
+    tuner.apply_to_all_missions(path)
+    table = yaml.safe_load(path.read_text())
+    assert table["AUVAttitude-v0"] == {"n_envs": 4} and table["AUVHeave-v0"] == table["AUVTrack-v0"] == {"n_envs": 8}
+    assert path.read_text().startswith("# head\n") and "but AUVAttitude-v0, searched on its own" in path.read_text()
 
 
 def test_results_page_holds_the_tables_generated_from_the_summary():

@@ -336,7 +336,7 @@ def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, ca
     out = tmp_path / "ppo.yml"
     out.write_text(yaml.safe_dump({"AUVSurge-v0": {"n_envs": 8}}))  # another env's entry is kept
     rc = main(["tune-rl", "--algo", "ppo", "--env", "AUVHeave-v0", "--trials", "2", "--timesteps", "2048",
-               "--reports", "2", "--out", str(out)])  # fmt: skip
+               "--reports", "2", "--duration", "4", "--out", str(out)])  # fmt: skip
     assert rc == 0
     table = yaml.safe_load(out.read_text())
     assert set(table) == {"AUVHeave-v0", "AUVSurge-v0"}
@@ -347,6 +347,9 @@ def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, ca
     assert record["validation_seeds"] == list(range(500, 510)) and len(record["trials"]) == 2
     assert record["budget"]["env_steps"] > 0 and record["budget"]["validation_episodes"] >= 10
     assert record["best"] == table["AUVHeave-v0"]
+    # Trials train and validate on 4 s episodes (80 control steps), and the budget counts in them.
+    assert record["env_options"] == {"duration": 4.0} and record["budget"]["episode_steps"] == 80
+    assert record["budget"]["train_episodes_approx"] == record["budget"]["env_steps"] // 80
 
 
 @pytest.mark.parametrize(
@@ -357,6 +360,7 @@ def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, ca
         (["--address", "ray://127.0.0.1:1"], "--address ray://127.0.0.1:1: unreachable"),
         (["--timesteps", "10"], "--timesteps must be >= reports x n_envs"),
         (["--disturbances", "mars"], "--disturbances: unknown world 'mars'"),
+        (["--duration", "-1"], "--duration must be"),
     ],
 )
 def test_tune_rl_bad_input(tmp_path, capsys, monkeypatch, args, message):

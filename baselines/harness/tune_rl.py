@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_gym.disturbances import PRESETS
-from auv_gym.envs.registry import ENVS, env_id_of
+from auv_gym.envs.registry import env_id_of
 from auv_gym.io import write_atomic, write_json_atomic
 from auv_gym.validation import positive_int, positive_number
 
@@ -170,7 +170,8 @@ def trial(config: dict, *, algo: str, env_id: str, timesteps: int, n_envs: int, 
 
 
 def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 50_000, out=None,
-            action_mode: str = "direct", disturbances: str | None = None, hyperparams=None, train_seed: int = 0,
+            action_mode: str = "direct", disturbances: str | None = None, duration: float | None = None,
+            hyperparams=None, train_seed: int = 0,
             val_seeds=VALIDATION_SEEDS, reports: int = 5, max_concurrent: int | None = None, cpus: float = 1.0,
             num_cpus: int | None = None, seed: int = 0, echo=print) -> dict:  # fmt: skip
     """Search ``algo``'s hyperparameters on ``env`` with ``trials`` trials of ``timesteps`` env steps.
@@ -186,6 +187,9 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
             it, ``STEM_ENV_trials.json``: every trial and the budget.
         action_mode (str): the training mode (validation runs in the same mode).
         disturbances (str | None): the training world (validation runs in the same world).
+        duration (float | None): the episode length in seconds (an env option; default: the env's), for
+            training and validation alike: tune on the episode the benchmark trains on (the attitude
+            mission's 60 s in ``sweeps/benchmark.yml``).
         hyperparams (str | os.PathLike | None): the rl-zoo3 file whose entry the search starts from
             (default: the shipped one).
         train_seed (int): the seed trials train with.
@@ -201,6 +205,7 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
 
     from .sweep import check_address, init_ray
     from .training import load_hyperparams
+    from .tuning import episode_steps
 
     if algo not in ALGOS:
         raise ValueError(f"--algo: unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
@@ -228,6 +233,8 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
         env_options["action_mode"] = "residual"
     if disturbances not in (None, "nominal"):
         env_options["disturbances"] = disturbances
+    if duration is not None:
+        env_options["duration"] = positive_number(duration, "--duration", "s")
     if address is None and num_cpus is not None:
         num_cpus = positive_int(num_cpus, "--num-cpus")
     check_address(address)
@@ -252,10 +259,10 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     best = max(complete, key=lambda t: t["val_return"])
     entry = to_entry(algo, base, best["config"])
     env_steps = int(sum(t["timesteps"] or 0 for t in results))
-    episode = ENVS[env_id].max_episode_steps
+    episode = episode_steps(env_id, env_options)
     budget = {"trials": trials, "env_steps": env_steps, "train_episodes_approx": env_steps // episode,
               "validation_episodes": int(sum(t["reports"] for t in results)) * len(val_seeds),
-              "timesteps_per_trial": timesteps, "reports_per_trial": reports}  # fmt: skip
+              "timesteps_per_trial": timesteps, "reports_per_trial": reports, "episode_steps": episode}  # fmt: skip
 
     table = {}
     if out.exists():

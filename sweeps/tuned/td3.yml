@@ -1,7 +1,7 @@
 # td3 hyperparameters tuned by auv-gym tune-rl (Optuna TPE sampler + ASHA on Ray Tune), rl-zoo3 format.
 # Each entry: the best of its search, scored on validation seeds 500-509; every
 # trial and the budget in td3_ENV_trials.json.
-# Tuned on AUVSurge-v0; the same entry is used for every mission (scripts/tune_benchmark.py).
+# Tuned on AUVSurge-v0; the same entry is used for every mission but AUVAttitude-v0, searched on its own (scripts/tune_benchmark.py).
 AUVAttitude-v0:
   n_envs: 4
   n_timesteps: 80000.0

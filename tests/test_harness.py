@@ -189,6 +189,32 @@ def test_run_folders_and_globs_are_labelled_by_folder(runs):
     assert resolve(f"ppo:{odd}", ENV).label == f"ppo:{odd.name}"
 
 
+def test_a_checkpoint_evaluates_with_its_own_normalisation(runs):
+    """A checkpoint of an auv-gym run loads with the run's config and the statistics saved beside it
+    (VecNormalize moves on after a checkpoint, so the final ones would misread its observations)."""
+    import pickle
+
+    root, _, _ = runs
+    checkpoints = sorted((root / "ppo_s0" / "checkpoints").glob("rl_model_*_steps.zip"))
+    assert checkpoints, "training wrote no checkpoint"
+    first = checkpoints[0]
+    resolved = resolve(f"ppo:{first}", ENV)
+    assert resolved.label == f"ppo:ppo_s0/{first.stem}"
+    policy = resolved.policies[0]
+    saved = first.with_name(first.name.replace("rl_model_", "rl_model_vecnormalize_").replace(".zip", ".pkl"))
+    with open(saved, "rb") as f:
+        np.testing.assert_array_equal(policy.obs_rms.mean, pickle.load(f).obs_rms.mean)
+    final = resolve(f"ppo:{root / 'ppo_s0'}", ENV).policies[0]
+    assert not np.array_equal(policy.obs_rms.mean, final.obs_rms.mean)
+    assert evaluate_spec(f"ppo:{first}", ENV, seeds=[1000])["summary"]["episodes"] == 1
+    saved.rename(saved.with_suffix(".moved"))
+    try:
+        with pytest.raises(ValueError, match="cannot load normalisation .*rl_model_vecnormalize_"):
+            resolve(f"ppo:{first}", ENV)
+    finally:
+        saved.with_suffix(".moved").rename(saved)
+
+
 def test_pooled_glob_evaluates_every_model(runs):
     root, _, _ = runs
     result = evaluate_spec(f"ppo:{root}/ppo_s*", ENV, seeds=[1000, 1001])

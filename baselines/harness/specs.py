@@ -13,7 +13,8 @@ Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` set
   evaluated in residual mode (their ``config.json``, or rl-zoo3's ``env_kwargs``, says so).
 
 Labels: a trained policy is labelled ``ALGO:FOLDER`` (its run folder's name; a model file other than
-the run's final one adds its name, ``ppo:s0/best_model``), a glob ``ALGO:PARENT/PATTERN``
+the run's final one adds its name, ``ppo:s0/best_model``, a checkpoint ``ppo:s0/rl_model_40000_steps``),
+a glob ``ALGO:PARENT/PATTERN``
 (``ppo:heave/ppo_s*``), so two runs of one algorithm stay apart in a table; ``LABEL=SPEC`` names it
 (``fast=ppo:runs/a``).
 
@@ -126,7 +127,10 @@ def _default_label(policy, path: str, pattern: bool) -> str:
         return f"{policy.algo}:{p.parent.name}/{p.name}" if p.parent.name else f"{policy.algo}:{p.name}"
     if p.is_file():
         final = p.name in ("model.zip", f"{policy.env}.zip")  # auv-gym's final model, rl-zoo3's
-        return f"{policy.algo}:{p.parent.name}" if final else f"{policy.algo}:{p.parent.name}/{p.stem}"
+        from ..policies.rl import CHECKPOINTS
+
+        run = p.parent.parent if p.parent.name == CHECKPOINTS else p.parent  # a checkpoint: named by its run
+        return f"{policy.algo}:{run.name}" if final else f"{policy.algo}:{run.name}/{p.stem}"
     return f"{policy.algo}:{p.name}"
 
 

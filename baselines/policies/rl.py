@@ -3,8 +3,9 @@
 :class:`TrainedPolicy` loads the run folders of both trainers a user has:
 
 - ``auv-gym train``: ``OUT/config.json`` (algo, env, env options, normalisation), ``OUT/model.zip`` with
-  ``OUT/vecnormalize.pkl`` (final) and ``OUT/best_model.zip`` with ``OUT/best_vecnormalize.pkl`` (best
-  periodic evaluation);
+  ``OUT/vecnormalize.pkl`` (final), ``OUT/best_model.zip`` with ``OUT/best_vecnormalize.pkl`` (best
+  periodic evaluation) and the checkpoints ``OUT/checkpoints/rl_model_N_steps.zip``, each with its own
+  ``rl_model_vecnormalize_N_steps.pkl``;
 - ``python -m rl_zoo3.train``: ``logs/ALGO/ENV_ID_N/`` holding ``ENV_ID.zip`` (final), ``best_model.zip``
   and ``rl_model_*_steps.zip`` (checkpoints), and the parameter folder ``ENV_ID/`` with ``config.yml`` (the
   hyperparameters, ``normalize`` among them), ``args.yml`` (the command line: algo, env, env_kwargs) and
@@ -21,6 +22,7 @@ import ast
 import json
 import os
 import pickle
+import re
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +35,9 @@ ENV_OPTION_KEYS = (
     "severity",
 )  # fmt: skip
 """The env constructor options a trained run may record (and evaluation then reuses)."""
+
+CHECKPOINTS = "checkpoints"
+"""The subfolder of an ``auv-gym train`` run that holds its periodic checkpoints."""
 
 ACTIVATIONS = ("Tanh", "ReLU", "ELU", "LeakyReLU", "SiLU", "GELU")
 """The ``torch.nn`` activation classes a hyperparameter string may name (as ``nn.X``, ``th.nn.X`` or ``torch.nn.X``)."""
@@ -218,9 +223,10 @@ class TrainedPolicy:
     """A saved SB3 agent with its observation normalisation, with the ``predict`` API on raw observations.
 
     Args:
-        path: an ``auv-gym train`` run folder or one of its model files, or an ``rl_zoo3.train`` run folder
-            (``logs/ALGO/ENV_ID_N``) or one of its model files (see the module docstring). A folder gives its
-            final model (``model.zip``; for rl-zoo3 ``ENV_ID.zip``, else ``best_model.zip``).
+        path: an ``auv-gym train`` run folder or one of its model files (checkpoints included), or an
+            ``rl_zoo3.train`` run folder (``logs/ALGO/ENV_ID_N``) or one of its model files (see the module
+            docstring). A folder gives its final model (``model.zip``; for rl-zoo3 ``ENV_ID.zip``, else
+            ``best_model.zip``).
         algo: the algorithm (one of :data:`ALGOS`) if the run does not record it (an rl-zoo3 run without
             ``args.yml`` outside ``logs/ALGO/``); checked against the recorded one otherwise.
 
@@ -241,6 +247,8 @@ class TrainedPolicy:
         if not path.exists():
             raise ValueError(f"no model at {path}")
         folder = path if path.is_dir() else path.parent
+        if path.is_file() and folder.name == CHECKPOINTS and (folder.parent / "config.json").exists():
+            folder = folder.parent  # a checkpoint of an auv-gym run: the run's config
         if algo is not None and algo not in ALGOS:
             raise ValueError(f"algo: unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
         config_file = folder / "config.json"
@@ -291,6 +299,11 @@ class TrainedPolicy:
             norm = _normalize_kwargs(norm, str(config_file))
         if norm is None or norm is False or (isinstance(norm, dict) and not norm.get("norm_obs", True)):
             return model_file, None
+        if model_file.parent.name == CHECKPOINTS:  # SB3's CheckpointCallback saves statistics per checkpoint
+            step = re.fullmatch(r"(.+)_(\d+)_steps\.zip", model_file.name)
+            if step is None:
+                raise ValueError(f"{model_file}: not a checkpoint of auv-gym train (PREFIX_N_steps.zip)")
+            return model_file, model_file.parent / f"{step[1]}_vecnormalize_{step[2]}_steps.pkl"
         name = "best_vecnormalize.pkl" if model_file.name.startswith("best") else "vecnormalize.pkl"
         return model_file, folder / name
 

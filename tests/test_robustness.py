@@ -48,3 +48,19 @@ def test_bad_input_fails_before_any_episode(tmp_path, kwargs, message):
     with pytest.raises(ValueError, match=message):
         robustness(**{**args, **kwargs})
     assert calls == [] and not (tmp_path / "r").exists()
+
+
+def test_env_placeholder_names_each_missions_own_agents(tmp_path):
+    """``{env}`` in a spec is the env id: one label covers each mission's shipped agents (pooled seeds),
+    and the severity-1 level reproduces the published "ocean" evaluation of those agents exactly (on
+    the same 20 seeds: a network's float32 batch arithmetic depends on the batch size)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    spec = f"ppo-residual=ppo:{root}/agents/ppo/residual/{{env}}/seed0"
+    envs = ["AUVHeave-v0", "AUVSurge-v0"]
+    payload = robustness([spec], envs, [1], range(1000, 1020), out=tmp_path, log=lambda _: None)
+    for env in envs:
+        published = json.loads((root / "agents/ppo/residual" / env / "seed0/evaluation.json").read_text())
+        ocean = published["worlds"]["ocean"]["episodes"]["return"]
+        assert payload["envs"][env]["ppo-residual"]["episodes"]["1"]["return"] == ocean, env

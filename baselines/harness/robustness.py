@@ -48,7 +48,8 @@ def robustness(policies=BASELINES, envs=ENVS, severities=SEVERITIES, seeds=DEFAU
     (``{"envs": {env: {label: {"severities": [...], metric: {"mean": [...], "std": [...]}, ...}}}}``).
 
     Every argument is checked, and every specification resolved on every env, before any episode
-    runs. ``log``: called with a progress line per (env, policy)."""
+    runs; ``{env}`` in a specification stands for the env id (``ppo=ppo:agents/ppo/direct/{env}/seed*``:
+    each mission's shipped agents, pooled). ``log``: called with a progress line per (env, policy)."""
     if not isinstance(world, str):
         raise ValueError(f"world must be a preset name (e.g. 'ocean'), got {world!r}")
     if resolve(world) is None:
@@ -62,7 +63,7 @@ def robustness(policies=BASELINES, envs=ENVS, severities=SEVERITIES, seeds=DEFAU
     if not seeds:
         raise ValueError("seeds: at least one evaluation seed is needed")
     envs = [env_id_of(e) for e in envs]
-    resolved = {env: resolve_specs(list(policies), env) for env in envs}
+    resolved = {env: resolve_specs([p.replace("{env}", env) for p in policies], env) for env in envs}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}

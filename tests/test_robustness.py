@@ -64,3 +64,4 @@ def test_env_placeholder_names_each_missions_own_agents(tmp_path):
         published = json.loads((root / "agents/ppo/residual" / env / "seed0/evaluation.json").read_text())
         ocean = published["worlds"]["ocean"]["episodes"]["return"]
         assert payload["envs"][env]["ppo-residual"]["episodes"]["1"]["return"] == ocean, env
+        assert payload["envs"][env]["ppo-residual"]["models"] == 1

@@ -25,6 +25,7 @@ from auv_gym.envs.registry import env_id_of
 from auv_gym.io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from auv_gym.validation import nonnegative_number
 
+from ..policies.rl import TrainedPolicy
 from .evaluation import DEFAULT_EVAL_SEEDS
 from .specs import BUILTIN, evaluate_spec, resolve_specs
 
@@ -71,12 +72,13 @@ def robustness(policies=BASELINES, envs=ENVS, severities=SEVERITIES, seeds=DEFAU
         results[env] = {}
         for spec in resolved[env]:
             start = time.perf_counter()
-            curve = {"spec": spec.spec, "severities": severities, "episodes": {}}
+            trained = isinstance(spec.policies[0], TrainedPolicy)
+            curve = {"spec": spec.spec, "trained": trained, "severities": severities, "episodes": {}}
             for key, _, _ in CURVES + (("terminated", "", ""),):
                 curve[key] = {"mean": [], "std": []}
             for s in severities:
                 r = evaluate_spec(spec, env, seeds, extra_options={"disturbances": world, "severity": s})
-                episodes = r["episodes"]
+                curve["models"], episodes = r["models"], r["episodes"]
                 curve["episodes"][f"{s:g}"] = {k: episodes[k].tolist() for k in ("return", "rms_position_error",
                                                                                   "terminated")}  # fmt: skip
                 for key, _, _ in CURVES + (("terminated", "", ""),):
@@ -84,7 +86,8 @@ def robustness(policies=BASELINES, envs=ENVS, severities=SEVERITIES, seeds=DEFAU
                     curve[key]["mean"].append(float(v.mean()))
                     curve[key]["std"].append(float(v.std()))
             results[env][spec.label] = curve
-            log(f"{env} {spec.label}: {len(severities)} severities x {len(seeds)} episodes in "
+            pooled = f" x {curve['models']} models" if curve["models"] > 1 else ""
+            log(f"{env} {spec.label}: {len(severities)} severities x {len(seeds)} episodes{pooled} in "
                 f"{time.perf_counter() - start:.0f} s")  # fmt: skip
     payload = {"world": world, "severities": severities, "seeds": seeds, "envs": results,
                "provenance": provenance(seeds)}  # fmt: skip
@@ -102,7 +105,8 @@ def markdown(payload: dict) -> str:
     lines = [f"# Robustness: severity of the {world!r} world\n",
              f"Mean ± std over {len(payload['seeds'])} episodes (seeds {payload['seeds'][0]}-{payload['seeds'][-1]}) "
              f"at each severity (every range of {world!r} times the severity; 0 is the nominal world). Each cell: "
-             "return / RMS position error (m); (d N %): N % of the episodes diverged.\n"]  # fmt: skip
+             "return / RMS position error (m); (d N %): N % of the episodes diverged. A row of trained agents "
+             "pools its N models (the training seeds): N times as many episodes.\n"]  # fmt: skip
     for env, curves in payload["envs"].items():
         lines.append(f"\n## {env}\n")
         lines.append("| policy | " + " | ".join(f"severity {s:g}" for s in severities) + " |")
@@ -115,13 +119,15 @@ def markdown(payload: dict) -> str:
                 if c["terminated"]["mean"][k] > 0:
                     cell += f" (d {100 * c['terminated']['mean'][k]:.0f} %)"
                 cells.append(cell)
-            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+            pooled = f" ({c['models']} models)" if c.get("models", 1) > 1 else ""
+            lines.append(f"| {label}{pooled} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
 def plot(curves: dict, env: str, world: str, episodes: int, path) -> None:
-    """Return and RMS position error against severity, one line per policy: the mean over the
-    episodes and its 95 % confidence band (1.96 standard errors); the error axis is logarithmic."""
+    """Return and RMS position error against severity, one line per policy (dashed: trained agents):
+    the mean over the episodes and its 95 % confidence band (1.96 standard errors of the episodes, a
+    pool's episodes counted as independent); the error axis is logarithmic."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -130,16 +136,19 @@ def plot(curves: dict, env: str, world: str, episodes: int, path) -> None:
     axes = fig.subplots(1, 2)
     for label, c in curves.items():
         x = np.asarray(c["severities"])
+        style = "--" if c.get("trained") else "-"
         for ax, (key, ylabel, _) in zip(axes, CURVES, strict=True):
             mean, std = np.asarray(c[key]["mean"]), np.asarray(c[key]["std"])
-            half = 1.96 * std / np.sqrt(episodes)
-            (line,) = ax.plot(x, mean, marker="o", label=label)
+            half = 1.96 * std / np.sqrt(episodes * c.get("models", 1))
+            (line,) = ax.plot(x, mean, marker="o", linestyle=style, label=label)
             ax.fill_between(x, mean - half, mean + half, color=line.get_color(), alpha=0.15)
             ax.set_xlabel(f"severity of {world!r} (0: nominal)")
             ax.set_ylabel(ylabel)
             ax.grid(True, alpha=0.3)
     axes[1].set_yscale("log")
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"{env}: mean and 95 % band over {episodes} episodes per level", fontsize=9)
+    pools = sorted({c.get("models", 1) for c in curves.values()} - {1})
+    pooled = f" (dashed: trained agents, {'/'.join(map(str, pools))} models pooled)" if pools else ""
+    fig.suptitle(f"{env}: mean and 95 % band over {episodes} episodes per level and model{pooled}", fontsize=9)
     fig.tight_layout()
     save_figure_atomic(fig, path, dpi=120)

@@ -847,7 +847,7 @@ class DisturbanceState:
             self.param_rows[i],
             rep,
         )
-        report = {"world": c.name, "severity": float(c.severity)}  # which world drew it, so a log says
+        report = {"world": c.name, "severity": float(c.severity)}  # a logged draw names its world
         if c.mismatch is not None:
             report["params"] = {
                 "mass": float(rep[0]), "weight": float(rep[1]), "buoyancy": float(rep[2]), "trim": float(rep[3]),

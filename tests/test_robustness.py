@@ -65,3 +65,47 @@ def test_env_placeholder_names_each_missions_own_agents(tmp_path):
         ocean = published["worlds"]["ocean"]["episodes"]["return"]
         assert payload["envs"][env]["ppo-residual"]["episodes"]["1"]["return"] == ocean, env
         assert payload["envs"][env]["ppo-residual"]["models"] == 1
+
+
+def _ablation_script():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / "ablate_disturbances.py"
+    spec = importlib.util.spec_from_file_location("ablate_disturbances", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_ablation_worlds_differ_from_their_ends_by_one_part():
+    from auv_gym.disturbances import PRESETS
+
+    ablation = _ablation_script()
+    columns = dict(ablation.worlds("ocean"))
+    assert len(columns) == 2 + 2 * len(ablation.PARTS) and columns["nominal"] is None
+    ocean = PRESETS["ocean"]
+    for part in ablation.PARTS:
+        alone, without = columns[f"+{part}"], columns[f"ocean-{part}"]
+        assert [p for p in ablation.PARTS if getattr(alone, p) is not None] == [part]
+        assert getattr(alone, part) == getattr(ocean, part) and getattr(without, part) is None
+        assert all(getattr(without, p) == getattr(ocean, p) for p in ablation.PARTS if p != part)
+
+
+def test_ablation_ends_reproduce_the_plain_evaluations_and_the_page_its_json():
+    """The nominal and ocean columns are the plain evaluations (nothing of its own); the shipped
+    ablation.md is the table of the shipped ablation.json."""
+    from pathlib import Path
+
+    ablation = _ablation_script()
+    seeds = [1000, 1001]
+    row = ablation.ablate(["geometric-tuned"], ["AUVHeave-v0"], seeds, log=lambda _: None)["AUVHeave-v0"]
+    row = row["geometric-tuned"]
+    nominal = evaluate_spec("geometric-tuned", "AUVHeave-v0", seeds)["episodes"]["return"]
+    ocean = evaluate_spec("geometric-tuned", "AUVHeave-v0", seeds, extra_options={"disturbances": "ocean"})
+    assert row["nominal"]["mean"] == pytest.approx(np.mean(nominal), rel=1e-12)
+    assert row["ocean"]["mean"] == pytest.approx(np.mean(ocean["episodes"]["return"]), rel=1e-12)
+    shipped = Path(__file__).resolve().parent.parent / "docs" / "results" / "ablation"
+    payload = json.loads((shipped / "ablation.json").read_text())
+    expected = ablation.markdown(payload["envs"], payload["world"], payload["seeds"])
+    assert (shipped / "ablation.md").read_text() == expected

@@ -209,9 +209,10 @@ TUNED_TABLES = ("geometric", "pid", "geometric-integral")
 def tuned_entry(controller: str, mission) -> dict | None:
     """The shipped tuning result of ``controller`` (one of :data:`TUNED_TABLES`) for ``mission`` (a
     :class:`~auv_gym.missions.Mission` or its name), or None if none ships. Its ``"gains"`` are the
-    controller's keyword dict. The one place that knows the keys: the geometric law's entries belong to a
-    gain set (``mission.gains``: missions sharing a gain set share its tuned gains, and a residual agent's
-    base law is looked up the same way), the others' to the mission (``mission.name``)."""
+    controller's keyword dict. The one place that knows which key each table uses: the geometric law's
+    entries belong to a gain set (``mission.gains``: missions sharing a gain set share its tuned gains;
+    :func:`load_gains` and :func:`has_tuned_gains`, which a residual agent's base law goes through, take
+    that gain set directly), the others' to the mission (``mission.name``)."""
     from .missions import get_mission
 
     if controller not in TUNED_TABLES:

@@ -5,14 +5,15 @@ The comparison (docs/results.md) found that agents trained in "ocean-train" scor
 than in the nominal world they never saw. This script isolates the cause: each policy is evaluated on
 the 20 evaluation seeds (1000-1019) in the nominal world, in the nominal world plus one part of
 "ocean" (current, external forces, model mismatch, sensor noise, thrusters), in "ocean" without one
-part, and in "ocean". A seed draws the same random numbers in every world (each part has its own
-streams), so the columns differ by the part alone. Trained agents pool their training seeds (a glob),
-and each cell is the mean over seeds of each agent's mean return; controllers run the episode the
-benchmark evaluates (``sweeps/benchmark.yml``'s env options: the attitude mission's 60 s).
+part, and in "ocean". A seed draws the same random numbers in every world (each part reads its own
+fixed places of the vehicle's random streams), so the columns differ by the part alone. Trained
+agents pool their training seeds (a glob), and each cell is the mean over agents of each agent's mean
+return; controllers run the episode the benchmark evaluates (``sweeps/benchmark.yml``'s env options:
+the attitude mission's 60 s).
 
 Writes docs/results/ablation/ablation.json and ablation.md (a table per env).
 
-    python scripts/ablate_disturbances.py                  # the default agents and the tuned law (~6 min here)
+    python scripts/ablate_disturbances.py                  # the default agents and the tuned law (~5 min here)
     python scripts/ablate_disturbances.py --envs AUVSurge-v0 --policies geometric-tuned,pid
 """
 
@@ -29,7 +30,8 @@ import yaml
 
 from auv_gym.disturbances import PRESETS, Disturbances
 from auv_gym.io import provenance, write_atomic, write_json_atomic
-from baselines.harness.specs import evaluate_spec
+from baselines.harness.specs import evaluate_spec, resolve
+from baselines.policies.rl import TrainedPolicy
 
 ROOT = Path(__file__).resolve().parent.parent
 AGENTS = ROOT / "agents"
@@ -44,9 +46,9 @@ POLICIES = (
     f"td3 [ocean-train]=td3:{AGENTS}/td3/direct/{{env}}/ocean-train/seed*",
     f"ppo-residual [ocean-train]=ppo:{AGENTS}/ppo/residual/{{env}}/ocean-train/seed*",
 )
-"""The default policies (``{env}``: the env id): the tuned law, PPO trained in either world, and the
-other agents trained in ``ocean-train`` that the comparison's reading names. Residual agents have no
-attitude-mission folder and are skipped there."""
+"""The default policies (``{env}``: the env id): the tuned law and four groups of shipped agents, PPO
+trained in either world and the other agents trained in ``ocean-train`` that the comparison's reading
+names. Residual agents have no attitude-mission folder and are left out there."""
 
 
 def worlds(base: str = "ocean") -> list[tuple[str, Disturbances | None]]:
@@ -66,27 +68,49 @@ def benchmark_options(env: str) -> dict:
     return dict(spec.get("env_options", {}).get(env, {}))
 
 
+def resolve_all(policies, envs) -> dict:
+    """Each policy template resolved on each env (``{env}``: the env id), before any episode runs:
+    ``{env: [ResolvedSpec, ...]}``. A template with ``{env}`` whose glob matches no agents on some env
+    is left out there (residual agents have no attitude-mission folder); one that resolves on no env,
+    any other error, and two policies of one label on an env raise ``ValueError``."""
+    resolved = {env: [] for env in envs}
+    for template in policies:
+        missing = []
+        for env in envs:
+            try:
+                resolved[env].append(resolve(template.replace("{env}", env), env))
+            except ValueError as exc:
+                if "{env}" not in template or "no model" not in str(exc):
+                    raise
+                missing.append(str(exc))
+        if len(missing) == len(envs):
+            raise ValueError(f"policy {template!r} matches no agents on any env: {missing[0]}")
+    for env, specs in resolved.items():
+        labels = [r.label for r in specs]
+        repeated = sorted({label for label in labels if labels.count(label) > 1})
+        if repeated:
+            raise ValueError(f"{env}: more than one policy is labelled {repeated}; name them LABEL=SPEC")
+    return resolved
+
+
 def ablate(policies, envs, seeds, base="ocean", log=print) -> dict:
-    """Every policy on every env in every world of :func:`worlds`; ``{env: {label: {column: mean
-    return, ...}}}`` plus, per cell, the per-model means (``"per_model"``)."""
+    """Every policy on every env in every world of :func:`worlds`: ``{env: {label: {column: {"mean":
+    mean return, "per_model": each model's mean return}}}}`` (a pool of trained agents: one entry per
+    agent). Controllers run with the benchmark's env options (:func:`benchmark_options`)."""
+    resolved = resolve_all(policies, envs)
     results = {}
     for env in envs:
         results[env] = {}
-        for template in policies:
-            spec = template.replace("{env}", env)
-            path = spec.partition(":")[2]
-            if path and not list(Path(path).parent.glob(Path(path).name)):
-                log(f"{env} {spec.split('=')[0]}: no agents at {path}, skipped")
-                continue
-            options = {} if path else benchmark_options(env)
+        for spec in resolved[env]:
+            options = {} if isinstance(spec.policies[0], TrainedPolicy) else benchmark_options(env)
             start, row = time.perf_counter(), {}
             for column, world in worlds(base):
                 extra = {**options, **({"disturbances": world} if world is not None else {})}
                 r = evaluate_spec(spec, env, seeds, extra_options=extra or None)
                 per_model = np.asarray(r["episodes"]["return"], dtype=float).reshape(r["models"], len(seeds)).mean(1)
                 row[column] = {"mean": float(per_model.mean()), "per_model": per_model.tolist()}
-            results[env][r["label"]] = row
-            log(f"{env} {r['label']}: {len(row)} worlds x {len(seeds)} episodes x {r['models']} models in "
+            results[env][spec.label] = row
+            log(f"{env} {spec.label}: {len(row)} worlds x {len(seeds)} episodes x {len(spec.policies)} models in "
                 f"{time.perf_counter() - start:.0f} s")  # fmt: skip
     return results
 

@@ -59,17 +59,21 @@ def record_path(algo: str, mode: str, env_id: str) -> Path:
 
 
 def apply_to_all_missions(path: Path) -> None:
-    """Rewrite ``path`` (tune-rl's YAML) with the tuning env's entry for every env id that had no search
-    of its own (whose record is absent), keeping the entries of those that had."""
-    text = path.read_text()
-    table = yaml.safe_load(text)
-    own = sorted(env_id for env_id in ENVS if path.with_name(f"{path.stem}_{env_id}_trials.json").exists())
+    """Rewrite ``path`` (tune-rl's YAML) with, for each env id, the best entry of its own search if it
+    had one (its ``_trials.json`` record), else the tuning env's: the records, not the YAML, are the
+    source, so a deleted or partial YAML comes back whole."""
+    text = path.read_text() if path.exists() else ""
+    records = {env_id: path.with_name(f"{path.stem}_{env_id}_trials.json") for env_id in ENVS}
+    own = sorted(env_id for env_id, record in records.items() if record.exists())
+    if TUNING_ENV not in own:
+        raise ValueError(f"{records[TUNING_ENV]}: no search on {TUNING_ENV} recorded; run it first")
+    best = {env_id: json.loads(records[env_id].read_text())["best"] for env_id in own}
     others = [env_id for env_id in own if env_id != TUNING_ENV]
     header = "".join(line + "\n" for line in text.splitlines() if line.startswith("#") and "Tuned on" not in line)
     header += f"# Tuned on {TUNING_ENV}; the same entry is used for every mission"
     header += f" but {', '.join(others)}, searched on its own" if others else ""
     header += " (scripts/tune_benchmark.py).\n"
-    table = {env_id: dict(table[env_id] if env_id in own else table[TUNING_ENV]) for env_id in ENVS}
+    table = {env_id: dict(best.get(env_id, best[TUNING_ENV])) for env_id in ENVS}
     write_atomic(path, header + yaml.safe_dump(table, sort_keys=False, width=1000))
 
 
@@ -80,6 +84,8 @@ def searches():
     spec_options = yaml.safe_load(BENCHMARK_SPEC.read_text()).get("env_options", {})
     for env_id in OWN_SEARCH_ENVS:
         options = spec_options.get(env_id, {})
+        if set(options) - {"duration"}:  # tune-rl takes the episode length only
+            raise ValueError(f"{BENCHMARK_SPEC}: env_options of {env_id} other than duration: {sorted(options)}")
         for (algo, mode), (trials, timesteps) in SEARCHES.items():
             if mode == "direct":
                 yield algo, mode, env_id, trials, timesteps, options
@@ -109,6 +115,7 @@ def main(argv=None) -> None:
         record = record_path(algo, mode, env_id)
         if record.exists():
             print(stem(algo, mode), env_id, json.dumps(json.loads(record.read_text())["budget"]))
+
 
 if __name__ == "__main__":
     main()

@@ -207,6 +207,10 @@ def test_a_checkpoint_evaluates_with_its_own_normalisation(runs):
     final = resolve(f"ppo:{root / 'ppo_s0'}", ENV).policies[0]
     assert not np.array_equal(policy.obs_rms.mean, final.obs_rms.mean)
     assert evaluate_spec(f"ppo:{first}", ENV, seeds=[1000])["summary"]["episodes"] == 1
+    named = root.parent / "checkpoints"  # a run folder that happens to be called "checkpoints" is a run
+    shutil.copytree(root / "ppo_s1", named, dirs_exist_ok=True)
+    assert resolve(f"ppo:{named}", ENV).label == "ppo:checkpoints"
+    assert resolve(f"ppo:{named / 'model.zip'}", ENV).policies[0].obs_rms is not None
     saved.rename(saved.with_suffix(".moved"))
     try:
         with pytest.raises(ValueError, match="cannot load normalisation .*rl_model_vecnormalize_"):

@@ -90,18 +90,34 @@ def test_shipped_hyperparameters_are_each_searches_best():
             assert entry == json.loads(source.read_text())["best"], (algo, mode, env_id)
 
 
-def test_apply_to_all_missions_keeps_the_entries_searched_on_their_own(tmp_path):
+def test_apply_to_all_missions_rebuilds_the_shipped_files_from_the_records(tmp_path):
+    """Each shipped sweeps/tuned/*.yml is what apply_to_all_missions writes from the search records,
+    also when the YAML lost an entry or is gone (the records, not the YAML, are the source)."""
+    import shutil
+
     import yaml
 
     tuner = _script("tune_benchmark")
-    path = tmp_path / "ppo.yml"
-    path.write_text("# head\n" + yaml.safe_dump({tuner.TUNING_ENV: {"n_envs": 8}, "AUVAttitude-v0": {"n_envs": 4}}))
-    (tmp_path / "ppo_AUVAttitude-v0_trials.json").write_text("{}")
-    (tmp_path / f"ppo_{tuner.TUNING_ENV}_trials.json").write_text("{}")
-    tuner.apply_to_all_missions(path)
-    table = yaml.safe_load(path.read_text())
-    assert table["AUVAttitude-v0"] == {"n_envs": 4} and table["AUVHeave-v0"] == table["AUVTrack-v0"] == {"n_envs": 8}
-    assert path.read_text().startswith("# head\n") and "but AUVAttitude-v0, searched on its own" in path.read_text()
+    for f in tuner.OUT_DIR.iterdir():
+        shutil.copy(f, tmp_path / f.name)
+    for algo, mode in tuner.SEARCHES:
+        path = tmp_path / f"{tuner.stem(algo, mode)}.yml"
+        shipped = path.read_text()
+        tuner.apply_to_all_missions(path)
+        assert path.read_text() == shipped, path.name
+        table = yaml.safe_load(shipped)
+        table.pop("AUVAttitude-v0")
+        header = "".join(line + "\n" for line in shipped.splitlines() if line.startswith("#"))
+        path.write_text(header + yaml.safe_dump(table))
+        tuner.apply_to_all_missions(path)
+        assert path.read_text() == shipped, path.name
+    path = tmp_path / "td3.yml"
+    path.unlink()
+    tuner.apply_to_all_missions(path)  # no YAML at all: the entries come back, the header says how
+    assert yaml.safe_load(path.read_text()) == yaml.safe_load((tuner.OUT_DIR / "td3.yml").read_text())
+    (tmp_path / f"td3_{tuner.TUNING_ENV}_trials.json").unlink()
+    with pytest.raises(ValueError, match="no search on AUVSurge-v0 recorded"):
+        tuner.apply_to_all_missions(path)
 
 
 def test_results_page_holds_the_tables_generated_from_the_summary():
@@ -147,3 +163,15 @@ def test_acting_only_models_act_exactly_as_the_full_ones(algo, tmp_path, monkeyp
     with pytest.raises(ValueError, match="acts differently"):
         publisher.strip_for_acting(full, algo)
     assert full.read_bytes() == before and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_attitude_searches_use_the_benchmarks_episode():
+    import yaml
+
+    tuner = _script("tune_benchmark")
+    spec = yaml.safe_load((ROOT / "sweeps" / "benchmark.yml").read_text())["env_options"]["AUVAttitude-v0"]
+    own = [s for s in tuner.searches() if s[2] == "AUVAttitude-v0"]
+    assert {s[0] for s in own} == {"ppo", "sac", "td3"} and all(s[1] == "direct" and s[5] == spec for s in own)
+    for algo, mode, env_id, *_ in own:  # the shipped records were searched on that episode
+        record = json.loads(tuner.record_path(algo, mode, env_id).read_text())
+        assert record["env_options"] == spec and record["budget"]["episode_steps"] == 1200

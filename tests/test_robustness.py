@@ -109,3 +109,50 @@ def test_ablation_ends_reproduce_the_plain_evaluations_and_the_page_its_json():
     payload = json.loads((shipped / "ablation.json").read_text())
     expected = ablation.markdown(payload["envs"], payload["world"], payload["seeds"])
     assert (shipped / "ablation.md").read_text() == expected
+
+
+def test_pooled_agents_count_their_models(tmp_path):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    spec = f"ppo=ppo:{root}/agents/ppo/direct/{{env}}/seed[01]"
+    payload = robustness([spec, "pid"], ["AUVHeave-v0"], [1], [1000, 1001], out=tmp_path, log=lambda _: None)
+    curves = payload["envs"]["AUVHeave-v0"]
+    assert curves["ppo"]["models"] == 2 and curves["ppo"]["trained"] and not curves["pid"]["trained"]
+    assert len(curves["ppo"]["episodes"]["1"]["return"]) == 4  # 2 models x 2 seeds
+    table = (tmp_path / "robustness.md").read_text()
+    assert "| ppo (2 models) |" in table and "| pid |" in table
+
+
+def test_ablation_pools_models_and_each_column_is_its_world():
+    """A pool's per-model means are each agent's own evaluation; the +actuators column is the nominal
+    world with the ocean's thrusters alone."""
+    from pathlib import Path
+
+    from auv_gym.disturbances import PRESETS, Disturbances
+
+    ablation = _ablation_script()
+    root = Path(__file__).resolve().parent.parent
+    seeds = [1000, 1001]
+    spec = f"td3=td3:{root}/agents/td3/direct/{{env}}/ocean-train/seed[01]"
+    row = ablation.ablate([spec], ["AUVHeave-v0"], seeds, log=lambda _: None)["AUVHeave-v0"]["td3"]
+    lag = Disturbances(actuators=PRESETS["ocean"].actuators)
+    for k in (0, 1):
+        agent = spec.split("=", 1)[1].replace("{env}", "AUVHeave-v0").replace("seed[01]", f"seed{k}")
+        alone = evaluate_spec(agent, "AUVHeave-v0", seeds, extra_options={"disturbances": lag})
+        assert row["+actuators"]["per_model"][k] == pytest.approx(np.mean(alone["episodes"]["return"]), rel=1e-12)
+
+
+def test_ablation_refuses_label_collisions_and_typos_and_skips_only_missing_agents():
+    from pathlib import Path
+
+    ablation = _ablation_script()
+    agents = Path(__file__).resolve().parent.parent / "agents"
+    direct, residual = f"ppo:{agents}/ppo/direct/{{env}}/seed*", f"ppo:{agents}/ppo/residual/{{env}}/seed*"
+    with pytest.raises(ValueError, match="more than one policy is labelled"):
+        ablation.resolve_all([direct, residual], ["AUVHeave-v0"])
+    with pytest.raises(ValueError, match="matches no agents on any env"):
+        ablation.resolve_all([f"ppo:{agents}/ppo/dirct/{{env}}/seed*"], ["AUVHeave-v0", "AUVSurge-v0"])
+    resolved = ablation.resolve_all([f"r={residual}", "pid"], ["AUVHeave-v0", "AUVAttitude-v0"])
+    assert [r.label for r in resolved["AUVHeave-v0"]] == ["r", "pid"]
+    assert [r.label for r in resolved["AUVAttitude-v0"]] == ["pid"]  # no residual agents on attitude

@@ -361,6 +361,7 @@ def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, ca
         (["--timesteps", "10"], "--timesteps must be >= reports x n_envs"),
         (["--disturbances", "mars"], "--disturbances: unknown world 'mars'"),
         (["--duration", "-1"], "--duration must be"),
+        (["--duration", "0.01"], "--duration: duration (0.01 s) must be at least control_dt"),
     ],
 )
 def test_tune_rl_bad_input(tmp_path, capsys, monkeypatch, args, message):

@@ -44,8 +44,8 @@ BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned", "geometric-integr
 
 BUILTIN_TUNED_TABLE = {"geometric-tuned": "geometric", "pid": "pid", "geometric-integral": "geometric-integral"}
 """The table of ``auv_gym/tuned_gains.json`` each built-in controller (:func:`_builtin`) takes its
-gains from, through :func:`auv_gym.control.tuned_entry`; the others read no tuned gains. Sweeps record
-what a job read by it (tests/test_harness.py checks it against the controllers made)."""
+gains from (keyed as :func:`auv_gym.control.tuned_entry` says); the others read no tuned gains. Sweeps
+record what a job read by it (tests/test_harness.py checks it against the controllers made)."""
 
 
 @dataclass
@@ -127,9 +127,9 @@ def _default_label(policy, path: str, pattern: bool) -> str:
         return f"{policy.algo}:{p.parent.name}/{p.name}" if p.parent.name else f"{policy.algo}:{p.name}"
     if p.is_file():
         final = p.name in ("model.zip", f"{policy.env}.zip")  # auv-gym's final model, rl-zoo3's
-        from ..policies.rl import CHECKPOINTS
+        from ..policies.rl import checkpoint_run
 
-        run = p.parent.parent if p.parent.name == CHECKPOINTS else p.parent  # a checkpoint: named by its run
+        run = checkpoint_run(p) or p.parent  # a checkpoint is named by its run
         return f"{policy.algo}:{run.name}" if final else f"{policy.algo}:{run.name}/{p.stem}"
     return f"{policy.algo}:{p.name}"
 

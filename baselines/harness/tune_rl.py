@@ -235,6 +235,10 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
         env_options["disturbances"] = disturbances
     if duration is not None:
         env_options["duration"] = positive_number(duration, "--duration", "s")
+    try:
+        episode = episode_steps(env_id, env_options)  # an env the trials cannot make fails here, before Ray
+    except ValueError as exc:
+        raise ValueError(f"--duration: {exc}") from None
     if address is None and num_cpus is not None:
         num_cpus = positive_int(num_cpus, "--num-cpus")
     check_address(address)
@@ -259,7 +263,6 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     best = max(complete, key=lambda t: t["val_return"])
     entry = to_entry(algo, base, best["config"])
     env_steps = int(sum(t["timesteps"] or 0 for t in results))
-    episode = episode_steps(env_id, env_options)
     budget = {"trials": trials, "env_steps": env_steps, "train_episodes_approx": env_steps // episode,
               "validation_episodes": int(sum(t["reports"] for t in results)) * len(val_seeds),
               "timesteps_per_trial": timesteps, "reports_per_trial": reports, "episode_steps": episode}  # fmt: skip

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_gym.control import TUNED_GAINS_FILE, GeometricGains, tuned_entry, tuned_table
+from auv_gym.control import TUNED_GAINS_FILE, TUNED_TABLES, GeometricGains, tuned_entry, tuned_table
 from auv_gym.envs.registry import ENV_IDS
 from auv_gym.io import provenance, write_atomic
 from auv_gym.missions import get_mission
@@ -203,7 +203,7 @@ def episode_steps(env_id: str, env_options: dict) -> int:
 
 
 TUNABLE_MISSIONS = ("heave", "surge", "survey", "attitude")
-CONTROLLERS = ("geometric", "pid", "geometric-integral")
+CONTROLLERS = TUNED_TABLES
 
 
 def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, population=16,

@@ -39,6 +39,17 @@ ENV_OPTION_KEYS = (
 CHECKPOINTS = "checkpoints"
 """The subfolder of an ``auv-gym train`` run that holds its periodic checkpoints."""
 
+
+def checkpoint_run(path: str | os.PathLike) -> Path | None:
+    """The run folder of ``path`` if it is a model file in an ``auv-gym train`` run's
+    ``checkpoints/`` (the run's ``config.json`` one level up), else None."""
+    path = Path(path)
+    run = path.parent.parent
+    if path.is_file() and path.parent.name == CHECKPOINTS and (run / "config.json").is_file():
+        return run
+    return None
+
+
 ACTIVATIONS = ("Tanh", "ReLU", "ELU", "LeakyReLU", "SiLU", "GELU")
 """The ``torch.nn`` activation classes a hyperparameter string may name (as ``nn.X``, ``th.nn.X`` or ``torch.nn.X``)."""
 
@@ -246,9 +257,7 @@ class TrainedPolicy:
         path = Path(path)
         if not path.exists():
             raise ValueError(f"no model at {path}")
-        folder = path if path.is_dir() else path.parent
-        if path.is_file() and folder.name == CHECKPOINTS and (folder.parent / "config.json").exists():
-            folder = folder.parent  # a checkpoint of an auv-gym run: the run's config
+        folder = checkpoint_run(path) or (path if path.is_dir() else path.parent)
         if algo is not None and algo not in ALGOS:
             raise ValueError(f"algo: unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
         config_file = folder / "config.json"
@@ -299,7 +308,7 @@ class TrainedPolicy:
             norm = _normalize_kwargs(norm, str(config_file))
         if norm is None or norm is False or (isinstance(norm, dict) and not norm.get("norm_obs", True)):
             return model_file, None
-        if model_file.parent.name == CHECKPOINTS:  # SB3's CheckpointCallback saves statistics per checkpoint
+        if model_file.parent != folder:  # a checkpoint: SB3's CheckpointCallback saves statistics with each
             step = re.fullmatch(r"(.+)_(\d+)_steps\.zip", model_file.name)
             if step is None:
                 raise ValueError(f"{model_file}: not a checkpoint of auv-gym train (PREFIX_N_steps.zip)")

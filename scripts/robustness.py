@@ -15,19 +15,18 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from baselines.harness.robustness import BASELINES, ENVS, SEVERITIES, robustness
 
-AGENTS = Path(__file__).resolve().parent.parent / "agents"
 SHIPPED_AGENTS = (
-    f"ppo=ppo:{AGENTS}/ppo/direct/{{env}}/seed*",
-    f"ppo [ocean-train]=ppo:{AGENTS}/ppo/direct/{{env}}/ocean-train/seed*",
-    f"ppo-residual=ppo:{AGENTS}/ppo/residual/{{env}}/seed*",
-    f"sac-residual=sac:{AGENTS}/sac/residual/{{env}}/seed*",
+    "ppo=ppo:agents/ppo/direct/{env}/seed*",
+    "ppo [ocean-train]=ppo:agents/ppo/direct/{env}/ocean-train/seed*",
+    "ppo-residual=ppo:agents/ppo/residual/{env}/seed*",
+    "sac-residual=sac:agents/sac/residual/{env}/seed*",
 )
 """The shipped agents ``--agents`` adds (each label pools its five training seeds): the best direct
-agent of the comparison, trained in either world, and the two residual agents."""
+agent of the comparison, trained in either world, and the two residual agents. The paths are the
+repository's (run from its root, as ``--out``'s default is), so the JSON records no machine's path."""
 
 
 def main(argv=None) -> int:

@@ -13,7 +13,7 @@ the attitude mission's 60 s).
 
 Writes docs/results/ablation/ablation.json and ablation.md (a table per env).
 
-    python scripts/ablate_disturbances.py                  # the default agents and the tuned law (~5 min here)
+    python scripts/ablate_disturbances.py                  # the default agents and the tuned law (~8 min here)
     python scripts/ablate_disturbances.py --envs AUVSurge-v0 --policies geometric-tuned,pid
 """
 
@@ -44,11 +44,13 @@ POLICIES = (
     f"ppo=ppo:{AGENTS}/ppo/direct/{{env}}/seed*",
     f"ppo [ocean-train]=ppo:{AGENTS}/ppo/direct/{{env}}/ocean-train/seed*",
     f"td3 [ocean-train]=td3:{AGENTS}/td3/direct/{{env}}/ocean-train/seed*",
+    f"sac [ocean-train]=sac:{AGENTS}/sac/direct/{{env}}/ocean-train/seed*",
     f"ppo-residual [ocean-train]=ppo:{AGENTS}/ppo/residual/{{env}}/ocean-train/seed*",
+    f"sac-residual [ocean-train]=sac:{AGENTS}/sac/residual/{{env}}/ocean-train/seed*",
 )
-"""The default policies (``{env}``: the env id): the tuned law and four groups of shipped agents, PPO
-trained in either world and the other agents trained in ``ocean-train`` that the comparison's reading
-names. Residual agents have no attitude-mission folder and are left out there."""
+"""The default policies (``{env}``: the env id): the tuned law and six groups of shipped agents, PPO
+trained in either world and every other agent trained in ``ocean-train``. Residual agents have no
+attitude-mission folder and are left out there."""
 
 
 def worlds(base: str = "ocean") -> list[tuple[str, Disturbances | None]]:

@@ -30,8 +30,7 @@ import yaml
 
 from auv_gym.disturbances import PRESETS, Disturbances
 from auv_gym.io import provenance, write_atomic, write_json_atomic
-from baselines.harness.specs import evaluate_spec, resolve
-from baselines.policies.rl import TrainedPolicy
+from baselines.harness.specs import evaluate_spec, resolve_on_envs
 
 ROOT = Path(__file__).resolve().parent.parent
 AGENTS = ROOT / "agents"
@@ -70,41 +69,16 @@ def benchmark_options(env: str) -> dict:
     return dict(spec.get("env_options", {}).get(env, {}))
 
 
-def resolve_all(policies, envs) -> dict:
-    """Each policy template resolved on each env (``{env}``: the env id), before any episode runs:
-    ``{env: [ResolvedSpec, ...]}``. A template with ``{env}`` whose glob matches no agents on some env
-    is left out there (residual agents have no attitude-mission folder); one that resolves on no env,
-    any other error, and two policies of one label on an env raise ``ValueError``."""
-    resolved = {env: [] for env in envs}
-    for template in policies:
-        missing = []
-        for env in envs:
-            try:
-                resolved[env].append(resolve(template.replace("{env}", env), env))
-            except ValueError as exc:
-                if "{env}" not in template or "no model" not in str(exc):
-                    raise
-                missing.append(str(exc))
-        if len(missing) == len(envs):
-            raise ValueError(f"policy {template!r} matches no agents on any env: {missing[0]}")
-    for env, specs in resolved.items():
-        labels = [r.label for r in specs]
-        repeated = sorted({label for label in labels if labels.count(label) > 1})
-        if repeated:
-            raise ValueError(f"{env}: more than one policy is labelled {repeated}; name them LABEL=SPEC")
-    return resolved
-
-
 def ablate(policies, envs, seeds, base="ocean", log=print) -> dict:
     """Every policy on every env in every world of :func:`worlds`: ``{env: {label: {column: {"mean":
     mean return, "per_model": each model's mean return}}}}`` (a pool of trained agents: one entry per
     agent). Controllers run with the benchmark's env options (:func:`benchmark_options`)."""
-    resolved = resolve_all(policies, envs)
+    resolved = resolve_on_envs(policies, envs)  # a residual template is left out on attitude
     results = {}
     for env in envs:
         results[env] = {}
         for spec in resolved[env]:
-            options = {} if isinstance(spec.policies[0], TrainedPolicy) else benchmark_options(env)
+            options = {} if spec.trained else benchmark_options(env)
             start, row = time.perf_counter(), {}
             for column, world in worlds(base):
                 extra = {**options, **({"disturbances": world} if world is not None else {})}

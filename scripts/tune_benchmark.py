@@ -26,7 +26,7 @@ import yaml
 
 from auv_gym.envs.registry import ENVS
 from auv_gym.io import write_atomic
-from baselines.harness.tune_rl import tune_rl
+from baselines.harness.tune_rl import trials_record, tune_rl
 
 TUNING_ENV = "AUVSurge-v0"
 OUT_DIR = Path(__file__).resolve().parent.parent / "sweeps" / "tuned"
@@ -55,7 +55,7 @@ def stem(algo: str, mode: str) -> str:
 
 def record_path(algo: str, mode: str, env_id: str) -> Path:
     """The trials-and-budget record of one search."""
-    return OUT_DIR / f"{stem(algo, mode)}_{env_id}_trials.json"
+    return trials_record(OUT_DIR / f"{stem(algo, mode)}.yml", env_id)
 
 
 def apply_to_all_missions(path: Path) -> None:
@@ -63,7 +63,7 @@ def apply_to_all_missions(path: Path) -> None:
     had one (its ``_trials.json`` record), else the tuning env's: the records, not the YAML, are the
     source, so a deleted or partial YAML comes back whole."""
     text = path.read_text() if path.exists() else ""
-    records = {env_id: path.with_name(f"{path.stem}_{env_id}_trials.json") for env_id in ENVS}
+    records = {env_id: trials_record(path, env_id) for env_id in ENVS}
     own = sorted(env_id for env_id, record in records.items() if record.exists())
     if TUNING_ENV not in own:
         raise ValueError(f"{records[TUNING_ENV]}: no search on {TUNING_ENV} recorded; run it first")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from baselines.harness.robustness import robustness
-from baselines.harness.specs import evaluate_spec
+from baselines.harness.specs import evaluate_spec, resolve_on_envs
 
 
 def test_curves_files_and_levels(tmp_path):
@@ -143,16 +143,16 @@ def test_ablation_pools_models_and_each_column_is_its_world():
         assert row["+actuators"]["per_model"][k] == pytest.approx(np.mean(alone["episodes"]["return"]), rel=1e-12)
 
 
-def test_ablation_refuses_label_collisions_and_typos_and_skips_only_missing_agents():
+def test_policies_on_envs_refuse_label_collisions_and_typos_and_skip_only_missing_agents():
+    """What the ablation and the robustness curves resolve their policies with (specs.resolve_on_envs)."""
     from pathlib import Path
 
-    ablation = _ablation_script()
     agents = Path(__file__).resolve().parent.parent / "agents"
     direct, residual = f"ppo:{agents}/ppo/direct/{{env}}/seed*", f"ppo:{agents}/ppo/residual/{{env}}/seed*"
-    with pytest.raises(ValueError, match="more than one policy is labelled"):
-        ablation.resolve_all([direct, residual], ["AUVHeave-v0"])
+    with pytest.raises(ValueError, match="policy labels must be unique"):
+        resolve_on_envs([direct, residual], ["AUVHeave-v0"])
     with pytest.raises(ValueError, match="matches no agents on any env"):
-        ablation.resolve_all([f"ppo:{agents}/ppo/dirct/{{env}}/seed*"], ["AUVHeave-v0", "AUVSurge-v0"])
-    resolved = ablation.resolve_all([f"r={residual}", "pid"], ["AUVHeave-v0", "AUVAttitude-v0"])
+        resolve_on_envs([f"ppo:{agents}/ppo/dirct/{{env}}/seed*"], ["AUVHeave-v0", "AUVSurge-v0"])
+    resolved = resolve_on_envs([f"r={residual}", "pid"], ["AUVHeave-v0", "AUVAttitude-v0"])
     assert [r.label for r in resolved["AUVHeave-v0"]] == ["r", "pid"]
     assert [r.label for r in resolved["AUVAttitude-v0"]] == ["pid"]  # no residual agents on attitude

@@ -25,9 +25,8 @@ from auv_gym.envs.registry import env_id_of
 from auv_gym.io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from auv_gym.validation import nonnegative_number
 
-from ..policies.rl import TrainedPolicy
 from .evaluation import DEFAULT_EVAL_SEEDS
-from .specs import BUILTIN, evaluate_spec, resolve_specs
+from .specs import BUILTIN, evaluate_spec, resolve_on_envs
 
 SEVERITIES = (0.0, 0.5, 1.0, 1.5, 2.0)
 """The default severity levels."""
@@ -48,9 +47,9 @@ def robustness(policies=BASELINES, envs=ENVS, severities=SEVERITIES, seeds=DEFAU
     name) on ``seeds``; write the JSON, the table and the figures into ``out``; return the results
     (``{"envs": {env: {label: {"severities": [...], metric: {"mean": [...], "std": [...]}, ...}}}}``).
 
-    Every argument is checked, and every specification resolved on every env, before any episode
-    runs; ``{env}`` in a specification stands for the env id (``ppo=ppo:agents/ppo/direct/{env}/seed*``:
-    each mission's shipped agents, pooled). ``log``: called with a progress line per (env, policy)."""
+    Every argument is checked, and every specification resolved on every env
+    (:func:`~baselines.harness.specs.resolve_on_envs`: ``{env}`` in a specification stands for the env
+    id), before any episode runs. ``log``: called with a progress line per (env, policy)."""
     if not isinstance(world, str):
         raise ValueError(f"world must be a preset name (e.g. 'ocean'), got {world!r}")
     if resolve(world) is None:
@@ -64,7 +63,7 @@ def robustness(policies=BASELINES, envs=ENVS, severities=SEVERITIES, seeds=DEFAU
     if not seeds:
         raise ValueError("seeds: at least one evaluation seed is needed")
     envs = [env_id_of(e) for e in envs]
-    resolved = {env: resolve_specs([p.replace("{env}", env) for p in policies], env) for env in envs}
+    resolved = resolve_on_envs(list(policies), envs)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
@@ -72,8 +71,7 @@ def robustness(policies=BASELINES, envs=ENVS, severities=SEVERITIES, seeds=DEFAU
         results[env] = {}
         for spec in resolved[env]:
             start = time.perf_counter()
-            trained = isinstance(spec.policies[0], TrainedPolicy)
-            curve = {"spec": spec.spec, "trained": trained, "severities": severities, "episodes": {}}
+            curve = {"spec": spec.spec, "trained": spec.trained, "severities": severities, "episodes": {}}
             for key, _, _ in CURVES + (("terminated", "", ""),):
                 curve[key] = {"mean": [], "std": []}
             for s in severities:

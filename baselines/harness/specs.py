@@ -58,6 +58,13 @@ class ResolvedSpec:
     policies: list
     options: dict = field(default_factory=dict)
 
+    @property
+    def trained(self) -> bool:
+        """Whether it names trained agents (not a built-in controller)."""
+        from ..policies.rl import TrainedPolicy
+
+        return isinstance(self.policies[0], TrainedPolicy)
+
 
 def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
     """Resolve one specification on ``env`` (``control_dt``: the env's control interval, which the
@@ -137,11 +144,36 @@ def _default_label(policy, path: str, pattern: bool) -> str:
 def resolve_specs(specs, env: str, extra_options: dict | None = None) -> list[ResolvedSpec]:
     """Resolve every specification (all checked before anything is evaluated); labels must be unique."""
     control_dt = (extra_options or {}).get("control_dt", 0.05)
-    resolved = [resolve(s, env, control_dt) for s in specs]
+    return _unique_labels([resolve(s, env, control_dt) for s in specs], env)
+
+
+def resolve_on_envs(templates, envs) -> dict[str, list[ResolvedSpec]]:
+    """Every template resolved on every env, all before anything runs: ``{env: [ResolvedSpec, ...]}``.
+    ``{env}`` in a template stands for the env id (``ppo=ppo:agents/ppo/direct/{env}/seed*``: each
+    mission's own agents, pooled); such a template whose path matches no model on some env is left out
+    there (residual agents have no attitude-mission folder). One that matches on no env, any other
+    error, and a label repeated on an env raise ``ValueError``."""
+    resolved = {env: [] for env in envs}
+    for template in templates:
+        missing = []
+        for env in envs:
+            try:
+                resolved[env].append(resolve(template.replace("{env}", env), env))
+            except ValueError as exc:
+                if "{env}" not in template or "no model" not in str(exc):
+                    raise
+                missing.append(str(exc))
+        if len(missing) == len(envs):
+            raise ValueError(f"policy {template!r} matches no agents on any env: {missing[0]}")
+    return {env: _unique_labels(specs, env) for env, specs in resolved.items()}
+
+
+def _unique_labels(resolved: list[ResolvedSpec], env: str) -> list[ResolvedSpec]:
+    """``resolved``, if no two of its specifications share a label (``ValueError`` otherwise)."""
     labels = [r.label for r in resolved]
     duplicates = sorted({x for x in labels if labels.count(x) > 1})
     if duplicates:
-        raise ValueError(f"policy labels must be unique, {duplicates} repeat; name them with LABEL=SPEC")
+        raise ValueError(f"policy labels must be unique, {duplicates} repeat on {env}; name them with LABEL=SPEC")
     return resolved
 
 

@@ -12,6 +12,7 @@ the deterministic policy, in the training world; it is reported ``reports`` time
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -169,6 +170,12 @@ def trial(config: dict, *, algo: str, env_id: str, timesteps: int, n_envs: int, 
               progress_bar=False, eval_episodes=1, n_evals=1, callbacks=[callback])  # fmt: skip
 
 
+def trials_record(out: os.PathLike, env_id: str) -> Path:
+    """Where a search that writes the rl-zoo3 file ``out`` records its trials and budget on ``env_id``."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}_{env_id}_trials.json")
+
+
 def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 50_000, out=None,
             action_mode: str = "direct", disturbances: str | None = None, duration: float | None = None,
             hyperparams=None, train_seed: int = 0,
@@ -282,7 +289,7 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     record = {"algo": algo, "env": env_id, "env_options": env_options, "train_seed": train_seed,
               "validation_seeds": list(val_seeds), "sampler_seed": seed, "best": entry,
               "best_val_return": best["val_return"], "budget": budget, "trials": results}  # fmt: skip
-    write_json_atomic(out.with_name(f"{out.stem}_{env_id}_trials.json"), record)
+    write_json_atomic(trials_record(out, env_id), record)
     echo(f"best of {trials} trials: validation return {best['val_return']:.1f} ({best['reports']} reports); "
          f"{env_steps} env steps in all; wrote {out}")  # fmt: skip
     return {"best": entry, "best_val_return": best["val_return"], "trials": results, "budget": budget, "out": str(out)}

@@ -52,8 +52,10 @@ def test_bad_input_fails_before_any_episode(tmp_path, kwargs, message):
 
 def test_env_placeholder_names_each_missions_own_agents(tmp_path):
     """``{env}`` in a spec is the env id: one label covers each mission's shipped agents (pooled seeds),
-    and the severity-1 level reproduces the published "ocean" evaluation of those agents exactly (on
-    the same 20 seeds: a network's float32 batch arithmetic depends on the batch size)."""
+    and the severity-1 level is exactly the "ocean" evaluation of those agents on this machine (on the
+    same 20 seeds: a network's float32 batch arithmetic depends on the batch size). Against the
+    published numbers themselves, which another CPU family reproduces only within a tolerance, the
+    replay tests of test_published_results.py check."""
     from pathlib import Path
 
     root = Path(__file__).resolve().parent.parent
@@ -61,9 +63,11 @@ def test_env_placeholder_names_each_missions_own_agents(tmp_path):
     envs = ["AUVHeave-v0", "AUVSurge-v0"]
     payload = robustness([spec], envs, [1], range(1000, 1020), out=tmp_path, log=lambda _: None)
     for env in envs:
-        published = json.loads((root / "agents/ppo/residual" / env / "seed0/evaluation.json").read_text())
-        ocean = published["worlds"]["ocean"]["episodes"]["return"]
-        assert payload["envs"][env]["ppo-residual"]["episodes"]["1"]["return"] == ocean, env
+        folder = root / "agents/ppo/residual" / env / "seed0"
+        published = json.loads((folder / "evaluation.json").read_text())["worlds"]["ocean"]
+        assert published["seeds"] == list(range(1000, 1020))
+        ocean = evaluate_spec(f"ppo:{folder}", env, published["seeds"], extra_options={"disturbances": "ocean"})
+        assert payload["envs"][env]["ppo-residual"]["episodes"]["1"]["return"] == ocean["episodes"]["return"].tolist()
         assert payload["envs"][env]["ppo-residual"]["models"] == 1
 
 

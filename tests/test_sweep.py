@@ -307,7 +307,11 @@ def test_worker_death_is_retried_by_ray(local_ray, tmp_path):
 
 
 def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
-    spec = write_spec(tmp_path, seeds=[0, 1], timesteps=1024, controllers=["geometric"])
+    """SIGINT after the first run finished: that run is kept, the one in flight is cancelled, exit 130.
+    The second run asks for 10M steps (an hour on this machine), so it is still training when the signal
+    arrives however loaded the machine is: the test waits for an event, never for a duration."""
+    spec = write_spec(tmp_path, envs=["AUVHeave-v0", "AUVSurge-v0"], controllers=["geometric"],
+                      timesteps={"ppo": {"AUVHeave-v0": 1024, "AUVSurge-v0": 10_000_000}})  # fmt: skip
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "baselines.cli", "sweep", str(spec), "--out", str(out), "--no-progress",
            "--max-concurrent", "1", "--num-cpus", "1"]  # fmt: skip
@@ -318,12 +322,12 @@ def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
         time.sleep(0.2)
     assert first.exists(), proc.stdout.read() if proc.poll() is not None else "first run not done in 240 s"
     proc.send_signal(signal.SIGINT)
-    output, _ = proc.communicate(timeout=60)
+    output, _ = proc.communicate(timeout=300)  # a loaded machine shuts Ray down slowly
     assert proc.returncode == 130, output
     assert "interrupted" in output and "run the same command again to resume" in output
     statuses = {j.path: sw.job_status(out, j) for j in sw.load_sweep(spec).jobs}
     assert statuses["ppo/direct/AUVHeave-v0/nominal/seed0"] == "done"
-    assert statuses["ppo/direct/AUVHeave-v0/nominal/seed1"] == "todo"  # cancelled, not half-written
+    assert statuses["ppo/direct/AUVSurge-v0/nominal/seed0"] == "todo"  # cancelled, not half-written
     assert not list(out.rglob("*.partial"))
 
 

@@ -19,6 +19,9 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+from scipy.stats import trim_mean
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
@@ -26,6 +29,7 @@ from auv_gym.io import provenance, write_json_atomic  # noqa: E402
 from baselines.harness.replay import REPLAY_RTOL, WELL_CONDITIONED, cpu_model, replay, sensitivity  # noqa: E402
 
 OUT = ROOT / "docs" / "results" / "replay.json"
+SUMMARY = ROOT / "docs" / "results" / "summary.json"
 
 
 def shipped_agents() -> list[str]:
@@ -80,6 +84,31 @@ def _measured(record: dict, folder: str) -> bool:
     return all("sensitivity" in r or not any(_off(r, published[w])) for w, r in record.items())
 
 
+def table_shift(agents: dict) -> dict:
+    """What the replays on this CPU do to the published tables: each agent entry of the summary whose
+    agents were all replayed, recomputed from the replayed per-seed means (IQM: the 25 % trimmed mean,
+    as the summary has it). The largest relative shift, and the cells that would print otherwise."""
+    entries = json.loads(SUMMARY.read_text())["entries"]
+    largest, changed, counted = (0.0, None), [], 0
+    for e in entries:
+        if not e["agents"] or any(a not in agents for a in e["agents"]):
+            continue
+        counted += 1
+        means = [float(np.mean(agents[a][e["world"]]["replayed"])) for a in e["agents"]]
+        label = f"{e['policy']} on {e['env']} ({e['world']})"
+        for key, value in (("iqm_return", float(trim_mean(means, 0.25))), ("mean_return", float(np.mean(means)))):
+            shift = abs(value - e[key]) / abs(e[key])
+            largest = max(largest, (shift, f"{key} of {label}"), key=lambda x: x[0])
+            if f"{value:.1f}" != f"{e[key]:.1f}":
+                changed.append(f"{key} of {label}: {e[key]:.1f} -> {value:.1f}")
+    return {
+        "entries": counted,
+        "max_rel_shift": largest[0],
+        "max_rel_shift_at": largest[1],
+        "printed_otherwise": changed,
+    }
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("folders", nargs="*", help="agent folders (default: every shipped agent)")
@@ -101,6 +130,11 @@ def main(argv=None) -> int:
         rel = max(r["max_rel"] for r in entry["agents"][folder].values())
         print(f"[{k}/{len(folders)}] {folder}: max relative difference {rel:.2e}", flush=True)
     if entry["agents"]:
+        entry["tables"] = table_shift(entry["agents"])
+        write_json_atomic(args.out, record)
+        t = entry["tables"]
+        print(f"tables: {t['entries']} agent entries recomputed, largest relative shift {t['max_rel_shift']:.1e} "
+              f"({t['max_rel_shift_at']}), {len(t['printed_otherwise'])} printed cells would change")  # fmt: skip
         w = worst({f: entry["agents"][f] for f in folders if f in entry["agents"]})
         print(f"{cpu}: {w['exact']}/{w['replays']} replays bit for bit; worst relative difference {w['max_rel']:.2e} "
               f"at {w['max_rel_at']}; {w['off_tolerance']}/{w['episodes']} episodes off by more than "

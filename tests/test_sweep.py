@@ -209,13 +209,15 @@ def test_grid_of_four_runs_completes(smoke_out):
     assert (smoke_out / "figures" / "AUVHeave-v0_learning_curves.png").exists()
 
 
-def test_rerun_skips_everything_in_seconds(smoke_out, monkeypatch, capsys):
+def test_rerun_skips_everything_and_recomputes_nothing(smoke_out, monkeypatch, capsys):
+    """What makes a re-run take seconds, checked as events (a wall-clock bound would race a loaded
+    machine): nothing trains, and the unchanged results are neither recomputed nor rewritten."""
     monkeypatch.setattr(sw, "init_ray", lambda *a: pytest.fail("a re-run started Ray"))
-    start = time.time()
+    monkeypatch.setattr(sw, "_entries", lambda *a: pytest.fail("a re-run recomputed the results"))
+    written = {name: (smoke_out / name).stat().st_mtime_ns for name in ("summary.json", "results.md")}
     report = sw.run_sweep(SMOKE, smoke_out, progress=False)
-    wall = time.time() - start
     assert report["done"] == 0 and report["skipped"] == 5 and not report["failed"]
-    assert wall < 10, wall  # nothing trains, and the unchanged results are not recomputed
+    assert {name: (smoke_out / name).stat().st_mtime_ns for name in written} == written
     assert "5 skipped" in capsys.readouterr().out
 
 

@@ -56,8 +56,8 @@ def cpu_model() -> str:
 
 
 class _OneUlp:
-    """A policy whose every action component is moved by one float32 ulp, away from zero on even
-    components and towards it on odd ones (a fixed pattern, so the perturbed run is reproducible)."""
+    """A policy whose every action component is moved by one float32 ulp, up on even components and
+    down on odd ones (a fixed pattern, so the perturbed run is reproducible)."""
 
     def __init__(self, policy):
         self.policy = policy
@@ -65,8 +65,8 @@ class _OneUlp:
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         actions, state = self.policy.predict(observation, state, episode_start, deterministic)
         actions = np.asarray(actions, dtype=np.float32)
-        outward = np.sign(actions) * np.where(np.arange(actions.shape[-1]) % 2 == 0, np.inf, -np.inf)
-        return np.nextafter(actions, outward.astype(np.float32)), state
+        towards = np.where(np.arange(actions.shape[-1]) % 2 == 0, np.inf, -np.inf).astype(np.float32)
+        return np.nextafter(actions, towards), state
 
 
 def _relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:

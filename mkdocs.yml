@@ -25,7 +25,7 @@ nav:
       - auv_gym.control: api/control.md
       - auv_gym.disturbances: api/disturbances.md
       - auv_gym.envs: api/envs.md
-      - auv_gym.validation, io: api/utilities.md
+      - auv_gym.validation, baselines.io: api/utilities.md
       - baselines.policies: api/policies.md
       - baselines.harness: api/harness.md
       - baselines.cli: api/cli.md

@@ -135,9 +135,9 @@ def cmd_train(args) -> None:
 
 
 def cmd_evaluate(args) -> None:
-    from auv_gym.io import provenance, write_json_atomic
     from baselines.harness.evaluation import metric_definitions, summary_lines
     from baselines.harness.specs import evaluate_spec
+    from baselines.io import provenance, write_json_atomic
 
     split, seeds = _split_and_seeds(args)
     result = evaluate_spec(args.policy, args.env, seeds, extra_options=_disturbance_options(args), split=split)
@@ -176,7 +176,7 @@ def cmd_hyperparams(args) -> None:
 
     text = resources.files("baselines").joinpath("hyperparams", f"{args.algo}.yml").read_text()
     if args.out:
-        from auv_gym.io import write_atomic
+        from baselines.io import write_atomic
 
         write_atomic(args.out, text)
         print(f"wrote {args.out} (rl-zoo3 format: python -m rl_zoo3.train --conf-file {args.out} ...)")

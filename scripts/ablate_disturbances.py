@@ -29,8 +29,8 @@ import numpy as np
 import yaml
 
 from auv_gym.disturbances import PRESETS, Disturbances
-from auv_gym.io import provenance, write_atomic, write_json_atomic
 from baselines.harness.specs import evaluate_spec, resolve_on_envs
+from baselines.io import provenance, write_atomic, write_json_atomic
 
 ROOT = Path(__file__).resolve().parent.parent
 AGENTS = ROOT / "agents"

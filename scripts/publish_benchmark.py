@@ -250,8 +250,8 @@ def replace_block(page: str, block: str) -> str:
 
 def main(argv=None) -> None:
     """Aggregate, ship the agents, write the summary and regenerate the results page's block."""
-    from auv_gym.io import write_atomic, write_json_atomic
     from baselines.harness.sweep import aggregate, load_sweep
+    from baselines.io import write_atomic, write_json_atomic
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", type=Path, nargs="?", default=ROOT / "runs" / "benchmark",

@@ -25,8 +25,8 @@ from scipy.stats import trim_mean
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from auv_gym.io import provenance, write_json_atomic  # noqa: E402
 from baselines.harness.replay import REPLAY_RTOL, WELL_CONDITIONED, cpu_model, replay, sensitivity  # noqa: E402
+from baselines.io import provenance, write_json_atomic  # noqa: E402
 
 OUT = ROOT / "docs" / "results" / "replay.json"
 SUMMARY = ROOT / "docs" / "results" / "summary.json"

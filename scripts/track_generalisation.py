@@ -32,7 +32,6 @@ import numpy as np
 
 from auv_gym.control import GeometricGains, load_gains
 from auv_gym.envs.registry import make_core
-from auv_gym.io import provenance, write_atomic, write_json_atomic
 from baselines.harness.evaluation import aggregate, run_episodes
 from baselines.harness.tuning import (
     cross_entropy,
@@ -41,6 +40,7 @@ from baselines.harness.tuning import (
     vector_to_geometric,
     vector_to_pid,
 )
+from baselines.io import provenance, write_atomic, write_json_atomic
 from baselines.policies import GeometricController, OpenLoopController, PIDController, PIDGains
 
 SETS = {

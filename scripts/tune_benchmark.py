@@ -25,8 +25,8 @@ from pathlib import Path
 import yaml
 
 from auv_gym.envs.registry import ENVS
-from auv_gym.io import write_atomic
 from baselines.harness.tune_rl import trials_record, tune_rl
+from baselines.io import write_atomic
 
 TUNING_ENV = "AUVSurge-v0"
 OUT_DIR = Path(__file__).resolve().parent.parent / "sweeps" / "tuned"

@@ -5,7 +5,7 @@ import subprocess
 import sys
 import textwrap
 
-from auv_gym.io import write_atomic, write_json_atomic
+from baselines.io import write_atomic, write_json_atomic
 
 
 def test_written_files_honour_the_umask(tmp_path):
@@ -30,7 +30,7 @@ def test_sigterm_during_a_write_leaves_no_temporary_file(tmp_path):
     target.write_text("old")
     script = textwrap.dedent(f"""
         import os, signal, sys, threading
-        from auv_gym import io
+        from baselines import io
 
         real_fdopen = os.fdopen
 

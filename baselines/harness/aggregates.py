@@ -172,7 +172,7 @@ def plot_aggregates(aggregates: dict, out: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from auv_gym.io import save_figure_atomic
+    from ..io import save_figure_atomic
 
     titles = {"iqm": "IQM", "mean": "mean", "optimality_gap": "optimality gap",
               "p_improvement": f"P(> {aggregates['reference']})"}  # fmt: skip

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from auv_gym.envs.registry import env_id_of
-from auv_gym.io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 
+from ..io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from .evaluation import DEFAULT_EVAL_SEEDS, METRIC_BY_KEY, METRICS, metric_definitions
 from .specs import evaluate_spec, resolve_specs
 

@@ -22,9 +22,9 @@ import numpy as np
 
 from auv_gym.disturbances import resolve, scaled
 from auv_gym.envs.registry import env_id_of
-from auv_gym.io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from auv_gym.validation import nonnegative_number
 
+from ..io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from .evaluation import DEFAULT_EVAL_SEEDS
 from .specs import BUILTIN, evaluate_spec, resolve_on_envs
 

@@ -44,9 +44,9 @@ import numpy as np
 
 from auv_gym.disturbances import PRESETS
 from auv_gym.envs.registry import env_id_of, mission_for
-from auv_gym.io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from auv_gym.validation import positive_int, positive_number
 
+from ..io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from ..policies.rl import ALGOS
 from .aggregates import aggregates_tables, mission_aggregates, plot_aggregates
 from .specs import BUILTIN, BUILTIN_TUNED_TABLE

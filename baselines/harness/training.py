@@ -21,8 +21,8 @@ import numpy as np
 import yaml
 
 from auv_gym.envs.registry import env_id_of
-from auv_gym.io import provenance, write_json_atomic
 
+from ..io import provenance, write_json_atomic
 from ..policies.rl import ENV_OPTION_KEYS, algo_class, parse_literal
 
 

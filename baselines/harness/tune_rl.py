@@ -21,9 +21,9 @@ import numpy as np
 
 from auv_gym.disturbances import PRESETS
 from auv_gym.envs.registry import env_id_of
-from auv_gym.io import write_atomic, write_json_atomic
 from auv_gym.validation import positive_int, positive_number
 
+from ..io import write_atomic, write_json_atomic
 from ..policies.rl import ALGOS, parse_literal
 from .evaluation import run_episodes
 

@@ -33,9 +33,9 @@ import numpy as np
 
 from auv_gym.control import TUNED_GAINS_FILE, TUNED_TABLES, GeometricGains, tuned_entry, tuned_table
 from auv_gym.envs.registry import ENV_IDS
-from auv_gym.io import provenance, write_atomic
 from auv_gym.missions import get_mission
 
+from ..io import provenance, write_atomic
 from ..policies.geometric import GeometricController
 from ..policies.geometric_integral import GeometricIntegralController, GeometricIntegralGains
 from ..policies.pid import PIDController, PIDGains

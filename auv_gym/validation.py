@@ -20,14 +20,6 @@ def _real(value, name: str) -> float:
     return float(value)
 
 
-def finite_number(value, name: str) -> float:
-    """A finite real number (as a float)."""
-    x = _real(value, name)
-    if not np.isfinite(x):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return x
-
-
 def positive_number(value, name: str, unit: str = "") -> float:
     """A finite real number > 0 (as a float); ``unit`` is named in the message (e.g. ``"s"``)."""
     x = _real(value, name)

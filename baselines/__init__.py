@@ -6,6 +6,8 @@ The names most users need are importable from here::
     from baselines import GeometricController, PIDController, OpenLoopController
 """
 
+from auv_gym.control import THESIS_GAINS, GeometricGains, attitude_error, geometric_control, lyapunov
+
 from .harness.rollout import Rollout, feedback_law, initial_state, open_loop_law, run_mission
 from .policies import (
     GeometricController,
@@ -17,7 +19,6 @@ from .policies import (
     PIDGains,
     env_core,
 )
-from .policies.geometric import THESIS_GAINS, GeometricGains, attitude_error, geometric_control, lyapunov
 
 __all__ = [
     "THESIS_GAINS",

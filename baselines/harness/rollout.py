@@ -13,10 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from auv_gym import Simulator, missions, so3
+from auv_gym.control import GeometricGains, geometric_control, lyapunov
 from auv_gym.missions import InitialErrors, Mission, get_mission, parse_initial_errors, tracking_errors
 from auv_gym.references import open_loop_control
-
-from ..policies.geometric import GeometricGains, geometric_control, lyapunov
 
 
 def feedback_law(mission: Mission, gains: GeometricGains | None = None, params=None):

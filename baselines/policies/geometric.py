@@ -1,20 +1,12 @@
 """The thesis' geometric tracking law as a policy on observations.
 
-The law itself (:func:`auv_gym.control.geometric_control`) lives in :mod:`auv_gym.control`, where the
-envs' residual mode uses it; this module re-exports it beside the policy.
+The law itself (:func:`auv_gym.control.geometric_control`, its gains and Lyapunov function) lives in
+:mod:`auv_gym.control`, where the envs' residual mode uses it too.
 """
 
 from __future__ import annotations
 
-from auv_gym.control import (  # noqa: F401  (re-exported)
-    THESIS_GAINS,
-    GeometricGains,
-    attitude_error,
-    attitude_potential_gradient,
-    geometric_control,
-    geometric_control_from_errors,
-    lyapunov,
-)
+from auv_gym.control import GeometricGains, geometric_control_from_errors
 
 from .base import ObservationPolicy
 

@@ -15,7 +15,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from auv_gym.envs.sb3 import AUVSB3VecEnv, InProcessVecEnv
-from baselines.harness.training import _model_kwargs, load_hyperparams
+from baselines.harness.training import load_hyperparams, model_kwargs
 
 
 class ZeroCostVecEnv(InProcessVecEnv):
@@ -48,7 +48,7 @@ class ZeroCostVecEnv(InProcessVecEnv):
 def timed_learn(venv, timesteps, hp, cpu=False):
     """PPO steps per second of wall-clock time, or with ``cpu`` (wall, CPU) pair: steps per second of
     this process's CPU time too, which other jobs on a shared machine disturb far less."""
-    model = PPO("MlpPolicy", VecNormalize(venv), seed=0, device="cpu", **_model_kwargs(hp, venv.action_space.shape[0]))
+    model = PPO("MlpPolicy", VecNormalize(venv), seed=0, device="cpu", **model_kwargs(hp, venv.action_space.shape[0]))
     start, start_cpu = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=timesteps)
     wall, used = time.perf_counter() - start, time.process_time() - start_cpu

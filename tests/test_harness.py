@@ -17,7 +17,7 @@ from baselines.harness.compare import WORST_10, compare, markdown_table
 from baselines.harness.evaluation import METRIC_BY_KEY, METRICS, metric_definitions, summary_lines
 from baselines.harness.reproduction import CONVERGED_RAD, almost_global
 from baselines.harness.specs import BUILTIN, BUILTIN_TUNED_TABLE, evaluate_spec, resolve, resolve_specs
-from baselines.harness.training import _model_kwargs, normalize_kwargs, train
+from baselines.harness.training import model_kwargs, normalize_kwargs, train
 from baselines.harness.tuning import (
     cross_entropy,
     geometric_to_vector,
@@ -363,7 +363,7 @@ def test_shipped_policy_kwargs_parse():
     for algo in ("ppo", "sac", "td3"):
         table = yaml.safe_load(resources.files("baselines").joinpath("hyperparams", f"{algo}.yml").read_text())
         for env_id, entry in table.items():
-            kwargs = _model_kwargs(entry, 6)["policy_kwargs"]
+            kwargs = model_kwargs(entry, 6)["policy_kwargs"]
             assert isinstance(kwargs, dict) and "net_arch" in kwargs, (algo, env_id)
     parsed = parse_literal("dict(activation_fn=nn.ELU, net_arch=dict(pi=[64], vf=[64]), ortho_init=False, x=(1, -2.5))",
                            "policy_kwargs")  # fmt: skip

@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from baselines.cli import main
+from baselines.harness import aggregates, ray_runtime
 from baselines.harness import sweep as sw
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -148,7 +149,7 @@ def test_iqm_is_rliables_and_the_ci_is_reproducible():
     for n in range(1, 12):
         x = rng.normal(size=(n, 1))
         # same trimmed values, summed in another order: equal to rounding (1e-12)
-        assert abs(sw._iqm(x) - metrics.aggregate_iqm(x)) < 1e-12
+        assert abs(aggregates.iqm(x) - metrics.aggregate_iqm(x)) < 1e-12
     scores = [10.0, 12.0, 11.0, 30.0, 9.0]
     point, ci = sw.iqm_ci(scores)
     assert point == pytest.approx(11.0, abs=1e-12)  # trims 9 and 30: mean of 10, 11, 12
@@ -161,13 +162,9 @@ def test_iqm_is_rliables_and_the_ci_is_reproducible():
 @pytest.fixture(scope="module")
 def local_ray():
     """One local Ray of 2 CPUs for the module (sweeps reuse an initialised Ray and leave it running)."""
-    import logging
-
     import ray
 
-    sw._ray_env()
-    ray.init(address="local", num_cpus=2, include_dashboard=False, _temp_dir=sw.RAY_TEMP_DIR, log_to_driver=False,
-             logging_level=logging.WARNING)  # fmt: skip
+    assert ray_runtime.init_ray(None, 2)  # the local Ray a sweep starts, here for the whole module
     yield
     ray.shutdown()
 
@@ -213,7 +210,7 @@ def test_rerun_skips_everything_and_recomputes_nothing(smoke_out, monkeypatch, c
     """What makes a re-run take seconds, checked as events (a wall-clock bound would race a loaded
     machine): nothing trains, and the unchanged results are neither recomputed nor rewritten."""
     monkeypatch.setattr(sw, "init_ray", lambda *a: pytest.fail("a re-run started Ray"))
-    monkeypatch.setattr(sw, "_entries", lambda *a: pytest.fail("a re-run recomputed the results"))
+    monkeypatch.setattr(aggregates, "summary_entries", lambda *a: pytest.fail("a re-run recomputed the results"))
     written = {name: (smoke_out / name).stat().st_mtime_ns for name in ("summary.json", "results.md")}
     report = sw.run_sweep(SMOKE, smoke_out, progress=False)
     assert report["done"] == 0 and report["skipped"] == 5 and not report["failed"]
@@ -337,7 +334,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
 
 
 def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, capsys):
-    from baselines.harness.training import _model_kwargs, load_hyperparams
+    from baselines.harness.training import load_hyperparams, model_kwargs
 
     out = tmp_path / "ppo.yml"
     out.write_text(yaml.safe_dump({"AUVSurge-v0": {"n_envs": 8}}))  # another env's entry is kept
@@ -348,7 +345,7 @@ def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, ca
     assert set(table) == {"AUVHeave-v0", "AUVSurge-v0"}
     hp = load_hyperparams("ppo", "AUVHeave-v0", out)
     assert hp["n_envs"] == 16 and "learning_rate" in hp
-    assert "net_arch" in _model_kwargs(hp, 6)["policy_kwargs"]
+    assert "net_arch" in model_kwargs(hp, 6)["policy_kwargs"]
     record = json.loads((tmp_path / "ppo_AUVHeave-v0_trials.json").read_text())
     assert record["validation_seeds"] == list(range(500, 510)) and len(record["trials"]) == 2
     assert record["budget"]["env_steps"] > 0 and record["budget"]["validation_episodes"] >= 10
@@ -371,7 +368,7 @@ def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, ca
     ],
 )
 def test_tune_rl_bad_input(tmp_path, capsys, monkeypatch, args, message):
-    monkeypatch.setattr(sw, "init_ray", lambda *a: pytest.fail("Ray was started"))
+    monkeypatch.setattr(ray_runtime, "init_ray", lambda *a: pytest.fail("Ray was started"))
     base = {"--algo": "ppo", "--env": "AUVHeave-v0", "--trials": "2", "--out": str(tmp_path / "x.yml")}
     for flag, value in zip(args[::2], args[1::2], strict=True):
         base[flag] = value

@@ -40,7 +40,7 @@ def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = No
     return dict(table[env_id])
 
 
-def _model_kwargs(hp: dict, action_dim: int) -> dict:
+def model_kwargs(hp: dict, action_dim: int) -> dict:
     """Constructor keyword arguments from an rl-zoo3 entry (policy_kwargs string, noise keys). A string
     ``policy_kwargs`` is parsed as a literal (:func:`~baselines.policies.rl.parse_literal`): anything but
     literals, ``dict(...)`` and the ``nn.`` activations raises ``ValueError`` naming the key."""
@@ -142,7 +142,7 @@ def train(
     if unknown:
         raise ValueError(f"unknown env options {sorted(unknown)}; allowed {list(ENV_OPTION_KEYS)}")
     norm_kwargs = normalize_kwargs(hp)
-    _model_kwargs(hp, 1)  # the hyperparameters checked before any file is written
+    model_kwargs(hp, 1)  # the hyperparameters checked before any file is written
     if tensorboard:
         import importlib.util
 
@@ -180,7 +180,7 @@ def train(
                            save_vecnormalize=normalize),
         *(callbacks or []),
     ])  # fmt: skip
-    kwargs = _model_kwargs(hp, venv.action_space.shape[0])
+    kwargs = model_kwargs(hp, venv.action_space.shape[0])
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
                 tensorboard_log=str(out / "tensorboard") if tensorboard else None, **kwargs)  # fmt: skip
     start = time.time()

@@ -157,10 +157,10 @@ def trial(config: dict, *, algo: str, env_id: str, timesteps: int, n_envs: int, 
     import yaml
     from ray import tune
 
-    from .sweep import _limit_threads
+    from .ray_runtime import limit_threads
     from .training import train
 
-    _limit_threads(cpus)
+    limit_threads(cpus)
     with tempfile.TemporaryDirectory(prefix="auv-gym-trial-") as tmp:
         hp_file = Path(tmp) / "hyperparams.yml"
         hp_file.write_text(yaml.safe_dump({env_id: to_entry(algo, base, config)}, sort_keys=False))
@@ -210,7 +210,7 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     """
     import yaml
 
-    from .sweep import check_address, init_ray
+    from .ray_runtime import check_address, init_ray
     from .training import load_hyperparams
     from .tuning import episode_steps
 

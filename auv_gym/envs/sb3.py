@@ -38,9 +38,11 @@ class AUVSB3VecEnv(InProcessVecEnv):
     """stable-baselines3 ``VecEnv`` over the same batched core (SB3 cannot consume a Gymnasium
     ``VectorEnv``). Autoreset is immediate, as SB3 expects: the observation returned for a finished
     env is the first of its next episode, and its ``info`` holds ``terminal_observation`` and
-    ``TimeLimit.truncated``. Usable as ``PPO("MlpPolicy", AUVSB3VecEnv("AUVHeave-v0", 8))``; the keyword
-    arguments are the env's (``AUVSB3VecEnv("AUVTrack-v0", 8, difficulty="smooth")``), reset options
-    come through ``set_options`` (``{"split": "test"}`` on AUVTrack-v0: env i plays test episode i).
+    ``TimeLimit.truncated``; so no step ever reaches a finished vehicle and stepping on is never an
+    error here (unlike the single env, which raises ``EpisodeEndedError``). Usable as
+    ``PPO("MlpPolicy", AUVSB3VecEnv("AUVHeave-v0", 8))``; the keyword arguments are the env's
+    (``AUVSB3VecEnv("AUVTrack-v0", 8, difficulty="smooth")``), reset options come through
+    ``set_options`` (``{"split": "test"}`` on AUVTrack-v0: env i plays test episode i).
 
     ``render_mode="rgb_array"`` draws env 0 (:mod:`auv_gym.envs.render`): ``render()`` returns its
     (480, 480, 3) uint8 frame, ``get_images()`` that frame then None for the other envs, and SB3's

@@ -17,7 +17,7 @@ from ..validation import positive_number
 from . import reward
 from .core import TrackingCore
 from .registry import ENVS
-from .tracking import AUVTrackingEnv
+from .tracking import AFTER_END_DOC, AUVTrackingEnv
 from .vector import AUVVectorEnv
 
 DEFAULT_PREVIEW = (0.5, 1.0, 2.0)
@@ -195,7 +195,7 @@ _DOC = """Trajectory tracking of the ODIN AUV on references it has never seen.
       two thirds of a short episode with station keeping.
     - Termination: non-finite state, position error over 5 m or angular velocity error over 10 rad/s
       (``info["termination_reason"]``).
-
+{after_end}
     ## Arguments
     ``gym.make("AUVTrack-v0", **kwargs)`` with, all optional:
 
@@ -244,6 +244,7 @@ def _document() -> None:
     AUVTrackEnv.__doc__ = _DOC.format(
         obs_dim=obs_dim, obs_table=table, effort_weight=weights.effort, reward_text=weights.describe(),
         test_size=trajectories.TEST_SET_SIZE, test_key=trajectories.TEST_KEY, max_preview=MAX_PREVIEW,
+        after_end=AFTER_END_DOC,
     )  # fmt: skip
 
 

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import sys
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+from gymnasium.wrappers import TimeLimit
 
 from ..references import unpack
 from . import reward
@@ -50,7 +54,7 @@ _COMMON_DOC = """
       control_dt`` to keep the episode to the mission. The env class itself never truncates.
     - Termination: the vehicle diverged: non-finite state, position error over 5 m or angular
       velocity error over 10 rad/s; ``info["termination_reason"]`` says which.
-
+{after_end}
     ## Arguments
     ``gym.make("{env_id}", **kwargs)`` with, all optional:
 
@@ -86,6 +90,52 @@ _COMMON_DOC = """
     - v0: initial release.
 """
 
+AFTER_END_DOC = """\
+    - After the end: ``step()`` once the episode has returned ``terminated=True`` or ``truncated=True``
+      (the TimeLimit's too), without ``reset()``, raises ``auv_gym.envs.tracking.EpisodeEndedError``
+      (a Gymnasium ``ResetNeeded`` and a ``RuntimeError``) naming ``reset()``, and changes nothing.
+      It raises where Gymnasium's CartPole only warns because the benchmark's returns are published:
+      a training loop with a reset bug would otherwise add rewards from a diverged or finished
+      vehicle, and a warning is easily lost (Python shows it once per call site; a worker's log hides
+      it). SB3's ``Monitor`` raises likewise. Any ``gymnasium.wrappers.TimeLimit`` whose ``reset()``
+      started the episode counts (``gym.make``'s, or one of your own): the env finds it at
+      ``reset()``. The vector env and the SB3 VecEnv reset a finished env by themselves, and so do
+      Gymnasium's vector envs over ``gym.make`` envs in their autoreset modes: none of them raises this.
+"""
+"""The Episode End entry on stepping after the episode's end, shared by every single env's docstring."""
+
+
+class EpisodeEndedError(ResetNeeded, RuntimeError):
+    """``step()`` on a single env whose episode has ended (or before its first ``reset()``): call ``reset()``.
+
+    A Gymnasium ``ResetNeeded`` (what ``OrderEnforcing`` raises for a step before the first reset) and
+    a ``RuntimeError``. Raised before anything changes.
+    """
+
+
+_TIME_LIMIT_RESET = TimeLimit.reset.__code__
+
+
+def _time_limit_of(env) -> TimeLimit | None:
+    """Of the TimeLimits wrapping ``env`` whose ``reset()`` is calling it now, the one that truncates
+    first, or None.
+
+    Gymnasium gives an env no handle on its wrappers, and a wrapper registered to sit outside the
+    TimeLimit (``additional_wrappers``) makes ``gym.make_vec`` refuse the native vector env; the
+    TimeLimit's ``reset`` frame on the call stack is where the env can find it (once per episode).
+    """
+    found, frame = None, sys._getframe(1)
+    for _ in range(64):  # it is a few frames up (the wrappers between); stop well past them
+        if frame is None:
+            break
+        if frame.f_code is _TIME_LIMIT_RESET:
+            limit = frame.f_locals.get("self")
+            if isinstance(limit, TimeLimit) and limit.unwrapped is env:
+                if found is None or limit._max_episode_steps < found._max_episode_steps:
+                    found = limit
+        frame = frame.f_back
+    return found
+
 
 class AUVTrackingEnv(gym.Env):
     """Trajectory tracking of the ODIN AUV on one mission (see the mission-specific subclasses).
@@ -94,7 +144,9 @@ class AUVTrackingEnv(gym.Env):
     (e.g. built from :class:`~auv_gym.references.SegmentPath` segments) with the same spaces, reward
     and options as the registered envs; the vector env takes the same ``mission`` argument. The class
     never truncates by itself: wrap it in ``gymnasium.wrappers.TimeLimit(env, max_episode_steps=K)``
-    (``gym.make`` does that for the registered ids), as for Gymnasium's MuJoCo envs.
+    (``gym.make`` does that for the registered ids), as for Gymnasium's MuJoCo envs; a step after
+    its truncation raises :class:`EpisodeEndedError` as one after a termination does (see Episode End
+    in a registered env's docstring).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -134,7 +186,11 @@ class AUVTrackingEnv(gym.Env):
         self._renderer = None
         if render_mode is not None:
             self._renderer = TrackingRenderer(self.core, 0, render_mode, self.metadata["render_fps"])
-        self._needs_reset = True
+        self._episode_end = "no reset() yet"  # None while an episode runs, else why it is over
+        # The TimeLimit whose reset() started this episode, if any. A plain reference (a cycle through the
+        # wrappers, which the collector frees): a weak one would not pickle, and would make a deepcopy
+        # watch the original's TimeLimit.
+        self._time_limit = None
 
     @property
     def mission(self):
@@ -156,7 +212,8 @@ class AUVTrackingEnv(gym.Env):
         super().reset(seed=seed)
         self.core.rngs[0] = self.np_random
         self.core.reset_one(0, **reset_kwargs)
-        self._needs_reset = False
+        self._episode_end = None
+        self._time_limit = _time_limit_of(self)
         info = self.core.info(0)
         if self.core.dist is not None:
             info["disturbance"] = self.core.reset_reports[0]
@@ -167,20 +224,37 @@ class AUVTrackingEnv(gym.Env):
         return self.core.obs[0].copy(), info
 
     def step(self, action):
-        if self._needs_reset:
-            raise RuntimeError("call reset() before step() (and after an episode ends)")
+        if self._episode_end is not None:
+            raise EpisodeEndedError(self._refusal())
+        limit = self._time_limit
+        if limit is not None and limit._elapsed_steps >= limit._max_episode_steps:  # it returned truncated=True
+            self._episode_end = "truncated=True (by its TimeLimit)"
+            raise EpisodeEndedError(self._refusal())
         core = self.core
         rewards, reasons, truncated = core.step(action)  # raises before anything changes
         terminated = bool(reasons[0])
+        truncated = bool(truncated[0])
         info = core.info(0)
         if terminated:
             info["termination_reason"] = REASONS[reasons[0]]
-        self._needs_reset = terminated or bool(truncated[0])
+            self._episode_end = f"terminated=True ({info['termination_reason']})"
+        elif truncated:
+            self._episode_end = "truncated=True"
         if self._renderer is not None:
             self._renderer.record()
         if self.render_mode == "human":
             self.render()
-        return core.obs[0].copy(), float(rewards[0]), terminated, bool(truncated[0]), info
+        return core.obs[0].copy(), float(rewards[0]), terminated, truncated, info
+
+    def _refusal(self) -> str:
+        """The message of the :class:`EpisodeEndedError` a step raises now."""
+        if self._episode_end == "no reset() yet":
+            return "step() called before reset(): call reset() to start an episode"
+        return (
+            f"step() called after this episode returned {self._episode_end}, without reset(): call reset() "
+            "to start a new episode (auv-gym refuses to step a vehicle whose episode is over; any further "
+            "steps would be undefined behavior, see Episode End in the env's docstring)"
+        )
 
     def render(self):
         if self.render_mode is None:
@@ -210,6 +284,7 @@ def _document(cls, description, action_text, random_text, lgvi_text=""):
         action_dim=3 if attitude else 6, action_text=action_text, obs_dim=i, obs_table=table,
         effort_weight=weights.effort, reward_text=weights.describe(), random_text=random_text,
         duration=entry.duration, max_steps=entry.max_episode_steps, env_id=entry.env_id, lgvi_text=lgvi_text,
+        after_end=AFTER_END_DOC,
     )}"""  # fmt: skip
     return cls
 

@@ -34,8 +34,9 @@ class AUVVectorEnv(VectorEnv):
     TimeLimit; default: the mission's ``duration / control_dt``), after which an episode is truncated.
     ``reset(seed=s)`` seeds env i with ``s + i``, exactly like N single envs seeded alike, which give
     the same trajectories. After an episode ends, the next ``step`` resets that env (its action is
-    ignored, its reward is 0). ``infos`` holds the single env's keys as arrays, each with its
-    ``_key`` mask.
+    ignored, its reward is 0), so no step ever reaches a finished vehicle and stepping on is never an
+    error here (unlike the single env, which raises ``EpisodeEndedError``). ``infos`` holds the single
+    env's keys as arrays, each with its ``_key`` mask.
 
     ``render_mode="rgb_array"``: ``render()`` returns env 0's frame, one (480, 480, 3) uint8 array (see
     :mod:`auv_gym.envs.render`), not a tuple of N frames: drawing every env would cost N frames a step.

@@ -28,6 +28,7 @@ nav:
       - auv_gym.validation, baselines.io: api/utilities.md
       - baselines.policies: api/policies.md
       - baselines.harness: api/harness.md
+      - baselines.studies: api/studies.md
       - baselines.cli: api/cli.md
 markdown_extensions:
   - toc:

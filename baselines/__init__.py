@@ -1,5 +1,6 @@
 """Baselines for auv-gym: the policies (:mod:`baselines.policies`), the harness that evaluates, compares,
-tunes and trains them (:mod:`baselines.harness`), and the ``auv-gym`` command line (:mod:`baselines.cli`).
+tunes and trains them (:mod:`baselines.harness`), the studies behind the published results
+(:mod:`baselines.studies`), and the ``auv-gym`` command line (:mod:`baselines.cli`).
 
 The names most users need are importable from here::
 

@@ -185,7 +185,7 @@ def cmd_hyperparams(args) -> None:
 
 
 def cmd_reproduce(args) -> None:
-    from baselines.harness.reproduction import reproduce
+    from baselines.studies.reproduction import reproduce
 
     reproduce(args.out, n_samples=args.samples, seed=args.seed)
 

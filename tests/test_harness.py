@@ -15,7 +15,6 @@ from baselines.harness import compare as compare_module
 from baselines.harness import specs as specs_module
 from baselines.harness.compare import WORST_10, compare, markdown_table
 from baselines.harness.evaluation import METRIC_BY_KEY, METRICS, metric_definitions, summary_lines
-from baselines.harness.reproduction import CONVERGED_RAD, almost_global
 from baselines.harness.specs import BUILTIN, BUILTIN_TUNED_TABLE, evaluate_spec, resolve, resolve_specs
 from baselines.harness.training import model_kwargs, normalize_kwargs, train
 from baselines.harness.tuning import (
@@ -28,6 +27,7 @@ from baselines.harness.tuning import (
 from baselines.policies import GeometricController, PIDController
 from baselines.policies.pid import PIDGains
 from baselines.policies.rl import parse_literal
+from baselines.studies.reproduction import CONVERGED_RAD, almost_global
 
 ENV = "AUVHeave-v0"
 

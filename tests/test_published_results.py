@@ -8,7 +8,6 @@ from the summary (nobody edits a table by hand).
 """
 
 import functools
-import importlib.util
 import json
 from pathlib import Path
 
@@ -16,6 +15,8 @@ import numpy as np
 import pytest
 
 from baselines.harness.replay import REPLAY_RTOL, WELL_CONDITIONED, cpu_model, replay, sensitivity
+from baselines.studies import publish_benchmark as publisher
+from baselines.studies import tune_benchmark as tuner
 
 ROOT = Path(__file__).resolve().parent.parent
 SUMMARY = json.loads((ROOT / "docs" / "results" / "summary.json").read_text())
@@ -23,18 +24,6 @@ ENTRY_KEYS = {"env", "world", "policy", "algo", "mode", "train_world", "eval_see
               "per_seed_return", "iqm_return", "ci95_return", "per_seed_rms_position_error",
               "iqm_rms_position_error", "ci95_rms_position_error", "per_seed_rms_attitude_error",
               "iqm_rms_attitude_error", "ci95_rms_attitude_error"}  # fmt: skip
-
-
-def _script(name):
-    """The module of scripts/NAME.py (the scripts are no package)."""
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def _publisher():
-    return _script("publish_benchmark")
 
 
 def test_summary_entries_have_the_documented_fields():
@@ -102,7 +91,6 @@ def test_shipped_hyperparameters_are_each_searches_best():
     mission's: what scripts/tune_benchmark.py writes and the benchmark trains with."""
     import yaml
 
-    tuner = _script("tune_benchmark")
     for algo, mode in tuner.SEARCHES:
         table = yaml.safe_load((tuner.OUT_DIR / f"{tuner.stem(algo, mode)}.yml").read_text())
         for env_id, entry in table.items():
@@ -118,7 +106,6 @@ def test_apply_to_all_missions_rebuilds_the_shipped_files_from_the_records(tmp_p
 
     import yaml
 
-    tuner = _script("tune_benchmark")
     for f in tuner.OUT_DIR.iterdir():
         shutil.copy(f, tmp_path / f.name)
     for algo, mode in tuner.SEARCHES:
@@ -142,13 +129,12 @@ def test_apply_to_all_missions_rebuilds_the_shipped_files_from_the_records(tmp_p
 
 
 def test_results_page_holds_the_tables_generated_from_the_summary():
-    publisher = _publisher()
     page = (ROOT / "docs" / "results.md").read_text()
     assert publisher.generated_block(SUMMARY) in page
 
 
 def test_readme_holds_the_headline_table_generated_from_the_summary():
-    assert _publisher().headline_table(SUMMARY) in (ROOT / "README.md").read_text()
+    assert publisher.headline_table(SUMMARY) in (ROOT / "README.md").read_text()
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
@@ -161,7 +147,6 @@ def test_acting_only_models_act_exactly_as_the_full_ones(algo, tmp_path, monkeyp
     import auv_gym  # noqa: F401  (registers the envs)
     from baselines.policies.rl import algo_class
 
-    publisher = _publisher()
     env = gym.make("AUVHeave-v0")
     small = {"policy_kwargs": {"net_arch": [64, 64], "log_std_init": -0.5}} if algo == "ppo" else {
         "policy_kwargs": {"net_arch": [64, 64]}, "buffer_size": 1000}  # fmt: skip
@@ -189,7 +174,6 @@ def test_acting_only_models_act_exactly_as_the_full_ones(algo, tmp_path, monkeyp
 def test_attitude_searches_use_the_benchmarks_episode():
     import yaml
 
-    tuner = _script("tune_benchmark")
     spec = yaml.safe_load((ROOT / "sweeps" / "benchmark.yml").read_text())["env_options"]["AUVAttitude-v0"]
     own = [s for s in tuner.searches() if s[2] == "AUVAttitude-v0"]
     assert {s[0] for s in own} == {"ppo", "sac", "td3"} and all(s[1] == "direct" and s[5] == spec for s in own)

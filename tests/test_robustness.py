@@ -1,4 +1,4 @@
-"""Robustness curves (baselines/harness/robustness.py): outputs, their consistency with a plain
+"""Robustness curves (baselines/studies/robustness.py): outputs, their consistency with a plain
 evaluation, and bad input refused before any episode runs."""
 
 import json
@@ -6,8 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from baselines.harness.robustness import robustness
 from baselines.harness.specs import evaluate_spec, resolve_on_envs
+from baselines.studies import ablation
+from baselines.studies.robustness import robustness
 
 
 def test_curves_files_and_levels(tmp_path):
@@ -71,21 +72,9 @@ def test_env_placeholder_names_each_missions_own_agents(tmp_path):
         assert payload["envs"][env]["ppo-residual"]["models"] == 1
 
 
-def _ablation_script():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parent.parent / "scripts" / "ablate_disturbances.py"
-    spec = importlib.util.spec_from_file_location("ablate_disturbances", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_ablation_worlds_differ_from_their_ends_by_one_part():
     from auv_gym.disturbances import PRESETS
 
-    ablation = _ablation_script()
     columns = dict(ablation.worlds("ocean"))
     assert len(columns) == 2 + 2 * len(ablation.PARTS) and columns["nominal"] is None
     ocean = PRESETS["ocean"]
@@ -101,7 +90,6 @@ def test_ablation_ends_reproduce_the_plain_evaluations_and_the_page_its_json():
     ablation.md is the table of the shipped ablation.json."""
     from pathlib import Path
 
-    ablation = _ablation_script()
     seeds = [1000, 1001]
     row = ablation.ablate(["geometric-tuned"], ["AUVHeave-v0"], seeds, log=lambda _: None)["AUVHeave-v0"]
     row = row["geometric-tuned"]
@@ -135,7 +123,6 @@ def test_ablation_pools_models_and_each_column_is_its_world():
 
     from auv_gym.disturbances import PRESETS, Disturbances
 
-    ablation = _ablation_script()
     root = Path(__file__).resolve().parent.parent
     seeds = [1000, 1001]
     spec = f"td3=td3:{root}/agents/td3/direct/{{env}}/ocean-train/seed[01]"

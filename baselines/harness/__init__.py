@@ -1,4 +1,6 @@
 """The experiment harness above the policies: evaluation (:mod:`.evaluation`), policy specifications
 (:mod:`.specs`), comparison tables and figures (:mod:`.compare`), gain tuning (:mod:`.tuning`), RL
-training (:mod:`.training`), closed-loop rollouts and the thesis reproduction (:mod:`.rollout`,
-:mod:`.reproduction`). The command line (:mod:`baselines.cli`) is a thin front end over these."""
+training (:mod:`.training`) and its hyperparameter search (:mod:`.tune_rl`), sweeps on Ray
+(:mod:`.sweep`, with :mod:`.sweep_spec`, :mod:`.ray_runtime` and their results, :mod:`.aggregates`),
+closed-loop rollouts (:mod:`.rollout`). The studies behind the published results
+(:mod:`baselines.studies`) and the command line (:mod:`baselines.cli`, a thin front end) stand on these."""

@@ -25,11 +25,13 @@ from pathlib import Path
 import yaml
 
 from auv_gym.envs.registry import ENVS
-from baselines.harness.tune_rl import trials_record, tune_rl
-from baselines.io import write_atomic
+
+from ..harness.tune_rl import trials_record, tune_rl
+from ..io import write_atomic
+from . import REPO_ROOT
 
 TUNING_ENV = "AUVSurge-v0"
-OUT_DIR = Path(__file__).resolve().parent.parent / "sweeps" / "tuned"
+OUT_DIR = REPO_ROOT / "sweeps" / "tuned"
 
 SEARCHES = {
     # (algo, mode): (trials, env steps per trial). Trials are shorter than the benchmark runs (PPO 1M,
@@ -115,7 +117,3 @@ def main(argv=None) -> None:
         record = record_path(algo, mode, env_id)
         if record.exists():
             print(stem(algo, mode), env_id, json.dumps(json.loads(record.read_text())["budget"]))
-
-
-if __name__ == "__main__":
-    main()

@@ -2,8 +2,9 @@
 trained on, on fresh train-split references, and on the fixed test set.
 
 Usage:
-  python scripts/track_generalisation.py tune      [--out docs/results/track]
-  python scripts/track_generalisation.py evaluate  [--runs runs/track/ppo_s0,...] [--out docs/results/track]
+
+    python scripts/track_generalisation.py tune      [--out docs/results/track]
+    python scripts/track_generalisation.py evaluate  [--runs runs/track/ppo_s0,...] [--out docs/results/track]
 
 ``tune``: the geometric and PID gains tuned on the AUVTrack train split by the procedure of
 ``baselines.harness.tuning`` (cross-entropy method, 16 iterations of 16 candidates, the same gain
@@ -32,16 +33,17 @@ import numpy as np
 
 from auv_gym.control import GeometricGains, load_gains
 from auv_gym.envs.registry import make_core
-from baselines.harness.evaluation import aggregate, run_episodes
-from baselines.harness.tuning import (
+
+from ..harness.evaluation import aggregate, run_episodes
+from ..harness.tuning import (
     cross_entropy,
     geometric_to_vector,
     pid_to_vector,
     vector_to_geometric,
     vector_to_pid,
 )
-from baselines.io import provenance, write_atomic, write_json_atomic
-from baselines.policies import GeometricController, OpenLoopController, PIDController, PIDGains
+from ..io import provenance, write_atomic, write_json_atomic
+from ..policies import GeometricController, OpenLoopController, PIDController, PIDGains
 
 SETS = {
     "train (seen)": ("train", list(range(16))),
@@ -106,7 +108,7 @@ def policies(core, runs, tuned):
         out["geometric (tuned on the train split)"] = GeometricController.for_env(
             core, gains=GeometricGains(**tuned["geometric"]["gains"]))  # fmt: skip
     if runs:
-        from baselines.policies.rl import TrainedPolicy
+        from ..policies.rl import TrainedPolicy
 
         for run in runs:  # a run folder, or one of its models; labelled as `auv-gym evaluate --policy` takes it
             policy = TrainedPolicy(run)
@@ -129,12 +131,13 @@ def _gaps(result: dict) -> list[str]:
     return cells
 
 
-def main():
+def main(argv=None) -> None:
+    """The study's command line (``python scripts/track_generalisation.py --help``)."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("stage", choices=["tune", "evaluate"])
     parser.add_argument("--runs", default="", help="comma-separated training run folders (AUVTrack-v0)")
     parser.add_argument("--out", default="docs/results/track")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     out = Path(args.out)
     if args.stage == "tune":
         tune(out)
@@ -174,7 +177,3 @@ def main():
                "provenance": provenance()}  # fmt: skip
     write_atomic(out / "track_results.json", json.dumps(payload, separators=(",", ":")) + "\n")
     print(table)
-
-
-if __name__ == "__main__":
-    main()

@@ -15,8 +15,8 @@ import numpy as np
 from auv_gym import so3
 from auv_gym.missions import MISSIONS, InitialErrors
 
+from ..harness.rollout import Rollout, feedback_law, open_loop_law, run_mission
 from ..io import provenance, save_figure_atomic, write_atomic, write_json_atomic
-from .rollout import Rollout, feedback_law, open_loop_law, run_mission
 
 SE3_MISSIONS = ("heave", "surge", "survey")
 CONVERGED_RAD = 1e-3

@@ -2,7 +2,7 @@
 world, and one part at a time taken out of "ocean".
 
 The comparison (docs/results.md) found that agents trained in "ocean-train" score higher in the ocean
-than in the nominal world they never saw. This script isolates the cause: each policy is evaluated on
+than in the nominal world they never saw. This study isolates the cause: each policy is evaluated on
 the 20 evaluation seeds (1000-1019) in the nominal world, in the nominal world plus one part of
 "ocean" (current, external forces, model mismatch, sensor noise, thrusters), in "ocean" without one
 part, and in "ocean". A seed draws the same random numbers in every world (each part reads its own
@@ -29,11 +29,12 @@ import numpy as np
 import yaml
 
 from auv_gym.disturbances import PRESETS, Disturbances
-from baselines.harness.specs import evaluate_spec, resolve_on_envs
-from baselines.io import provenance, write_atomic, write_json_atomic
 
-ROOT = Path(__file__).resolve().parent.parent
-AGENTS = ROOT / "agents"
+from ..harness.specs import evaluate_spec, resolve_on_envs
+from ..io import provenance, write_atomic, write_json_atomic
+from . import REPO_ROOT
+
+AGENTS = REPO_ROOT / "agents"
 PARTS = ("current", "external", "mismatch", "sensor_noise", "actuators")
 """The parts of a disturbance world (:class:`auv_gym.disturbances.Disturbances`)."""
 
@@ -65,7 +66,7 @@ def worlds(base: str = "ocean") -> list[tuple[str, Disturbances | None]]:
 
 def benchmark_options(env: str) -> dict:
     """The env options the benchmark evaluates ``env`` with (a trained agent brings its own)."""
-    spec = yaml.safe_load((ROOT / "sweeps" / "benchmark.yml").read_text())
+    spec = yaml.safe_load((REPO_ROOT / "sweeps" / "benchmark.yml").read_text())
     return dict(spec.get("env_options", {}).get(env, {}))
 
 
@@ -109,13 +110,14 @@ def markdown(results: dict, base: str, seeds) -> str:
 
 
 def main(argv=None) -> int:
+    """The ablation's command line (``python scripts/ablate_disturbances.py --help``); the exit code."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policies", default=",".join(POLICIES), help="comma-separated specs ({env}: the env id)")
     parser.add_argument("--envs", default=",".join(ENVS), help="comma-separated env ids")
     parser.add_argument("--world", default="ocean", choices=[w for w in PRESETS if w != "nominal"])
     parser.add_argument("--episodes", type=int, default=20, help="evaluation seeds from --seed (default 20)")
     parser.add_argument("--seed", type=int, default=1000, help="first evaluation seed (default 1000)")
-    parser.add_argument("--out", default=str(ROOT / "docs" / "results" / "ablation"))
+    parser.add_argument("--out", default=str(REPO_ROOT / "docs" / "results" / "ablation"))
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.seed < 0:
         print(f"ablate: error: --episodes must be >= 1 and --seed >= 0, got {args.episodes}, {args.seed}",
@@ -135,7 +137,3 @@ def main(argv=None) -> int:
     write_atomic(out / "ablation.md", markdown(results, args.world, seeds))
     print(f"wrote {out / 'ablation.json'} and {out / 'ablation.md'}")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -11,10 +11,18 @@ Outputs (under ``out``, each written atomically): ``robustness.json`` (per env, 
 the summary and the per-episode return, RMS position error and divergence flag; the provenance),
 ``robustness.md`` (a table per env) and ``ENV_robustness.png`` (two panels per env: return and RMS
 position error against severity, one line per policy, the mean with its 95 % confidence band).
+
+Usage (``docs/results/robustness/`` by default; a few minutes for the baselines):
+
+    python scripts/robustness.py
+    python scripts/robustness.py --policies geometric,ppo:runs/heave/ppo_s0 --envs AUVHeave-v0
+    python scripts/robustness.py --agents     # the baselines and the shipped agents
 """
 
 from __future__ import annotations
 
+import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -24,9 +32,9 @@ from auv_gym.disturbances import resolve, scaled
 from auv_gym.envs.registry import env_id_of
 from auv_gym.validation import nonnegative_number
 
+from ..harness.evaluation import DEFAULT_EVAL_SEEDS
+from ..harness.specs import BUILTIN, evaluate_spec, resolve_on_envs
 from ..io import provenance, save_figure_atomic, write_atomic, write_json_atomic
-from .evaluation import DEFAULT_EVAL_SEEDS
-from .specs import BUILTIN, evaluate_spec, resolve_on_envs
 
 SEVERITIES = (0.0, 0.5, 1.0, 1.5, 2.0)
 """The default severity levels."""
@@ -150,3 +158,41 @@ def plot(curves: dict, env: str, world: str, episodes: int, path) -> None:
     fig.suptitle(f"{env}: mean and 95 % band over {episodes} episodes per level and model{pooled}", fontsize=9)
     fig.tight_layout()
     save_figure_atomic(fig, path, dpi=120)
+
+
+SHIPPED_AGENTS = (
+    "ppo=ppo:agents/ppo/direct/{env}/seed*",
+    "ppo [ocean-train]=ppo:agents/ppo/direct/{env}/ocean-train/seed*",
+    "ppo-residual=ppo:agents/ppo/residual/{env}/seed*",
+    "sac-residual=sac:agents/sac/residual/{env}/seed*",
+)
+"""The shipped agents ``--agents`` adds (each label pools its five training seeds): the best direct
+agent of the comparison, trained in either world, and the two residual agents. The paths are the
+repository's (run from its root, as ``--out``'s default is), so the JSON records no machine's path."""
+
+
+def main(argv=None) -> int:
+    """The command line of the robustness curves (``python scripts/robustness.py --help``); the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policies", default=",".join(BASELINES), help="comma-separated specs (auv-gym compare's)")
+    parser.add_argument("--envs", default=",".join(ENVS), help="comma-separated env ids")
+    parser.add_argument("--severities", default=",".join(f"{s:g}" for s in SEVERITIES))
+    parser.add_argument("--world", default="ocean", help="the preset whose ranges are scaled (default ocean)")
+    parser.add_argument("--episodes", type=int, default=20, help="evaluation episodes per level (default 20)")
+    parser.add_argument("--seed", type=int, default=1000, help="first evaluation seed (default 1000)")
+    parser.add_argument("--agents", action="store_true", help="add the shipped agents (SHIPPED_AGENTS)")
+    parser.add_argument("--out", default="docs/results/robustness")
+    args = parser.parse_args(argv)
+    try:
+        if args.episodes < 1 or args.seed < 0:
+            raise ValueError(f"--episodes must be >= 1 and --seed >= 0, got {args.episodes} and {args.seed}")
+        severities = [float(s) for s in args.severities.split(",") if s.strip()]
+        policies = [s.strip() for s in args.policies.split(",") if s.strip()] + list(SHIPPED_AGENTS * args.agents)
+        robustness(policies,
+                   [e.strip() for e in args.envs.split(",") if e.strip()], severities,
+                   range(args.seed, args.seed + args.episodes), args.world, args.out)  # fmt: skip
+    except ValueError as exc:
+        print(f"robustness: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"JSON, table and figures in {args.out}")
+    return 0

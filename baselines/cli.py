@@ -1,9 +1,9 @@
 """The ``auv-gym`` command line: train, evaluate, compare, tune, hyperparams, reproduce, quickstart, sweep,
 tune-rl.
 
-A short dispatcher: each subcommand parses and checks its arguments, then calls one function of
-:mod:`baselines.harness`. Every subcommand has ``--help``. Errors print one line
-(``auv-gym: error: ...``) and exit with 2.
+A short dispatcher: each subcommand parses its arguments and calls the harness (:mod:`baselines.harness`)
+or a study (:mod:`baselines.studies`), which check what the arguments mean. Every subcommand has
+``--help``. Errors print one line (``auv-gym: error: ...``) and exit with 2.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ import re
 import sys
 import time
 from pathlib import Path
+
+from baselines.harness.worlds import disturbance_options
 
 ALGO_CHOICES = ("ppo", "sac", "td3")
 
@@ -44,12 +46,6 @@ def plain_text(text: str) -> str:
         return literal if literal is not None else single
 
     return _RST_MARKUP.sub(strip, text)
-
-
-def _seeds(first: int, episodes: int) -> list[int]:
-    if episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {episodes}")
-    return list(range(first, first + episodes))
 
 
 def _int_at_least(minimum: int):
@@ -83,34 +79,6 @@ def _severity(text: str) -> float:
     return value
 
 
-def _disturbance_options(args) -> dict:
-    options = {} if args.disturbances in (None, "none") else {"disturbances": args.disturbances}
-    if args.severity != 1.0:
-        options["severity"] = args.severity  # the core rejects a severity without disturbances
-    return options
-
-
-def _split_and_seeds(args) -> tuple[str | None, list[int]]:
-    """``--split`` as the harness takes it (None on a thesis env, which has no split) and the episodes'
-    seeds: SEED..SEED+EPISODES-1, SEED 1000 by default; on the test split they are test episodes, from 0
-    by default. ``ValueError`` for ``--split test`` on an env without a test set."""
-    from auv_gym.envs.registry import env_entry
-
-    has_split = env_entry(args.env).mission is None  # the envs that draw their references (AUVTrack-v0)
-    if args.split == "test" and not has_split:
-        raise ValueError(f"--split test: {args.env} tracks one fixed mission and has no test set; "
-                         "only AUVTrack-v0 has one")  # fmt: skip
-    first = args.seed if args.seed is not None else (0 if args.split == "test" else 1000)
-    seeds = _seeds(first, args.episodes)
-    if args.split == "test":
-        from auv_gym.trajectories import TEST_SET_SIZE
-
-        if seeds[-1] >= TEST_SET_SIZE:
-            raise ValueError(f"--seed/--episodes: on the test split they name test episodes in [0, {TEST_SET_SIZE}), "
-                             f"got {seeds[0]}..{seeds[-1]}")  # fmt: skip
-    return (args.split if has_split else None), seeds
-
-
 _SEVERITY_HELP = "multiply every disturbance range by this: 0 nominal, 1 the preset (default), 2 doubled"
 
 
@@ -121,10 +89,7 @@ def cmd_train(args) -> None:
     from baselines.harness.training import train
 
     options = {"action_mode": args.action_mode} if args.action_mode != "direct" else {}
-    if args.disturbances not in (None, "nominal"):
-        options["disturbances"] = args.disturbances
-    if args.severity != 1.0:
-        options["severity"] = args.severity
+    options.update(disturbance_options(args.disturbances, args.severity))
     out = args.out or f"runs/{args.env}_{args.algo}{'_residual' if args.action_mode == 'residual' else ''}_s{args.seed}"
     config = train(args.algo, args.env, args.timesteps, args.seed, args.n_envs, out, options, args.hyperparams,
                    args.tensorboard, progress_bar=not args.no_progress)  # fmt: skip
@@ -135,30 +100,29 @@ def cmd_train(args) -> None:
 
 
 def cmd_evaluate(args) -> None:
-    from baselines.harness.evaluation import metric_definitions, summary_lines
-    from baselines.harness.specs import evaluate_spec
-    from baselines.io import provenance, write_json_atomic
+    from baselines.harness.evaluation import evaluation_seeds, summary_lines
+    from baselines.harness.specs import evaluate_spec, evaluation_record
+    from baselines.io import write_json_atomic
 
-    split, seeds = _split_and_seeds(args)
-    result = evaluate_spec(args.policy, args.env, seeds, extra_options=_disturbance_options(args), split=split)
+    split, seeds = evaluation_seeds(args.env, args.split, args.seed, args.episodes)
+    world = disturbance_options(args.disturbances, args.severity)
+    result = evaluate_spec(args.policy, args.env, seeds, extra_options=world, split=split)
     s = result["summary"]
     where = f"{args.env} ({split} split)" if split else args.env
     print(f"{result['label']} on {where}, {s['episodes']} episodes (mean ± std, worst 10% mean):")
     print("\n".join(summary_lines(s)))
     if args.json:
-        payload = {"env": args.env, "split": split, "policy": args.policy, "label": result["label"], "seeds": seeds,
-                   "metrics": metric_definitions(), "summary": s,
-                   "episodes": {k: v.tolist() for k, v in result["episodes"].items()},
-                   "provenance": provenance(seeds)}  # fmt: skip
-        write_json_atomic(args.json, payload)
+        write_json_atomic(args.json, evaluation_record(result, args.env, args.policy, seeds, split))
 
 
 def cmd_compare(args) -> None:
     from baselines.harness.compare import compare
+    from baselines.harness.evaluation import evaluation_seeds
 
     specs = [s.strip() for s in args.policies.split(",") if s.strip()]
-    split, seeds = _split_and_seeds(args)
-    result = compare(args.env, specs, seeds, args.out, _disturbance_options(args), split=split)
+    split, seeds = evaluation_seeds(args.env, args.split, args.seed, args.episodes)
+    world = disturbance_options(args.disturbances, args.severity)
+    result = compare(args.env, specs, seeds, args.out, world, split=split)
     print(result["table"])
     print(f"table, JSON and figures in {args.out}")
 
@@ -172,9 +136,9 @@ def cmd_tune(args) -> None:
 
 
 def cmd_hyperparams(args) -> None:
-    from importlib import resources
+    from baselines.harness.training import shipped_hyperparams
 
-    text = resources.files("baselines").joinpath("hyperparams", f"{args.algo}.yml").read_text()
+    text = shipped_hyperparams(args.algo)
     if args.out:
         from baselines.io import write_atomic
 
@@ -193,9 +157,10 @@ def cmd_reproduce(args) -> None:
 def cmd_quickstart(args) -> None:
     """Train PPO briefly on AUVHeave-v0, then compare it with the geometric and open-loop baselines."""
     from baselines.harness.compare import compare
+    from baselines.harness.evaluation import evaluation_seeds
     from baselines.harness.training import train
 
-    seeds = _seeds(1000, args.episodes)
+    _, seeds = evaluation_seeds("AUVHeave-v0", episodes=args.episodes)
     start = time.time()
     run = Path(args.out) / "ppo"
     print(f"[1/2] training PPO on AUVHeave-v0 for {args.timesteps} steps (a few minutes)")
@@ -247,7 +212,8 @@ def _add_eval_arguments(p) -> None:
                    help="AUVTrack-v0: train-split references drawn from the seeds (default) or the fixed "
                    "test set (docs/track.md); the thesis envs have no test split")  # fmt: skip
     p.add_argument("--disturbances", default=None,
-                   help="evaluation world: nominal (default), ocean or ocean-train (auv_gym.disturbances)")  # fmt: skip
+                   help="evaluation world: nominal (default; or none), ocean or ocean-train "
+                   "(auv_gym.disturbances)")  # fmt: skip
     p.add_argument("--severity", type=_severity, default=1.0, help=_SEVERITY_HELP)
 
 
@@ -266,7 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="run folder (default runs/ENV_ALGO_sSEED)")
     p.add_argument("--action-mode", choices=["direct", "residual"], default="direct",
                    help="residual: the action is added to the geometric controller's output")  # fmt: skip
-    p.add_argument("--disturbances", default=None, help="train in a disturbed world: ocean-train (or ocean)")
+    p.add_argument("--disturbances", default=None,
+                   help="training world: nominal (default; or none), ocean-train or ocean")  # fmt: skip
     p.add_argument("--severity", type=_severity, default=1.0, help=_SEVERITY_HELP)
     p.add_argument("--hyperparams", help="rl-zoo3-format YAML (default: the shipped one, see auv-gym hyperparams)")
     p.add_argument("--tensorboard", action="store_true", help="log to OUT/tensorboard")

@@ -209,3 +209,26 @@ def test_compare_on_track(tmp_path, capsys):
     payload = json.loads((out / "AUVTrack-v0_results.json").read_text())
     assert payload["split"] == "test" and [p["label"] for p in payload["policies"]] == ["geometric", "pid"]
     assert all(len(p["episodes"]["return"]) == 2 for p in payload["policies"])
+
+
+def test_one_rule_for_the_world_every_command_names():
+    """``--disturbances`` and ``--severity`` become env options by one rule (baselines.harness.worlds):
+    none and nominal are the nominal world and add no option; a severity other than 1 goes with them."""
+    from baselines.harness.worlds import disturbance_options
+
+    assert disturbance_options(None) == disturbance_options("none") == disturbance_options("nominal") == {}
+    assert disturbance_options("ocean-train") == {"disturbances": "ocean-train"}
+    assert disturbance_options("ocean", 0.5) == {"disturbances": "ocean", "severity": 0.5}
+    assert disturbance_options("nominal", 2.0) == {"disturbances": "nominal", "severity": 2.0}  # still nominal
+    assert disturbance_options(None, 2.0) == {"severity": 2.0}  # the env refuses it: nothing to scale
+
+
+def test_none_and_nominal_evaluate_the_nominal_world(tmp_path):
+    returns = []
+    for world in ([], ["--disturbances", "none"], ["--disturbances", "nominal"], ["--disturbances", "nominal",
+                                                                                    "--severity", "2"]):  # fmt: skip
+        out = tmp_path / f"{len(returns)}.json"
+        argv = ["evaluate", "--env", "AUVHeave-v0", "--policy", "geometric", "--episodes", "2", "--json", str(out)]
+        assert main(argv + world) == 0
+        returns.append(json.loads(out.read_text())["episodes"]["return"])
+    assert all(r == returns[0] for r in returns)

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium.utils import seeding
 
-from auv_gym.envs.registry import make_core
+from auv_gym.envs.registry import env_entry, make_core
 from auv_gym.trajectories import TEST_SET_SIZE
+from auv_gym.validation import positive_int
 
 # Success: final errors under these tolerances (and no divergence).
 SUCCESS_POSITION = 0.05  # m
@@ -84,6 +85,35 @@ DEFAULT_EVAL_SEEDS = tuple(range(1000, 1020))
 """The fixed evaluation seeds (20); training and tuning use other seeds."""
 
 
+def evaluation_seeds(env: str, split: str = "train", first: int | None = None,
+                     episodes: int = 20) -> tuple[str | None, list[int]]:  # fmt: skip
+    """The ``split`` as :func:`run_episodes` takes it on ``env`` (None on a thesis env, which has no split)
+    and the episodes' seeds ``first .. first + episodes - 1``: from 1000 by default, or on the ``"test"``
+    split the test episodes from 0 (``auv-gym evaluate`` and ``compare``'s ``--split``, ``--seed``,
+    ``--episodes``). ``ValueError`` naming the argument, before any episode runs, for ``--split test`` on an
+    env without a test set or seeds outside it.
+
+    Returns:
+        ``(split or None, seeds)``."""
+    has_split = env_entry(env).mission is None  # the envs that draw their references (AUVTrack-v0)
+    if split == "test" and not has_split:
+        raise ValueError(f"--split test: {env} tracks one fixed mission and has no test set; "
+                         "only AUVTrack-v0 has one")  # fmt: skip
+    if first is None:
+        first = 0 if split == "test" else 1000
+    seeds = list(range(first, first + positive_int(episodes, "--episodes")))
+    if split == "test":
+        _check_test_episodes(seeds, "--seed/--episodes")
+    return (split if has_split else None), seeds
+
+
+def _check_test_episodes(seeds: list[int], name: str) -> None:
+    """``ValueError`` naming ``name`` unless every seed names an episode of the fixed test set."""
+    outside = [seed for seed in seeds if not 0 <= seed < TEST_SET_SIZE]
+    if outside:
+        raise ValueError(f"{name}: on the test split they are test episodes in [0, {TEST_SET_SIZE}), got {outside}")
+
+
 def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random", record=False,
                  split=None) -> dict:  # fmt: skip
     """Run one episode per seed (batched) and return per-episode metric arrays, with ``seed`` and ``steps``
@@ -100,8 +130,8 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
     n_steps = core.mission_steps
     # A ValueError for an unknown split, or a split on an env without one:
     episode = {} if split is None else core.parse_reset_options({"split": split})
-    if split == "test" and not all(0 <= seed < TEST_SET_SIZE for seed in seeds):
-        raise ValueError(f"seeds: on the test split they are test episodes in [0, {TEST_SET_SIZE}), got {seeds}")
+    if split == "test":
+        _check_test_episodes(seeds, "seeds")
     for i, seed in enumerate(seeds):
         core.rngs[i], _ = seeding.np_random(seed)
         if split == "test":  # the core gives vehicle i test episode (test_episode + i): this one plays `seed`

@@ -33,11 +33,12 @@ import numpy as np
 from auv_gym.control import load_gains
 from auv_gym.envs.registry import env_id_of, make_core
 
+from ..io import provenance
 from ..policies.geometric import GeometricController
 from ..policies.geometric_integral import GeometricIntegralController
 from ..policies.open_loop import OpenLoopController
 from ..policies.pid import PIDController
-from .evaluation import DEFAULT_EVAL_SEEDS, aggregate, run_episodes
+from .evaluation import DEFAULT_EVAL_SEEDS, aggregate, metric_definitions, run_episodes
 
 BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned", "geometric-integral")
 """The controllers named by a word; anything else is a trained run."""
@@ -193,3 +194,13 @@ def evaluate_spec(spec, env: str, seeds=DEFAULT_EVAL_SEEDS, record=False, extra_
     if record:
         out["series"] = {k: np.concatenate([r["series"][k] for r in runs], axis=1) for k in runs[0]["series"]}
     return out
+
+
+def evaluation_record(result: dict, env: str, spec: str, seeds, split=None) -> dict:
+    """The JSON record of an :func:`evaluate_spec` ``result`` of ``spec`` on ``env`` and ``seeds``
+    (``auv-gym evaluate --json``): the per-episode metrics, their summary and definitions, the provenance."""
+    seeds = list(seeds)
+    return {"env": env, "split": split, "policy": spec, "label": result["label"], "seeds": seeds,
+            "metrics": metric_definitions(), "summary": result["summary"],
+            "episodes": {k: v.tolist() for k, v in result["episodes"].items()},
+            "provenance": provenance(seeds)}  # fmt: skip

@@ -37,6 +37,7 @@ from ..io import write_atomic, write_json_atomic
 from .aggregates import aggregate, iqm_ci, results_tables
 from .ray_runtime import RAY_TEMP_DIR, check_address, init_ray, limit_threads
 from .sweep_spec import MARKER, Job, SpecError, Sweep, config_hash, job_inputs, job_status, load_sweep, trained_inputs
+from .worlds import disturbance_options
 
 # The driver's own names, and those of its rooms that users import from here (``sweep.load_sweep``...).
 __all__ = [
@@ -67,7 +68,7 @@ def _evaluate_worlds(spec: str, env: str, evaluate: dict, env_options: dict) -> 
     seeds = list(range(evaluate["seed"], evaluate["seed"] + evaluate["episodes"]))
     out = {}
     for world in evaluate["worlds"]:
-        extra = {**env_options, **({"disturbances": world} if world != "nominal" else {})}
+        extra = {**env_options, **disturbance_options(world)}
         r = evaluate_spec(spec, env, seeds, extra_options=extra or None)
         out[world] = {
             "seeds": seeds,
@@ -106,8 +107,7 @@ def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoi
             options = dict(env_options)
             if config["mode"] == "residual":
                 options["action_mode"] = "residual"
-            if config["world"] != "nominal":
-                options["disturbances"] = config["world"]
+            options.update(disturbance_options(config["world"]))
             train(config["algo"], env, config["timesteps"], config["seed"], config["n_envs"], stage, options,
                   str(hp_file), progress_bar=False, n_evals=config["n_evals"], command=command)  # fmt: skip
             inputs = trained_inputs(stage, config)  # the base law as training recorded it

@@ -26,14 +26,16 @@ from ..io import provenance, write_json_atomic
 from ..policies.rl import ENV_OPTION_KEYS, algo_class, parse_literal
 
 
-def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = None) -> dict:
-    """The rl-zoo3-format entry for ``env_id`` in the shipped ``baselines/hyperparams/{algo}.yml`` (or ``path``)."""
+def shipped_hyperparams(algo: str) -> str:
+    """The text of the shipped rl-zoo3 hyperparameter file of ``algo`` (``baselines/hyperparams/{algo}.yml``)."""
     from importlib import resources
 
-    if path is None:
-        text = resources.files("baselines").joinpath("hyperparams", f"{algo}.yml").read_text()
-    else:
-        text = Path(path).read_text()
+    return resources.files("baselines").joinpath("hyperparams", f"{algo}.yml").read_text()
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = None) -> dict:
+    """The rl-zoo3-format entry for ``env_id`` in the shipped ``baselines/hyperparams/{algo}.yml`` (or ``path``)."""
+    text = shipped_hyperparams(algo) if path is None else Path(path).read_text()
     table = yaml.safe_load(text) or {}
     if env_id not in table:
         raise ValueError(f"no {algo} hyperparameters for {env_id!r} in {path or f'{algo}.yml'}")

@@ -26,6 +26,7 @@ from auv_gym.validation import positive_int, positive_number
 from ..io import write_atomic, write_json_atomic
 from ..policies.rl import ALGOS, parse_literal
 from .evaluation import run_episodes
+from .worlds import NOMINAL_NAMES, disturbance_options
 
 VALIDATION_SEEDS = tuple(range(500, 510))
 """The seeds trials are scored on (10): disjoint from training (0-7, 10000+) and evaluation (1000-1019)."""
@@ -225,7 +226,7 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
         max_concurrent = positive_int(max_concurrent, "--max-concurrent")
     if action_mode not in ("direct", "residual"):
         raise ValueError(f"--action-mode must be direct or residual, got {action_mode!r}")
-    if disturbances is not None and disturbances not in PRESETS:
+    if disturbances is not None and disturbances not in (*PRESETS, *NOMINAL_NAMES):
         raise ValueError(f"--disturbances: unknown world {disturbances!r}; choose from {sorted(PRESETS)}")
     overlap = sorted(set(val_seeds) & set(range(1000, 1020)))
     if overlap:
@@ -235,11 +236,8 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     if timesteps < reports * n_envs:
         raise ValueError(f"--timesteps must be >= reports x n_envs = {reports * n_envs}, got {timesteps}")
     out = Path(out or f"runs/tune-rl/{algo}{'-residual' if action_mode == 'residual' else ''}.yml")
-    env_options = {}
-    if action_mode == "residual":
-        env_options["action_mode"] = "residual"
-    if disturbances not in (None, "nominal"):
-        env_options["disturbances"] = disturbances
+    env_options = {"action_mode": "residual"} if action_mode == "residual" else {}
+    env_options.update(disturbance_options(disturbances))
     if duration is not None:
         env_options["duration"] = positive_number(duration, "--duration", "s")
     try:

@@ -32,6 +32,7 @@ at once in compiled code, vectorised across vehicles.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -600,6 +601,15 @@ def _reset_vehicle(F, C, c, e, nom, world, sensor, words, i, row, rep):
 
 
 @njit(cache=True, error_model="numpy")
+def _reset_vehicles(F, C, c, e, nom, world, sensor, words, index, rows, reports):
+    """:func:`_reset_vehicle` for vehicles index[j] in turn, seeded with words[j] (k, 8), their
+    parameters into rows[index[j]] and reports into reports[index[j]]."""
+    for j in range(index.shape[0]):
+        i = index[j]
+        _reset_vehicle(F, C, c, e, nom, world, sensor, words[j], i, rows[i], reports[i])
+
+
+@njit(cache=True, error_model="numpy")
 def _load(F, c, force, torque, total_force, total_torque):
     """Before a step: the thrusters' output from the commanded force and torque (N, 3) (first-order
     lag, then saturation; written back into force and torque, the applied control), and the total
@@ -768,7 +778,8 @@ class DisturbanceState:
                 raise ValueError(f"disturbances {config.name!r}{scale}: {exc}") from None
         self._nom = _nominal_vector(nominal)
         self._e = episode_constants(config, self.dt)
-        self._rep = np.zeros(_R_SIZE)
+        self._reports = np.zeros((num_envs, _R_SIZE))  # each vehicle's latest draw (see _draw_episode)
+        self._drawn = np.zeros(num_envs, dtype=bool)
         self._c = self._constants()
         self._F = np.zeros((_WORLD_ROWS, num_envs))
         self._F[_COS : _COS + 6] = 1.0
@@ -828,25 +839,29 @@ class DisturbanceState:
         """Start vehicle ``index``'s episode: both its streams seeded afresh with 512 bits of ``rng``
         (the env's np_random: eight raw 64-bit outputs of its bit generator), then its draws from the
         world stream in a fixed order (parameters into :attr:`param_rows`, current mean, sinusoids).
-        Returns the report of what was drawn (``info["disturbance"]``: the world's ``name`` and
-        ``severity``, then parameters with the trim in N, current mean in m/s, the sinusoids'
-        amplitudes in N / Nm and periods in s, for the parts that are on)."""
-        c, i = self.config, index
-        rep = self._rep
-        words = rng.bit_generator.random_raw(8)
-        _reset_vehicle(
-            self._F,
-            self._current,
-            self._c,
-            self._e,
-            self._nom,
-            self._world,
-            self._sensor,
-            words,
-            i,
-            self.param_rows[i],
-            rep,
-        )
+        Returns its :meth:`report`."""
+        self.reset_vehicles(np.array([index]), rng.bit_generator.random_raw(8)[None])
+        return self.report(index)
+
+    def reset_vehicles(self, index, words) -> None:
+        """Start the episodes of the vehicles ``index`` (k,) at once, vehicle index[j]'s streams seeded
+        with ``words[j]`` (k, 8) uint64, the eight raw outputs :meth:`reset` draws from its env's
+        generator: each vehicle's draw is :meth:`reset`'s, bit for bit."""
+        index = np.asarray(index, dtype=np.int64)
+        words = np.ascontiguousarray(words, dtype=np.uint64)
+        if words.shape != (index.shape[0], 8):
+            raise ValueError(f"words must have shape ({index.shape[0]}, 8), got {words.shape}")
+        _reset_vehicles(self._F, self._current, self._c, self._e, self._nom, self._world, self._sensor, words,
+                        index, self.param_rows, self._reports)  # fmt: skip
+        self._drawn[index] = True
+
+    def report(self, index: int) -> dict:
+        """What vehicle ``index``'s latest reset drew ({} before its first): ``info["disturbance"]``, with
+        the world's ``name`` and ``severity``, then parameters with the trim in N, current mean in m/s,
+        the sinusoids' amplitudes in N / Nm and periods in s, for the parts that are on."""
+        if not self._drawn[index]:
+            return {}
+        c, rep = self.config, self._reports[index]
         report = {"world": c.name, "severity": float(c.severity)}  # a logged draw names its world
         if c.mismatch is not None:
             report["params"] = {
@@ -861,6 +876,12 @@ class DisturbanceState:
             report["external_amplitude"] = rep[_R_AMP : _R_AMP + 6].tolist()
             report["external_period"] = rep[_R_PERIOD : _R_PERIOD + 6].tolist()
         return report
+
+    @property
+    def reports(self) -> Sequence:
+        """Every vehicle's :meth:`report`, as a read-only sequence (each built when read: a batched
+        reset of many vehicles does not build dicts nobody reads)."""
+        return _Reports(self)
 
     # ------------------------------------------------------------------ step
 
@@ -889,3 +910,18 @@ class DisturbanceState:
         _sensor_noise(obs, *args, S, np.empty((_SENSOR_NORMALS, k)), np.empty((_SENSOR_NORMALS, k), np.uint64),
                       np.empty((3, k)))  # fmt: skip
         self._sensor[:, index] = S
+
+
+class _Reports(Sequence):
+    """:attr:`DisturbanceState.reports`: vehicle i's report, built when read."""
+
+    def __init__(self, state: DisturbanceState):
+        self._state = state
+
+    def __len__(self) -> int:
+        return self._state.n
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(len(self))[index]]
+        return self._state.report(range(len(self))[index])  # an IndexError out of range, like a list

@@ -116,15 +116,17 @@ def state_from_errors(ref: dict, x, Q, v, omega) -> dict:
     }
 
 
-def initial_state(mission: Mission, errors: dict) -> dict:
+def initial_state(mission: Mission, errors: dict, ref: dict | None = None) -> dict:
     """The state at t = 0 with tracking errors ``errors`` (dict of x, Q, v, omega; missing ones zero,
     any of them batched over a leading axis), batched (N, ...). On the attitude-only plant x and v are
-    ignored and nu is zero (translation is locked)."""
+    ignored and nu is zero (translation is locked). ``ref``: the reference at t = 0, batched (N, ...)
+    (default: the mission's; per-vehicle references pass each vehicle's)."""
     Q = np.asarray(errors.get("Q", np.eye(3)), dtype=np.float64)
     n = Q.shape[0] if Q.ndim == 3 else 1
     part = lambda k: np.broadcast_to(np.asarray(errors.get(k, np.zeros(3)), dtype=np.float64), (n, 3))  # noqa: E731
     x, v = (np.zeros((n, 3)), np.zeros((n, 3))) if mission.attitude_only else (part("x"), part("v"))
-    state = state_from_errors(mission.reference(np.zeros(n)), x, np.broadcast_to(Q, (n, 3, 3)), v, part("omega"))
+    ref = mission.reference(np.zeros(n)) if ref is None else ref
+    state = state_from_errors(ref, x, np.broadcast_to(Q, (n, 3, 3)), v, part("omega"))
     if mission.attitude_only:
         state["nu"] = np.zeros((n, 3))
     return state

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numba
 import numpy as np
+from numba import njit
 
 from . import dynamics as dyn
 from .integrators import DEFAULT_INTEGRATOR, get_integrator
@@ -32,6 +34,40 @@ INPUT_LIMIT = dyn.INPUT_LIMIT
 """The largest body force (N) or torque (Nm) per axis the model accepts, about 67 times ODIN's
 thrusters; :meth:`Simulator.step` rejects larger inputs (checked in the kernel, with the finiteness
 check: they only drive the state out of range)."""
+
+# The state checks run compiled first, with a margin: only a batch that is not plainly inside a limit
+# (closer to it than round-off could blur) goes through numpy's check, which decides and names the
+# problem; so a batch of many vehicles is checked fast, and the decisions are numpy's.
+_CHECK_MARGIN = 1e-12  # relative: far above the few ulps by which the two computations can differ
+
+
+@njit(cache=True, error_model="numpy")
+def _rotation_bounds(R):
+    """The largest |R^T R - I| entry and the smallest determinant over the matrices R (n, 3, 3)."""
+    worst, lowest = 0.0, math.inf
+    for m in range(R.shape[0]):
+        A = R[m]
+        for i in range(3):
+            for j in range(3):
+                s = A[0, i] * A[0, j] + A[1, i] * A[1, j] + A[2, i] * A[2, j]
+                worst = max(worst, abs(s - (1.0 if i == j else 0.0)))
+        det = (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+               + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))  # fmt: skip
+        lowest = min(lowest, det)
+    return worst, lowest
+
+
+@njit(cache=True, error_model="numpy")
+def _largest_norm(a):
+    """The largest Euclidean norm of the rows of a (n, 3) (NaN if a row's is)."""
+    peak = 0.0
+    for m in range(a.shape[0]):
+        r = math.sqrt(a[m, 0] * a[m, 0] + a[m, 1] * a[m, 1] + a[m, 2] * a[m, 2])
+        if r != r:
+            return r
+        peak = max(peak, r)
+    return peak
+
 
 Control = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple]
 """``control(t, b, R, nu, Omega) -> (force, torque)``, batched (N, 3) arrays in, (N, 3) or (3,) out."""
@@ -356,7 +392,10 @@ class Simulator:
     @staticmethod
     def _check_limit(a, name, limit) -> None:
         """Raise if a row of ``a`` (…, 3) has a norm over ``limit`` (the model's accepted range)."""
-        peak = float(np.linalg.norm(np.asarray(a), axis=-1).max(initial=0.0))
+        a = np.asarray(a)
+        if a.ndim == 2 and a.dtype == np.float64 and _largest_norm(a) <= limit * (1.0 - _CHECK_MARGIN):
+            return  # plainly inside (NaN is not)
+        peak = float(np.linalg.norm(a, axis=-1).max(initial=0.0))
         if peak > limit:
             raise ValueError(f"{name} must have norm <= {limit:g} (the range the model accepts), got {peak:.3g}")
 
@@ -367,6 +406,9 @@ class Simulator:
         if not np.all(np.isfinite(R)):
             raise ValueError(f"{name} must be finite (no NaN or inf)")
         R = np.broadcast_to(R, (n, 3, 3))
+        worst, lowest = _rotation_bounds(R)
+        if worst <= 1e-9 - _CHECK_MARGIN and lowest > 0.5:  # plainly rotations: numpy's check would pass
+            return R
         err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max()
         if err > 1e-9 or np.any(np.linalg.det(R) < 0):
             raise ValueError(

@@ -92,6 +92,28 @@ def ocean_ratio(n=1024, steps=60, rounds=5):
     return best
 
 
+def saturated_ratio(env_id, n=1024, steps=300, rounds=3):
+    """Native vector env throughput of ``env_id`` at N = n with full-torque actions (every axis +1:
+    episodes end by divergence every few steps, so the autoreset works all the time) and with zero
+    actions (no episode ends), ``steps`` steps each, measured in alternation (best of ``rounds``) so that
+    a changing machine load hits both alike. 60 s episodes, as an RL run's. Returns (saturated, zero
+    env-steps/s per CPU second, episode ends per saturated run)."""
+    venv = gym.make_vec(env_id, num_envs=n, duration=60, max_episode_steps=1200)
+    best, ends = {}, 0
+    for _ in range(rounds):
+        for fill in (1.0, 0.0):
+            venv.reset(seed=0)
+            actions = np.full(venv.action_space.shape, fill, np.float32)
+            venv.step(actions)
+            count, start = 0, time.process_time()
+            for _ in range(steps):
+                _, _, terminated, truncated, _ = venv.step(actions)
+                count += int(terminated.sum() + truncated.sum())
+            best[fill] = max(best.get(fill, 0.0), n * steps / (time.process_time() - start))
+            ends = count if fill else ends
+    return best[1.0], best[0.0], ends
+
+
 def render_times(env_id, frames=600):
     """(first frame, mean, median) in seconds for ``render()`` in rgb_array mode: one episode from the
     thesis' initial errors under zero action, one step (not timed) before each frame. The first frame
@@ -142,6 +164,12 @@ def main():
                 f'| "ocean" / nominal, native vector env N = 1024, {label}, per {clock} second '
                 f"(load {load}) | {ocean / nominal:.2f} ({ocean:,.0f} / {nominal:,.0f} env-steps/s) | {target} |"
             )
+    for env_id in ("AUVAttitude-v0", "AUVSurvey-v0"):
+        saturated, zero, ends = saturated_ratio(env_id)
+        print(
+            f"| full-torque / zero actions, {env_id} native vector env N = 1024, per cpu second ({ends:,} episode "
+            f"ends in 300 steps) | {saturated / zero:.2f} ({saturated:,.0f} / {zero:,.0f} env-steps/s) | >= 0.50 |"
+        )
     for env_id in ("AUVSurvey-v0", "AUVHeave-v0"):  # the two layouts: views stacked, side by side
         first, mean, median = render_times(env_id)
         value = f"{mean * 1e3:.1f} ms (median {median * 1e3:.1f} ms)"

@@ -9,6 +9,7 @@ trajectories by construction.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numba import njit
@@ -199,6 +200,128 @@ def _terminations(X, err, reason):
         reason[n] = code
 
 
+# --------------------------------------------------------------------------- numpy's draws, from raw words
+# The batched reset draws every finished vehicle's initial errors in one compiled pass: it reads each
+# vehicle's generator's raw 64-bit outputs (one ``bit_generator.random_raw`` call per vehicle) and turns
+# them into the doubles and normals numpy's Generator would have drawn, bit for bit: next_double, and
+# the 256-layer ziggurat of ``Generator.standard_normal`` with numpy's own tables (numba ships a copy
+# of them for its Generator support). Without those tables the draw falls back to numpy's calls.
+
+# Bit generators whose raw output is the next_uint64 numpy's doubles and normals are made of
+# (MT19937's raw outputs are 32-bit).
+_RAW64_BIT_GENERATORS = (np.random.PCG64, np.random.PCG64DXSM, np.random.SFC64, np.random.Philox)
+_FEWEST_WORDS = 14  # the raw outputs one draw reads at least: 6 normals and 8 uniforms
+_U1, _U8, _U9, _U11 = np.uint64(1), np.uint64(8), np.uint64(9), np.uint64(11)
+_LOW8, _LOW52 = np.uint64(0xFF), np.uint64(0x000FFFFFFFFFFFFF)
+_TO_DOUBLE = 1.0 / 9007199254740992.0  # 2^-53
+try:
+    from numba.np.random import _constants as _numpy_ziggurat
+
+    _ZIG_K = _numpy_ziggurat.ki_double.astype(np.uint64)
+    _ZIG_W = np.asarray(_numpy_ziggurat.wi_double, dtype=np.float64)
+    _ZIG_F = np.asarray(_numpy_ziggurat.fi_double, dtype=np.float64)
+    _ZIG_R, _ZIG_INV_R = float(_numpy_ziggurat.ziggurat_nor_r), float(_numpy_ziggurat.ziggurat_nor_inv_r)
+    WORD_DRAWS = _ZIG_K.shape == _ZIG_W.shape == _ZIG_F.shape == (256,)
+except (ImportError, AttributeError):  # pragma: no cover - another numba layout: numpy's calls
+    _ZIG_K, _ZIG_W, _ZIG_F, _ZIG_R, _ZIG_INV_R = np.zeros(256, np.uint64), np.zeros(256), np.zeros(256), 0.0, 0.0
+    WORD_DRAWS = False
+"""Whether :meth:`InitialErrorSampler.draw` draws from raw words (numpy's ziggurat tables found)."""
+
+
+@njit(cache=True, inline="always")
+def _word_double(word):
+    """numpy's ``next_double`` of one raw 64-bit output: its top 53 bits as a double in [0, 1)."""
+    return np.float64(word >> _U11) * _TO_DOUBLE
+
+
+@njit(cache=True, error_model="numpy")
+def _word_normal(words, at):
+    """numpy's ``Generator.standard_normal`` read from ``words`` (raw outputs of its bit generator) from
+    position ``at``, slow paths included. Returns (x, the position after the words read), or (nan, -1)
+    if it needs more words than there are."""
+    n = words.shape[0]
+    while at < n:
+        r = words[at]
+        at += 1
+        idx = r & _LOW8
+        rabs = (r >> _U9) & _LOW52
+        x = np.float64(rabs) * _ZIG_W[idx]
+        if (r >> _U8) & _U1:
+            x = -x
+        if rabs < _ZIG_K[idx]:
+            return x, at
+        if idx == 0:  # the tail beyond r: Marsaglia's exponential method
+            while at + 2 <= n:
+                xx = -_ZIG_INV_R * math.log1p(-_word_double(words[at]))
+                yy = -math.log1p(-_word_double(words[at + 1]))
+                at += 2
+                if yy + yy > xx * xx:
+                    return (-(_ZIG_R + xx) if (rabs >> _U8) & _U1 else _ZIG_R + xx), at
+            return np.nan, -1
+        if at >= n:
+            break
+        at += 1
+        if (_ZIG_F[idx - 1] - _ZIG_F[idx]) * _word_double(words[at - 1]) + _ZIG_F[idx] < math.exp(-0.5 * x * x):
+            return x, at
+    return np.nan, -1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _word_uniform(low, high, word):
+    """numpy's ``Generator.uniform(low, high)`` of one raw output: low + (high - low) * next_double."""
+    return low + (high - low) * _word_double(word)
+
+
+@njit(cache=True, error_model="numpy")
+def _unit_normal3(words, at, out):
+    """out = three of numpy's ``Generator.normal()`` (0.0 + 1.0 * z, as numpy computes it) divided by
+    their norm; the position after them, or -1 if ``words`` runs out."""
+    for k in range(3):
+        z, at = _word_normal(words, at)
+        if at < 0:
+            return -1
+        out[k] = 0.0 + 1.0 * z
+    norm = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])  # np.linalg.norm's sum, in order
+    for k in range(3):
+        out[k] /= norm
+    return at
+
+
+@njit(cache=True, error_model="numpy")
+def _errors_from_words(words, limits, out):
+    """One vehicle's :class:`InitialErrorSampler` draw from its generator's raw outputs ``words``, into
+    ``out`` (18,): x, Q (row-major), v, omega. ``limits``: max angle, position radius, velocity, angular
+    velocity, and 1.0 for the attitude mission (x and v zero). Returns the number of words read, or -1
+    if ``words`` runs out (a normal's slow path reads more than one)."""
+    axis, direction = np.empty(3), np.empty(3)
+    at = _unit_normal3(words, 0, axis)
+    if at < 0 or at >= words.shape[0]:
+        return -1
+    angle = _word_uniform(0.0, limits[0], words[at])
+    at = _unit_normal3(words, at + 1, direction)
+    if at < 0 or at + 7 > words.shape[0]:
+        return -1
+    Q = so3.exp_entries(axis[0] * angle, axis[1] * angle, axis[2] * angle)
+    scale = _word_uniform(0.0, 1.0, words[at]) ** (1 / 3)
+    for k in range(3):
+        out[k] = direction[k] * limits[1] * scale
+        out[12 + k] = _word_uniform(-limits[2], limits[2], words[at + 1 + k])
+        out[15 + k] = _word_uniform(-limits[3], limits[3], words[at + 4 + k])
+    for q in range(9):
+        out[3 + q] = Q[q]
+    if limits[4] > 0:
+        out[0:3] = 0.0
+        out[12:15] = 0.0
+    return at + 7
+
+
+@njit(cache=True, error_model="numpy")
+def _errors_from_word_rows(words, limits, out, used):
+    """:func:`_errors_from_words` for each row of ``words`` (k, L) into out (k, 18), the words read into used (k,)."""
+    for j in range(words.shape[0]):
+        used[j] = _errors_from_words(words[j], limits, out[j])
+
+
 class InitialErrorSampler:
     """The default ``"random"`` initial-error distribution (drawn with each env's own generator).
 
@@ -208,6 +331,9 @@ class InitialErrorSampler:
     - velocity error: each component uniform in [-0.05, 0.05] m/s (thesis: up to 0.045);
     - angular velocity error: each component uniform in [-0.3, 0.3] rad/s (thesis: up to 0.252), or
       [-0.03, 0.03] rad/s for the attitude mission (thesis: up to 0.0252).
+
+    Calling it draws one vehicle's errors with numpy's Generator calls; :meth:`draw` draws many
+    vehicles' at once, each exactly as the call would with its generator.
     """
 
     max_angle = np.radians(75.0)
@@ -217,6 +343,8 @@ class InitialErrorSampler:
     def __init__(self, attitude_only: bool):
         self.attitude_only = attitude_only
         self.angular_velocity = 0.03 if attitude_only else 0.3
+        self._limits = np.array([self.max_angle, self.position_radius, self.velocity, self.angular_velocity,
+                                 float(attitude_only)])  # fmt: skip
 
     def __call__(self, rng: np.random.Generator) -> dict:
         axis = rng.normal(size=3)
@@ -230,6 +358,60 @@ class InitialErrorSampler:
         if self.attitude_only:
             x, v = np.zeros(3), np.zeros(3)
         return {"x": x, "Q": Q, "v": v, "omega": omega}
+
+    def draw(self, rngs, extra: int = 0) -> tuple[dict, np.ndarray]:
+        """The errors of ``len(rngs)`` vehicles, vehicle j's drawn with ``rngs[j]`` (distinct generators)
+        exactly as calling the sampler draws them: a dict of x (k, 3), Q (k, 3, 3), v (k, 3), omega (k, 3);
+        and the ``extra`` raw 64-bit outputs each generator gives next (k, extra) uint64 (the
+        disturbances' seeds), drawn with them."""
+        k = len(rngs)
+        by_words = [WORD_DRAWS and type(rng.bit_generator) in _RAW64_BIT_GENERATORS for rng in rngs]
+        if all(by_words):
+            out, after = self._draw_words(rngs, extra)
+        else:
+            out, after = np.empty((k, 18)), np.empty((k, extra), dtype=np.uint64)
+            group = [j for j in range(k) if by_words[j]]
+            if group:
+                out[group], after[group] = self._draw_words([rngs[j] for j in group], extra)
+        for j in (j for j in range(k) if not by_words[j]):  # numpy's own calls
+            e = self(rngs[j])
+            out[j, 0:3], out[j, 3:12], out[j, 12:15], out[j, 15:18] = e["x"], e["Q"].ravel(), e["v"], e["omega"]
+            after[j] = rngs[j].bit_generator.random_raw(extra)
+        part = lambda a, b: np.ascontiguousarray(out[:, a:b])  # noqa: E731
+        errors = {"x": part(0, 3), "Q": part(3, 12).reshape(k, 3, 3), "v": part(12, 15), "omega": part(15, 18)}
+        return errors, after
+
+    def _draw_words(self, rngs, extra) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`draw` from raw words, for generators with 64-bit raw outputs: the errors (k, 18) (x, Q
+        row-major, v, omega) and the next ``extra`` words (k, extra). Each generator gives the fewest
+        words a draw reads, plus ``extra``, in one call; a draw that reads more (a normal's slow path, in
+        about 1 draw of 12) takes the words after them."""
+        k, width = len(rngs), _FEWEST_WORDS + extra
+        words = np.concatenate([rng.bit_generator.random_raw(width) for rng in rngs]).reshape(k, width)
+        out, used = np.empty((k, 18)), np.empty(k, dtype=np.int64)
+        _errors_from_word_rows(words, self._limits, out, used)
+        after = words[:, _FEWEST_WORDS:].copy()
+        for j in np.flatnonzero(used > _FEWEST_WORDS).tolist():  # it read some of the extra words
+            after[j] = np.concatenate([words[j, used[j] :], rngs[j].bit_generator.random_raw(used[j] - _FEWEST_WORDS)])
+        short = np.flatnonzero(used < 0)
+        if short.size:
+            self._finish_short(rngs, short, words[short], out, after)
+        return out, after
+
+    def _finish_short(self, rngs, short, words, out, after) -> None:
+        """The draws of vehicles ``short`` that need more than their ``words``, together: one more word
+        each per round, until each is complete (so that no generator runs ahead of numpy's own draw);
+        then their ``after`` words, drawn anew."""
+        while short.size:
+            more = np.array([rngs[j].bit_generator.random_raw() for j in short.tolist()], dtype=np.uint64)
+            words = np.concatenate([words, more[:, None]], axis=1)
+            sub, used = np.empty((short.size, 18)), np.empty(short.size, dtype=np.int64)
+            _errors_from_word_rows(words, self._limits, sub, used)
+            done = used >= 0
+            out[short[done]] = sub[done]
+            for j in short[done].tolist():
+                after[j] = rngs[j].bit_generator.random_raw(after.shape[1])
+            short, words = short[~done], words[~done]
 
 
 INFO_KEYS = ("t", "position_error", "attitude_error", "velocity_error", "angular_velocity_error", "control")
@@ -341,13 +523,18 @@ class TrackingCore:
         if self.disturbances is not None:
             self.dist = DisturbanceState(self.disturbances, self.num_envs, self.mission.params, self.action_scale,
                                          self.control_dt, self._offsets[:5], self.obs_low, self.obs_high)  # fmt: skip
-        self.reset_reports = [{} for _ in range(self.num_envs)]
         self._action_shape = (self.num_envs, self.action_dim)
         self._ref = np.empty((self.num_envs, REF_SIZE))
         self.reward = reward_module.SO3_REWARD if self.attitude_only else reward_module.SE3_REWARD
         self._reward_weights, self._reward_scales = self.reward.arrays()
         if references is None:  # drawn references are checked when drawn
             self._check_reference_bounds()
+
+    @property
+    def reset_reports(self) -> Sequence[dict]:
+        """Each vehicle's disturbance draw at its latest reset (``info["disturbance"]``, see
+        :meth:`auv_gym.disturbances.DisturbanceState.report`); {} without disturbances."""
+        return self.dist.reports if self.dist is not None else [{} for _ in range(self.num_envs)]
 
     def _residual_gains(self, residual_gains):
         from ..control import GeometricGains, has_tuned_gains, load_gains
@@ -420,36 +607,73 @@ class TrackingCore:
         return dict(options) if self.references is None else self.references.parse_options(options)
 
     def reset_one(self, index: int, initial_error="random", **episode) -> None:
-        """Start a new episode for vehicle ``index`` with the given initial errors (``"random"``: drawn
-        with the vehicle's generator; else see :func:`~auv_gym.missions.parse_initial_errors`).
+        """Start a new episode for vehicle ``index`` (see :meth:`reset_vehicles`)."""
+        self.reset_vehicles(np.array([index], dtype=np.int64), initial_error, **episode)
+
+    def reset_vehicles(self, index, initial_error="random", **episode) -> None:
+        """Start new episodes for the distinct vehicles ``index`` at once, with the given initial errors
+        (``"random"``: each drawn with its vehicle's generator; else see
+        :func:`~auv_gym.missions.parse_initial_errors`). Each vehicle's episode is bit for bit the one
+        :meth:`reset_one` gives it alone: its draws come from its own generators, in the same order.
 
         With per-vehicle references, ``episode`` (``split``, ``test_episode``: see
-        :meth:`auv_gym.trajectories.ReferenceBatch.reset`) chooses the reference, drawn first; without
-        them (an autoreset) the vehicle goes on with its split."""
-        rng, mission = self.rngs[index], self.mission
-        if self.references is not None:  # on the test split the episode brings its own generator
-            rng = self.references.reset(index, rng, **episode)
-            mission = self.references.missions[index]
-            duration = self.references.drawn[index].duration
-            steps = int(np.ceil(duration / self.control_dt - 1e-9))  # the first step at or after its end
-            self.episode_duration[index] = duration
-            self.truncate_at[index] = min(steps, self.max_episode_steps or steps)
-        elif episode:
+        :meth:`auv_gym.trajectories.ReferenceBatch.reset`) chooses the references, drawn first; without
+        them (an autoreset) each vehicle goes on with its split. Raises ``ValueError`` as
+        :meth:`~auv_gym.Simulator.reset` does, before any state changes, if a vehicle's start is outside
+        the model's range."""
+        index = np.asarray(index, dtype=np.int64).reshape(-1)
+        if index.size == 0:
+            return
+        if self.references is None and episode:
             raise ValueError(f"unknown reset options {sorted(episode)}; allowed: {list(RESET_OPTIONS)}")
-        if isinstance(initial_error, str) and initial_error == "random":
-            errors = self.sampler(rng)
-        else:
-            errors = parse_initial_errors(initial_error, mission)
-        state = initial_state(mission, errors)
-        self.sim.reset(state["b"][0], state["R"][0], state["nu"][0], state["Omega"][0], index=index)
+        own = [self.rngs[i] for i in index.tolist()]  # each vehicle's generator
+        if len(set(map(id, own))) < len(own):  # vehicles sharing a generator draw in turn
+            for i in index:
+                self.reset_vehicles(np.array([i]), initial_error, **episode)
+            return
+        given = None  # the initial errors given (the same for every vehicle), checked before anything changes
+        if not (isinstance(initial_error, str) and initial_error == "random"):
+            mission = self.mission if self.references is None else self.references.missions[index[0]]
+            given = parse_initial_errors(initial_error, mission)
+        rngs = own if self.references is None else self._draw_references(index, episode)
+        errors, words = self._initial_errors(own, rngs, given)
+        rows = np.empty((index.size, REF_SIZE))
+        self._evaluate_reference(np.zeros(index.size), rows, index)
+        state = initial_state(self.mission, errors, unpack(rows))
+        self.sim.reset(state["b"], state["R"], state["nu"], state["Omega"], index=index)
         if self.dist is not None:  # drawn after the initial errors: those match the undisturbed env's
-            self.reset_reports[index] = self.dist.reset(index, self.rngs[index])
+            self.dist.reset_vehicles(index, words)
             if self.disturbances.mismatch is not None:  # (the current reaches the physics at each step)
-                self.sim.set_param_rows(self.dist.param_rows[index : index + 1], index=slice(index, index + 1))
+                self.sim.set_param_rows(self.dist.param_rows[index], index=index)
         self.steps[index] = 0
         self.force[index] = 0.0
         self.torque[index] = 0.0
-        self.observe(np.array([index]))
+        self.observe(index)
+
+    def _draw_references(self, index, episode) -> list:
+        """Draw the vehicles' next references (per-vehicle references); returns the generators their
+        initial errors are drawn with (on the test split the episode brings its own)."""
+        rngs = [self.references.reset(i, self.rngs[i], **episode) for i in index]
+        duration = np.array([self.references.drawn[i].duration for i in index])
+        steps = np.ceil(duration / self.control_dt - 1e-9).astype(np.int64)  # the first step at or after its end
+        self.episode_duration[index] = duration
+        self.truncate_at[index] = steps if self.max_episode_steps is None else np.minimum(steps, self.max_episode_steps)
+        return rngs
+
+    def _initial_errors(self, own, rngs, given) -> tuple[dict, np.ndarray]:
+        """The vehicles' initial errors (batched dict): ``given`` (parsed) or drawn with ``rngs``; and with
+        disturbances the eight raw words of each env's generator (``own``) that seed its disturbance
+        streams (k, 8), drawn after the errors (else (k, 0))."""
+        k, disturbed = len(own), self.dist is not None
+        words = np.empty((k, 0), dtype=np.uint64)
+        if given is None:
+            same = all(rng is mine for rng, mine in zip(rngs, own, strict=True))
+            errors, words = self.sampler.draw(rngs, extra=8 if disturbed and same else 0)
+        else:
+            errors = {key: np.broadcast_to(value, (k,) + value.shape) for key, value in given.items()}
+        if disturbed and words.shape[1] == 0:
+            words = np.array([rng.bit_generator.random_raw(8) for rng in own], dtype=np.uint64)
+        return errors, words
 
     # ------------------------------------------------------------------ step
 
@@ -568,16 +792,19 @@ class TrackingCore:
         return columns
 
     def infos(self) -> list[dict]:
-        """:meth:`info_columns` split into one dict per vehicle (SB3 asks for a list every step)."""
-        columns = self.info_columns()
-        scalars = [columns[key].tolist() for key in INFO_KEYS[:5]]
-        control = columns["control"]
-        return [{**dict(zip(INFO_KEYS[:5], row, strict=True)), "control": control[i]}
-                for i, row in enumerate(zip(*scalars, strict=True))]  # fmt: skip
+        """:meth:`info_columns` split into one dict per vehicle."""
+        return self.info_rows(np.arange(self.num_envs))
+
+    def info_rows(self, index) -> list[dict]:
+        """The infos (see :data:`INFO_KEYS`) of the vehicles ``index``, one dict each, built from their
+        rows only (each float a Python float, ``control`` a (6,) array)."""
+        index = np.asarray(index, dtype=np.int64)
+        t = (self.steps[index] * self.control_dt).astype(np.float64).tolist()
+        errors = self.err[index].tolist()
+        control = np.concatenate([self.force[index], self.torque[index]], axis=1)
+        return [{"t": t[m], "position_error": e[0], "attitude_error": e[1], "velocity_error": e[2],
+                 "angular_velocity_error": e[3], "control": control[m]} for m, e in enumerate(errors)]  # fmt: skip
 
     def info(self, index: int) -> dict:
         """Vehicle ``index``'s info (see :data:`INFO_KEYS`)."""
-        columns = self.info_columns()
-        out = {key: float(columns[key][index]) for key in INFO_KEYS[:5]}
-        out["control"] = columns["control"][index]
-        return out
+        return self.info_rows([index])[0]

@@ -44,6 +44,12 @@ class AUVSB3VecEnv(InProcessVecEnv):
     (``AUVSB3VecEnv("AUVTrack-v0", 8, difficulty="smooth")``), reset options come through
     ``set_options`` (``{"split": "test"}`` on AUVTrack-v0: env i plays test episode i).
 
+    ``infos``: an empty dict for every env still running (what SB3 reads of them); a finished env's
+    holds its last step's info (the single env's keys: ``t``, the errors, ``control``) with
+    ``terminal_observation``, ``TimeLimit.truncated`` and, if it terminated, ``termination_reason``;
+    ``reset_infos[i]`` is env i's info at the start of its episode. Every env's info at every step is
+    ``venv.core.info_columns()`` (arrays); one dict per env per step would double the step's time.
+
     ``render_mode="rgb_array"`` draws env 0 (:mod:`auv_gym.envs.render`): ``render()`` returns its
     (480, 480, 3) uint8 frame, ``get_images()`` that frame then None for the other envs, and SB3's
     ``VecVideoRecorder`` records it. ``"human"`` shows env 0 in a window at each step.
@@ -65,8 +71,13 @@ class AUVSB3VecEnv(InProcessVecEnv):
         for i in range(self.num_envs):
             if self._seeds[i] is not None:
                 self.core.rngs[i], _ = seeding.np_random(self._seeds[i])
-            self.core.reset_one(i, **options[i])
-            self.reset_infos[i] = self.core.info(i)
+        alike = all(o is self._options[0] for o in self._options) or not any(self._options)
+        if alike:  # the usual case (set_options gives every env the same dict): one batched reset
+            self.core.reset_vehicles(np.arange(self.num_envs), **options[0])
+        else:
+            for i in range(self.num_envs):
+                self.core.reset_one(i, **options[i])
+        self.reset_infos = self.core.info_rows(np.arange(self.num_envs))
         if self._renderer is not None:
             self._renderer.restart()
             if self.render_mode == "human":
@@ -85,14 +96,19 @@ class AUVSB3VecEnv(InProcessVecEnv):
         terminated = reasons > 0
         truncated = truncated & ~terminated
         dones = terminated | truncated
-        infos = core.infos()
-        for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = core.obs[i].copy()
-            infos[i]["TimeLimit.truncated"] = bool(truncated[i])
-            if terminated[i]:
-                infos[i]["termination_reason"] = REASONS[reasons[i]]
-            core.reset_one(i, "random")
-            self.reset_infos[i] = core.info(i)
+        infos = [{} for _ in range(self.num_envs)]
+        done = np.flatnonzero(dones)
+        if done.size:  # their last step's info and what SB3 reads, then all of them start anew at once
+            terminal = core.obs[done]
+            for m, (i, info) in enumerate(zip(done.tolist(), core.info_rows(done), strict=True)):
+                info["terminal_observation"] = terminal[m]
+                info["TimeLimit.truncated"] = bool(truncated[i])
+                if terminated[i]:
+                    info["termination_reason"] = REASONS[reasons[i]]
+                infos[i] = info
+            core.reset_vehicles(done)
+            for i, info in zip(done.tolist(), core.info_rows(done), strict=True):
+                self.reset_infos[i] = info
         if self._renderer is not None:
             if dones[0]:  # env 0 was reset just above
                 self._renderer.restart()

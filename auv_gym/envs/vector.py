@@ -14,6 +14,8 @@ from .core import INFO_KEYS, REASONS, TrackingCore
 from .registry import ENV_IDS, MISSION_OF_ID, mission_for  # noqa: F401  (re-exported: the old home of the ids)
 from .render import TrackingRenderer
 
+_REASON_NAMES = np.array(REASONS, dtype=object)  # code -> name, indexed by the whole reasons array at once
+
 
 def _seed_list(seed, n):
     if seed is None:
@@ -87,7 +89,7 @@ class AUVVectorEnv(VectorEnv):
         for i, s in enumerate(seeds):
             if s is not None or self.core.rngs[i] is None:
                 self.core.rngs[i], _ = seeding.np_random(s)
-            self.core.reset_one(i, **reset_kwargs)
+        self.core.reset_vehicles(np.arange(self.num_envs), **reset_kwargs)
         self._autoreset[:] = False
         if self._renderer is not None:
             self._renderer.restart()
@@ -99,9 +101,10 @@ class AUVVectorEnv(VectorEnv):
         core = self.core
         rewards, reasons, truncated = core.step(actions)
         terminated = reasons > 0
-        for i in np.flatnonzero(self._autoreset):
-            core.reset_one(i, "random")
-            rewards[i], terminated[i], truncated[i], reasons[i] = 0.0, False, False, 0
+        if self._autoreset.any():  # the envs that ended last step start anew, all in one batched reset
+            core.reset_vehicles(np.flatnonzero(self._autoreset))
+            restarted = self._autoreset
+            rewards[restarted], terminated[restarted], truncated[restarted], reasons[restarted] = 0.0, False, False, 0
         if self._renderer is not None:
             if self._autoreset[0]:  # env 0 was reset just above
                 self._renderer.restart()
@@ -131,7 +134,7 @@ class AUVVectorEnv(VectorEnv):
         for key in INFO_KEYS:
             infos[f"_{key}"] = everyone
         if terminated.any():
-            infos["termination_reason"] = np.array([REASONS[r] for r in reasons], dtype=object)
+            infos["termination_reason"] = _REASON_NAMES[reasons]
             infos["_termination_reason"] = terminated.copy()
         return infos
 

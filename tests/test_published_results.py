@@ -14,9 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from baselines.harness.replay import REPLAY_RTOL, WELL_CONDITIONED, cpu_model, replay, sensitivity
 from baselines.studies import publish_benchmark as publisher
 from baselines.studies import tune_benchmark as tuner
+from baselines.studies.replay import (
+    REPLAY_RTOL,
+    WELL_CONDITIONED,
+    cpu_model,
+    replay,
+    sensitivity,
+    shipped_agents,
+    worst,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 SUMMARY = json.loads((ROOT / "docs" / "results" / "summary.json").read_text())
@@ -74,6 +82,18 @@ def test_shipped_agent_reproduces_its_published_episodes(folder):
         entry = next(e for e in SUMMARY["entries"] if e["world"] == world and e["agents"] and folder in e["agents"])
         seed_mean = entry["per_seed_return"][entry["agents"].index(folder)]
         assert float(np.mean(published)) == pytest.approx(seed_mean, rel=1e-12)
+
+
+def test_replay_record_explains_every_difference():
+    """docs/results/replay.json (scripts/replay_agents.py) covers every shipped agent on each CPU it
+    records, its counts are those of its rows, and no episode off by more than REPLAY_RTOL is
+    well-conditioned."""
+    record = json.loads((ROOT / "docs" / "results" / "replay.json").read_text())
+    assert record["tolerance_rel"] == REPLAY_RTOL and record["cpus"]
+    for cpu, entry in record["cpus"].items():
+        assert sorted(entry["agents"]) == shipped_agents(), cpu
+        assert worst(entry["agents"]) == entry["worst"], cpu
+        assert entry["worst"]["unexplained"] == 0, cpu
 
 
 @pytest.mark.parametrize("folder", _agents_to_check())

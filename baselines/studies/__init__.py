@@ -8,7 +8,9 @@
   (``scripts/track_generalisation.py``);
 - :mod:`.tune_benchmark`: the benchmark's RL hyperparameter searches (``scripts/tune_benchmark.py``);
 - :mod:`.publish_benchmark`: a benchmark sweep's agents, summary, tables and figures
-  (``scripts/publish_benchmark.py``).
+  (``scripts/publish_benchmark.py``);
+- :mod:`.replay`: the shipped agents replayed on this CPU, against their published returns
+  (``scripts/replay_agents.py``).
 
 They stand on :mod:`baselines.harness` (evaluation, specifications, tuning, sweeps), which never
 imports them. The ablation and the benchmark's tuning and publishing read and write the repository's

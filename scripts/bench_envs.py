@@ -114,6 +114,30 @@ def saturated_ratio(env_id, n=1024, steps=300, rounds=3):
     return best[1.0], best[0.0], ends
 
 
+def sb3_overhead(env_id, n=1024, steps=200, rounds=3):
+    """CPU time per step of the SB3 VecEnv and of the native vector env, both N = n, with zero and
+    with full-torque actions (as :func:`saturated_ratio`), measured in alternation (best of ``rounds``).
+    Returns {(env, fill): seconds per step}, env "native" / "sb3", fill 0.0 / 1.0."""
+    kw = dict(duration=60, max_episode_steps=1200)
+    envs = {"native": gym.make_vec(env_id, num_envs=n, **kw), "sb3": AUVSB3VecEnv(env_id, n, **kw)}
+    best = {}
+    for _ in range(rounds):
+        for fill in (0.0, 1.0):
+            for name, venv in envs.items():
+                if name == "sb3":
+                    venv.seed(0)
+                    venv.reset()
+                else:
+                    venv.reset(seed=0)
+                actions = np.full((n, venv.action_space.shape[-1]), fill, np.float32)
+                venv.step(actions)
+                start = time.process_time()
+                for _ in range(steps):
+                    venv.step(actions)
+                best[(name, fill)] = min(best.get((name, fill), np.inf), (time.process_time() - start) / steps)
+    return best
+
+
 def render_times(env_id, frames=600):
     """(first frame, mean, median) in seconds for ``render()`` in rgb_array mode: one episode from the
     thesis' initial errors under zero action, one step (not timed) before each frame. The first frame
@@ -169,6 +193,13 @@ def main():
         print(
             f"| full-torque / zero actions, {env_id} native vector env N = 1024, per cpu second ({ends:,} episode "
             f"ends in 300 steps) | {saturated / zero:.2f} ({saturated:,.0f} / {zero:,.0f} env-steps/s) | >= 0.50 |"
+        )
+    per_step = sb3_overhead("AUVAttitude-v0")
+    for fill, label in ((0.0, "zero actions"), (1.0, "full torque")):
+        native, sb3 = per_step[("native", fill)], per_step[("sb3", fill)]
+        print(
+            f"| SB3 VecEnv step over the native vector env's, AUVAttitude-v0 N = 1024, {label}, per cpu second "
+            f"| +{(sb3 - native) * 1e6:.0f} us ({sb3 * 1e6:.0f} / {native * 1e6:.0f} us per step) | |"
         )
     for env_id in ("AUVSurvey-v0", "AUVHeave-v0"):  # the two layouts: views stacked, side by side
         first, mean, median = render_times(env_id)

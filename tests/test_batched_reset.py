@@ -90,7 +90,7 @@ def test_batched_draw_is_the_samplers_draw_for_every_generator(attitude_only):
     """draw() over 3000 generators at once (PCG64 as the envs seed them, and the other bit generators,
     MT19937 by numpy's own calls) equals calling the sampler with each, bit for bit; the words after
     the draw are the generator's next raw outputs, and every generator ends where numpy's draw leaves it."""
-    assert core_module.WORD_DRAWS
+    assert core_module.word_draws()
     sampler = InitialErrorSampler(attitude_only)
     kinds = [np.random.PCG64, np.random.PCG64DXSM, np.random.SFC64, np.random.Philox, np.random.MT19937]
 

@@ -8,6 +8,7 @@ trajectories by construction.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -215,17 +216,31 @@ _U1, _U8, _U9, _U11 = np.uint64(1), np.uint64(8), np.uint64(9), np.uint64(11)
 _LOW8, _LOW52 = np.uint64(0xFF), np.uint64(0x000FFFFFFFFFFFFF)
 _TO_DOUBLE = 1.0 / 9007199254740992.0  # 2^-53
 try:
-    from numba.np.random import _constants as _numpy_ziggurat
+    from numba.np.random import _constants as _tables
 
-    _ZIG_K = _numpy_ziggurat.ki_double.astype(np.uint64)
-    _ZIG_W = np.asarray(_numpy_ziggurat.wi_double, dtype=np.float64)
-    _ZIG_F = np.asarray(_numpy_ziggurat.fi_double, dtype=np.float64)
-    _ZIG_R, _ZIG_INV_R = float(_numpy_ziggurat.ziggurat_nor_r), float(_numpy_ziggurat.ziggurat_nor_inv_r)
-    WORD_DRAWS = _ZIG_K.shape == _ZIG_W.shape == _ZIG_F.shape == (256,)
-except (ImportError, AttributeError):  # pragma: no cover - another numba layout: numpy's calls
+    _ZIG_K = np.asarray(_tables.ki_double).astype(np.uint64)
+    _ZIG_W = np.asarray(_tables.wi_double, dtype=np.float64)
+    _ZIG_F = np.asarray(_tables.fi_double, dtype=np.float64)
+    _ZIG_R, _ZIG_INV_R = float(_tables.ziggurat_nor_r), float(_tables.ziggurat_nor_inv_r)
+    _TABLES_FOUND = _ZIG_K.shape == _ZIG_W.shape == _ZIG_F.shape == (256,)
+except (ImportError, AttributeError, TypeError, ValueError):  # pragma: no cover - another numba: numpy's calls
     _ZIG_K, _ZIG_W, _ZIG_F, _ZIG_R, _ZIG_INV_R = np.zeros(256, np.uint64), np.zeros(256), np.zeros(256), 0.0, 0.0
-    WORD_DRAWS = False
-"""Whether :meth:`InitialErrorSampler.draw` draws from raw words (numpy's ziggurat tables found)."""
+    _TABLES_FOUND = False
+
+
+@functools.cache
+def word_draws() -> bool:
+    """Whether :meth:`InitialErrorSampler.draw` decodes raw words: numba ships numpy's ziggurat tables
+    and, checked once per process on 4096 normals (slow paths included), they decode to numpy's own
+    normals bit for bit. Otherwise the draw makes numpy's own calls, one vehicle at a time."""
+    if not _TABLES_FOUND:
+        return False
+    n = 4096
+    words = np.random.PCG64(29).random_raw(2 * n)
+    decoded, at = np.empty(n), 0
+    for k in range(n):
+        decoded[k], at = _word_normal(words, at)
+    return decoded.tobytes() == np.random.Generator(np.random.PCG64(29)).standard_normal(n).tobytes()
 
 
 @njit(cache=True, inline="always")
@@ -365,7 +380,8 @@ class InitialErrorSampler:
         and the ``extra`` raw 64-bit outputs each generator gives next (k, extra) uint64 (the
         disturbances' seeds), drawn with them."""
         k = len(rngs)
-        by_words = [WORD_DRAWS and type(rng.bit_generator) in _RAW64_BIT_GENERATORS for rng in rngs]
+        decode = word_draws()
+        by_words = [decode and type(rng.bit_generator) in _RAW64_BIT_GENERATORS for rng in rngs]
         if all(by_words):
             out, after = self._draw_words(rngs, extra)
         else:
@@ -416,6 +432,15 @@ class InitialErrorSampler:
 
 INFO_KEYS = ("t", "position_error", "attitude_error", "velocity_error", "angular_velocity_error", "control")
 """The keys of every env's ``info`` (s, m, rad, m/s, rad/s, the applied (6,) force and torque in N / Nm)."""
+
+
+def info_dict(t: float, errors, control: np.ndarray) -> dict:
+    """One vehicle's info (:data:`INFO_KEYS`) from its time ``t`` (s), its four error norms (position,
+    attitude, velocity, angular velocity, as Python floats) and its applied ``control`` (6,)."""
+    p, a, v, w = errors
+    return {"t": t, "position_error": p, "attitude_error": a, "velocity_error": v, "angular_velocity_error": w,
+            "control": control}  # fmt: skip
+
 
 RESET_OPTIONS = ("initial_error",)
 """The keys ``reset(options=...)`` accepts."""
@@ -611,8 +636,8 @@ class TrackingCore:
         self.reset_vehicles(np.array([index], dtype=np.int64), initial_error, **episode)
 
     def reset_vehicles(self, index, initial_error="random", **episode) -> None:
-        """Start new episodes for the distinct vehicles ``index`` at once, with the given initial errors
-        (``"random"``: each drawn with its vehicle's generator; else see
+        """Start new episodes for the distinct vehicles ``index`` (indices, or a boolean mask) at once,
+        with the given initial errors (``"random"``: each drawn with its vehicle's generator; else see
         :func:`~auv_gym.missions.parse_initial_errors`). Each vehicle's episode is bit for bit the one
         :meth:`reset_one` gives it alone: its draws come from its own generators, in the same order.
 
@@ -621,7 +646,8 @@ class TrackingCore:
         them (an autoreset) each vehicle goes on with its split. Raises ``ValueError`` as
         :meth:`~auv_gym.Simulator.reset` does, before any state changes, if a vehicle's start is outside
         the model's range."""
-        index = np.asarray(index, dtype=np.int64).reshape(-1)
+        index = np.asarray(index)
+        index = np.flatnonzero(index) if index.dtype == bool else index.astype(np.int64).reshape(-1)
         if index.size == 0:
             return
         if self.references is None and episode:
@@ -800,11 +826,11 @@ class TrackingCore:
         rows only (each float a Python float, ``control`` a (6,) array)."""
         index = np.asarray(index, dtype=np.int64)
         t = (self.steps[index] * self.control_dt).astype(np.float64).tolist()
-        errors = self.err[index].tolist()
         control = np.concatenate([self.force[index], self.torque[index]], axis=1)
-        return [{"t": t[m], "position_error": e[0], "attitude_error": e[1], "velocity_error": e[2],
-                 "angular_velocity_error": e[3], "control": control[m]} for m, e in enumerate(errors)]  # fmt: skip
+        return [info_dict(*row) for row in zip(t, self.err[index].tolist(), control, strict=True)]
 
     def info(self, index: int) -> dict:
-        """Vehicle ``index``'s info (see :data:`INFO_KEYS`)."""
-        return self.info_rows([index])[0]
+        """Vehicle ``index``'s info (see :data:`INFO_KEYS`): :meth:`info_rows`' for one vehicle (the single
+        env's, every step)."""
+        control = np.concatenate([self.force[index], self.torque[index]])
+        return info_dict(float(self.steps[index] * self.control_dt), self.err[index].tolist(), control)

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from .core import REASONS
+from .core import REASONS, info_dict
 from .registry import env_id_of, vector_env_class
 
 
@@ -77,7 +78,7 @@ class AUVSB3VecEnv(InProcessVecEnv):
         else:
             for i in range(self.num_envs):
                 self.core.reset_one(i, **options[i])
-        self.reset_infos = self.core.info_rows(np.arange(self.num_envs))
+        self._record_reset_infos(np.arange(self.num_envs))
         if self._renderer is not None:
             self._renderer.restart()
             if self.render_mode == "human":
@@ -85,6 +86,22 @@ class AUVSB3VecEnv(InProcessVecEnv):
         self._reset_seeds()
         self._reset_options()
         return self.core.obs.copy()
+
+    @property
+    def reset_infos(self) -> Sequence[dict]:
+        """Env i's info at the start of its latest episode (read-only; each dict built when read, as SB3
+        never reads them: building N of them at every reset of N envs cost as much as the reset)."""
+        return _ResetInfos(self._reset_rows)
+
+    @reset_infos.setter
+    def reset_infos(self, value) -> None:  # SB3's VecEnv.__init__ sets N empty dicts; ours come from the core
+        self._reset_rows = np.zeros((len(value), 11))
+
+    def _record_reset_infos(self, index) -> None:
+        """Keep the info rows (t, the four errors, control) of the envs ``index``, just reset."""
+        core = self.core
+        self._reset_rows[index] = np.column_stack([core.steps[index] * core.control_dt, core.err[index],
+                                                   core.force[index], core.torque[index]])  # fmt: skip
 
     def step_async(self, actions):
         self._actions = actions
@@ -107,8 +124,7 @@ class AUVSB3VecEnv(InProcessVecEnv):
                     info["termination_reason"] = REASONS[reasons[i]]
                 infos[i] = info
             core.reset_vehicles(done)
-            for i, info in zip(done.tolist(), core.info_rows(done), strict=True):
-                self.reset_infos[i] = info
+            self._record_reset_infos(done)
         if self._renderer is not None:
             if dones[0]:  # env 0 was reset just above
                 self._renderer.restart()
@@ -135,3 +151,19 @@ class AUVSB3VecEnv(InProcessVecEnv):
 
     def close(self):
         self._vector.close()
+
+
+class _ResetInfos(Sequence):
+    """:attr:`AUVSB3VecEnv.reset_infos`: env i's info from its row (t, errors, control) kept at its reset."""
+
+    def __init__(self, rows: np.ndarray):
+        self._rows = rows
+
+    def __len__(self) -> int:
+        return self._rows.shape[0]
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(len(self))[index]]
+        row = self._rows[range(len(self))[index]]  # an IndexError out of range, like a list
+        return info_dict(float(row[0]), row[1:5].tolist(), row[5:11].copy())

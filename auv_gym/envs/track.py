@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numbers
 
+from gymnasium.vector import VectorEnv
+
 from .. import trajectories
 from ..trajectories import ReferenceBatch
 from ..validation import positive_number
@@ -98,7 +100,7 @@ class AUVTrackEnv(AUVTrackingEnv):
         return obs, info
 
 
-class AUVTrackVectorEnv(AUVVectorEnv):
+class AUVTrackVectorEnv(AUVVectorEnv, VectorEnv):  # VectorEnv named for skrl (see auv_gym.envs.vector)
     """:class:`AUVTrackEnv` for N vehicles, stepped together (``gym.make_vec("AUVTrack-v0", num_envs=N)``).
 
     The keyword arguments are the single env's, plus ``max_episode_steps`` (default and registered:

@@ -139,25 +139,29 @@ class AUVVectorEnv(VectorEnv):
         return infos
 
 
-class AUVHeaveVectorEnv(AUVVectorEnv):
+# Each mission class names VectorEnv among its direct bases (the MRO is unchanged): skrl's wrap_env picks its
+# wrapper from the direct bases of the env's class alone, and finds gymnasium's there.
+
+
+class AUVHeaveVectorEnv(AUVVectorEnv, VectorEnv):
     """:class:`AUVVectorEnv` on Mission 1 (``gym.make_vec("AUVHeave-v0", num_envs=N)``)."""
 
     mission_name = "heave"
 
 
-class AUVSurgeVectorEnv(AUVVectorEnv):
+class AUVSurgeVectorEnv(AUVVectorEnv, VectorEnv):
     """:class:`AUVVectorEnv` on Mission 2 (``gym.make_vec("AUVSurge-v0", num_envs=N)``)."""
 
     mission_name = "surge"
 
 
-class AUVSurveyVectorEnv(AUVVectorEnv):
+class AUVSurveyVectorEnv(AUVVectorEnv, VectorEnv):
     """:class:`AUVVectorEnv` on Mission 3 (``gym.make_vec("AUVSurvey-v0", num_envs=N)``)."""
 
     mission_name = "survey"
 
 
-class AUVAttitudeVectorEnv(AUVVectorEnv):
+class AUVAttitudeVectorEnv(AUVVectorEnv, VectorEnv):
     """:class:`AUVVectorEnv` on the attitude mission (``gym.make_vec("AUVAttitude-v0", num_envs=N)``)."""
 
     mission_name = "attitude"

@@ -5,6 +5,7 @@ tunes and trains them (:mod:`baselines.harness`), the studies behind the publish
 The names most users need are importable from here::
 
     from baselines import GeometricController, PIDController, OpenLoopController
+    from baselines import load_agent  # a trained agent with its normalisation and env options (rl extra)
 """
 
 from auv_gym.control import THESIS_GAINS, GeometricGains, attitude_error, geometric_control, lyapunov
@@ -20,6 +21,7 @@ from .policies import (
     PIDGains,
     env_core,
 )
+from .policies.rl import TrainedPolicy, load_agent
 
 __all__ = [
     "THESIS_GAINS",
@@ -32,11 +34,13 @@ __all__ = [
     "PIDController",
     "PIDGains",
     "Rollout",
+    "TrainedPolicy",
     "attitude_error",
     "env_core",
     "feedback_law",
     "geometric_control",
     "initial_state",
+    "load_agent",
     "lyapunov",
     "open_loop_law",
     "run_mission",

@@ -4,7 +4,8 @@
 - :class:`GeometricIntegralController`: the thesis' law plus integral action with anti-windup;
 - :class:`PIDController`: a body-frame PID, what a user would try first;
 - :class:`OpenLoopController`: feed-forward inverse dynamics along the reference;
-- :class:`~baselines.policies.rl.TrainedPolicy`: a trained stable-baselines3 agent (``rl`` extra).
+- :class:`~baselines.policies.rl.TrainedPolicy`: a trained stable-baselines3 agent (``rl`` extra), loaded
+  with its normalisation and env options by :func:`~baselines.policies.rl.load_agent`.
 """
 
 from .base import ObservationPolicy, env_core

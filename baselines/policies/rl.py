@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import ast
+import dataclasses
 import json
 import os
 import pickle
@@ -316,6 +317,63 @@ class TrainedPolicy:
         name = "best_vecnormalize.pkl" if model_file.name.startswith("best") else "vecnormalize.pkl"
         return model_file, folder / name
 
+    @property
+    def acting_options(self) -> dict:
+        """The env options the agent acts with: :attr:`env_options` without the training world
+        (``disturbances``, ``severity``), which the evaluation chooses (an agent trained in
+        ``ocean-train`` is published in the nominal and the ocean worlds)."""
+        return {k: v for k, v in self.env_options.items() if k not in WORLD_OPTION_KEYS}
+
+    def make_env(self, num_envs: int | None = None, **overrides):
+        """The env this agent acts in: ``gym.make(self.env, **self.acting_options, **overrides)``, or with
+        ``num_envs`` the native vector env (``gym.make_vec``); ``overrides`` add e.g. the evaluation world
+        (``disturbances="ocean"``). Raises ``ValueError`` if an override changes what the agent acts on
+        (its action mode, residual gains, time step...): see :meth:`check_env`."""
+        import gymnasium as gym
+
+        import auv_gym  # noqa: F401  (registers the envs)
+
+        options = {**self.acting_options, **overrides}
+        if num_envs is None:
+            env = gym.make(self.env, **options)
+        else:
+            env = gym.make_vec(self.env, num_envs=num_envs, **options)
+        try:
+            self.check_env(env)
+        except ValueError:
+            env.close()
+            raise
+        return env
+
+    def check_env(self, env) -> None:
+        """Raise ``ValueError`` listing every difference between ``env`` and the env this agent was trained
+        in that would change what its actions do: the env id, the observation and action shapes and, for
+        auv-gym's envs (single, vector or SB3 VecEnv, wrapped or not), the action mode, residual scale and
+        gains, control and simulation steps, integrator and episode duration. The world (disturbances,
+        severity) is not compared: evaluating in another world is legitimate. An env that runs with the
+        wrong options raises no error of its own (a residual agent on a direct-mode env scores a fraction of
+        its return), hence this check."""
+        problems = []
+        env_id = _env_id(env)
+        if env_id is not None and env_id != self.env:
+            problems.append(f"env id {env_id}, trained on {self.env}")
+        obs_space = getattr(env, "single_observation_space", None) or getattr(env, "observation_space", None)
+        act_space = getattr(env, "single_action_space", None) or getattr(env, "action_space", None)
+        for what, space, expected in (("observation", obs_space, self.model.observation_space),
+                                      ("action", act_space, self.model.action_space)):  # fmt: skip
+            shape = getattr(space, "shape", None)
+            if shape is not None and expected is not None and tuple(shape[-len(expected.shape) :]) != expected.shape:
+                problems.append(f"{what} shape {tuple(shape)}, the agent's {expected.shape}")
+        core = _core_of(env)
+        if core is not None and not problems:
+            from auv_gym.envs.registry import make_core
+
+            trained = make_core(self.env, **self.acting_options)
+            problems += _core_settings(trained, core)
+        if problems:
+            hint = "make the env with load_agent(...).make_env() or gym.make(agent.env, **agent.acting_options)"
+            raise ValueError(f"{self.model_file}: the env differs from the agent's: {'; '.join(problems)} ({hint})")
+
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         """Observations (N, obs_dim) or (obs_dim,) as the agent saw them in training: VecNormalize's
         ``clip((obs - mean) / sqrt(var + eps), -clip_obs, clip_obs)`` as float32, or unchanged."""
@@ -325,5 +383,81 @@ class TrainedPolicy:
         return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        """SB3's ``predict`` on raw observations: (actions (N, action_dim) in [-1, 1], state)."""
-        return self.model.predict(self.normalize(np.asarray(observation)), state, episode_start, deterministic)
+        """SB3's ``predict`` on raw observations: (actions (N, action_dim) in [-1, 1], state). Raises
+        ``ValueError`` for observations of another env's size."""
+        observation = np.asarray(observation)
+        expected = self.model.observation_space.shape
+        if observation.shape[-len(expected) :] != expected:
+            raise ValueError(f"{self.model_file}: observations of shape {observation.shape}, but the agent acts "
+                             f"on {expected} (one {self.env} observation) or a batch of them")  # fmt: skip
+        return self.model.predict(self.normalize(observation), state, episode_start, deterministic)
+
+
+def load_agent(path: str | os.PathLike, env=None, algo: str | None = None) -> TrainedPolicy:
+    """A trained agent ready to act outside the command line: its model, its observation normalisation and
+    the env options it was trained with (a :class:`TrainedPolicy`, with :meth:`~TrainedPolicy.predict` on
+    raw observations and :meth:`~TrainedPolicy.make_env` for its env).
+
+    Both halves matter: ``PPO.load`` alone gives the network without its normalisation, and ``gym.make``
+    alone the default env (direct mode), so a shipped residual agent scores a fraction of its return, with
+    no error. ``env``, if given, is checked (:meth:`~TrainedPolicy.check_env`): ``ValueError`` where it
+    differs from the agent's. ``path`` and ``algo`` are :class:`TrainedPolicy`'s."""
+    agent = TrainedPolicy(path, algo=algo)
+    if env is not None:
+        agent.check_env(env)
+    return agent
+
+
+WORLD_OPTION_KEYS = ("disturbances", "severity")
+"""The env options that set the world an agent flies in, which an evaluation may change."""
+
+
+def _env_id(env) -> str | None:
+    """The registered id of an env (single, vector or SB3 VecEnv, wrapped or not), or None if unknown."""
+    from auv_gym.envs.registry import env_id_of
+
+    spec = getattr(env, "spec", None) or getattr(getattr(env, "unwrapped", None), "spec", None)
+    if getattr(spec, "id", None):
+        return spec.id.split(":")[-1]  # "auv_gym:AUVHeave-v0" names AUVHeave-v0
+    while env is not None:  # AUVSB3VecEnv records its id; VecNormalize and SB3's other wrappers hold it in .venv
+        name = getattr(env, "env_id", None)
+        if isinstance(name, str):
+            try:
+                return env_id_of(name)
+            except ValueError:
+                return name
+        env = getattr(env, "venv", None)
+    return None
+
+
+def _core_of(env):
+    """The :class:`~auv_gym.envs.core.TrackingCore` behind an auv-gym env (through Gymnasium's and SB3's
+    wrappers), or None for any other env."""
+    for _ in range(100):  # a wrapper chain, never a cycle
+        if env is None:
+            return None
+        core = getattr(env, "core", None)
+        if core is not None and hasattr(core, "action_mode"):
+            return core
+        unwrapped = getattr(env, "unwrapped", None)
+        env = unwrapped if unwrapped is not None and unwrapped is not env else getattr(env, "venv", None)
+    return None
+
+
+def _core_settings(trained, core) -> list[str]:
+    """Every setting in which ``core`` differs from ``trained``, as ``name=env's value, trained with ...``."""
+    settings = [("action_mode", lambda c: c.action_mode), ("control_dt", lambda c: c.control_dt),
+                ("sim_dt", lambda c: c.sim_dt), ("integrator", lambda c: c.sim.integrator),
+                ("duration", lambda c: c.duration)]  # fmt: skip
+    residual = trained.action_mode == "residual" and core.action_mode == "residual"
+    if residual:
+        settings.append(("residual_scale", lambda c: c.residual_scale))
+    out = [
+        f"{name}={get(core)!r}, trained with {get(trained)!r}" for name, get in settings if get(trained) != get(core)
+    ]
+    if residual:
+        ours, theirs = trained.residual_gains, core.residual_gains
+        names = [f.name for f in dataclasses.fields(ours)]
+        if not all(np.array_equal(getattr(ours, n), getattr(theirs, n)) for n in names):
+            out.append("residual_gains differ from those recorded in training")
+    return out

@@ -229,12 +229,13 @@ def has_tuned_gains(mission_gains: str) -> bool:
 
 def load_gains(mission_gains: str, which: str = "tuned") -> GeometricGains:
     """Gains by preset: ``"thesis"`` (the thesis' for the mission's gain set) or ``"tuned"`` (this
-    package's tuned gains, ``auv_gym/tuned_gains.json``, written by ``auv-gym tune``)."""
+    package's tuned gains, ``auv_gym/tuned_gains.json``, written by ``auv-gym tune --out`` naming it)."""
     if which == "thesis":
         return GeometricGains.thesis(mission_gains)
     if which != "tuned":
         raise ValueError(f"gains must be 'thesis' or 'tuned', got {which!r}")
     table = tuned_table()
     if mission_gains not in table.get("geometric", {}):
-        raise ValueError(f"no tuned gains for {mission_gains!r} in {TUNED_GAINS_FILE}; run auv-gym tune")
+        raise ValueError(f"no tuned gains for {mission_gains!r} in {TUNED_GAINS_FILE}; run auv-gym tune "
+                         f"--out {TUNED_GAINS_FILE}")  # fmt: skip
     return GeometricGains(**table["geometric"][mission_gains]["gains"])

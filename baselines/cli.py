@@ -19,6 +19,24 @@ from baselines.harness.worlds import disturbance_options
 
 ALGO_CHOICES = ("ppo", "sac", "td3")
 
+USAGE = """\
+Train reinforcement-learning agents on the ODIN underwater vehicle's Gymnasium environments and compare
+them, on fixed evaluation seeds, with the thesis' geometric controller and the other baselines.
+
+Start here:
+  auv-gym quickstart                                   train PPO briefly, then compare it with the baselines
+  auv-gym evaluate --env AUVHeave-v0 --policy geometric-tuned
+  auv-gym train --env AUVHeave-v0 --out runs/heave_ppo
+  auv-gym compare --env AUVHeave-v0 --policies pid,geometric-tuned,ppo:runs/heave_ppo
+
+Environments: {envs}.
+Policies: {builtin};
+  or a trained agent, ALGO:RUN_FOLDER with ALGO one of {algos} (auv-gym train's runs, rl-zoo3's,
+  the shipped agents/...).
+Worlds: nominal (default), ocean, ocean-train (--disturbances).
+Each command has --help. Errors print one line (auv-gym: error: ...) and exit with 2.
+"""
+
 
 class OneLineErrorParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line, ``auv-gym: error: ...``, and exit 2 (the
@@ -128,11 +146,10 @@ def cmd_compare(args) -> None:
 
 
 def cmd_tune(args) -> None:
-    from auv_gym.control import TUNED_GAINS_FILE
     from baselines.harness.tuning import tune_all
 
-    tune_all(args.missions.split(","), args.controllers.split(","), args.iterations, args.population,
-             args.out or TUNED_GAINS_FILE)  # fmt: skip
+    tune_all(args.missions.split(","), args.controllers.split(","), args.iterations, args.population, args.out)
+    print(f"tuned gains in {args.out}")
 
 
 def cmd_hyperparams(args) -> None:
@@ -163,8 +180,9 @@ def cmd_quickstart(args) -> None:
     _, seeds = evaluation_seeds("AUVHeave-v0", episodes=args.episodes)
     start = time.time()
     run = Path(args.out) / "ppo"
-    print(f"[1/2] training PPO on AUVHeave-v0 for {args.timesteps} steps (a few minutes)")
-    train("ppo", "AUVHeave-v0", args.timesteps, args.seed, None, run, progress_bar=not args.no_progress)
+    print(f"[1/2] training PPO on AUVHeave-v0 for {args.timesteps} steps")
+    config = train("ppo", "AUVHeave-v0", args.timesteps, args.seed, None, run, progress_bar=not args.no_progress)
+    print(f"      trained in {config['wall_time_s']:.0f} s ({config['steps_per_s']:.0f} steps/s)")
     print(f"[2/2] comparing on {len(seeds)} fixed evaluation seeds")
     specs = ["open-loop", "geometric", "geometric-tuned", f"ppo:{run}"]
     result = compare("AUVHeave-v0", specs, seeds, args.out)
@@ -219,19 +237,25 @@ def _add_eval_arguments(p) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``auv-gym`` and its subcommands."""
-    parser = OneLineErrorParser(prog="auv-gym", description=__doc__,
+    from auv_gym.envs.registry import ENVS
+    from baselines.harness.specs import BUILTIN
+    from baselines.harness.tuning import TUNE_OUT
+
+    usage = USAGE.format(envs=", ".join(ENVS), builtin=", ".join(BUILTIN), algos=", ".join(ALGO_CHOICES))
+    parser = OneLineErrorParser(prog="auv-gym", description=usage,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineErrorParser)
 
     p = sub.add_parser("train", help="train an SB3 agent (VecNormalize, periodic evaluation, checkpoints)")
-    p.add_argument("--algo", choices=ALGO_CHOICES, default="ppo")
+    p.add_argument("--algo", choices=ALGO_CHOICES, default="ppo", help="the SB3 algorithm (default ppo)")
     p.add_argument("--env", required=True, help="env id, e.g. AUVHeave-v0")
     p.add_argument("--timesteps", type=_positive_int, help="default: the YAML's n_timesteps")
-    p.add_argument("--seed", type=_nonnegative_int, default=0)
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="training seed (default 0)")
     p.add_argument("--n-envs", type=_positive_int, help="default: the YAML's n_envs")
     p.add_argument("--out", help="run folder (default runs/ENV_ALGO_sSEED)")
     p.add_argument("--action-mode", choices=["direct", "residual"], default="direct",
-                   help="residual: the action is added to the geometric controller's output")  # fmt: skip
+                   help="direct (default): the action is the wrench; residual: it is added to the tuned "
+                   "geometric controller's output")  # fmt: skip
     p.add_argument("--disturbances", default=None,
                    help="training world: nominal (default; or none), ocean-train or ocean")  # fmt: skip
     p.add_argument("--severity", type=_severity, default=1.0, help=_SEVERITY_HELP)
@@ -243,7 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="evaluate one policy on fixed seeds")
     _add_eval_arguments(p)
     p.add_argument("--policy", required=True,
-                   help="open-loop, pid, geometric, geometric-tuned, ALGO:RUN_FOLDER or RUN_FOLDER")  # fmt: skip
+                   help=f"{', '.join(BUILTIN)}, ALGO:RUN_FOLDER or RUN_FOLDER (LABEL=SPEC names it)")  # fmt: skip
     p.add_argument("--json", help="write the per-episode metrics and summary here")
     p.set_defaults(func=cmd_evaluate)
 
@@ -264,26 +288,36 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated, of geometric, pid, geometric-integral (default geometric,pid)")  # fmt: skip
     p.add_argument("--iterations", type=_positive_int, default=16, help="CEM iterations (default 16)")
     p.add_argument("--population", type=_positive_int, default=16, help="candidates per iteration (default 16)")
-    p.add_argument("--out", help="gains file to write (default: the package's auv_gym/tuned_gains.json)")
+    p.add_argument("--out", default=TUNE_OUT,
+                   help=f"gains file to write or update (default {TUNE_OUT}; it starts from the shipped table). "
+                   "The envs and geometric-tuned read the shipped auv_gym/tuned_gains.json: a maintainer "
+                   "updates it by naming it, --out auv_gym/tuned_gains.json in a source checkout")  # fmt: skip
     p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("hyperparams", help="print or write the shipped rl-zoo3 hyperparameter file of an algorithm")
-    p.add_argument("algo", choices=ALGO_CHOICES)
+    p.add_argument("algo", choices=ALGO_CHOICES, help="the algorithm whose file to give")
     p.add_argument("--out", help="write it to this file (e.g. ppo.yml, for rl_zoo3's --conf-file)")
     p.set_defaults(func=cmd_hyperparams)
 
-    p = sub.add_parser("reproduce", help="regenerate the thesis' figures and docs/thesis_reproduction.*")
-    p.add_argument("--out", default="docs")
-    p.add_argument("--samples", type=_positive_int, default=1000)
-    p.add_argument("--seed", type=_nonnegative_int, default=0)
+    p = sub.add_parser("reproduce", help="regenerate the thesis' figures and docs/thesis_reproduction.*",
+                       description="Rerun the thesis' missions and its almost-global study and write the figures "
+                       "(OUT/figures), OUT/thesis_reproduction.json and OUT/thesis_reproduction.md; several "
+                       "minutes on 2 cores.")  # fmt: skip
+    p.add_argument("--out", default="docs", help="output folder (default docs: the published page, in a checkout)")
+    p.add_argument("--samples", type=_positive_int, default=1000,
+                   help="random initial attitude errors of the almost-global study (default 1000)")  # fmt: skip
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of those errors (default 0)")
     p.set_defaults(func=cmd_reproduce)
 
-    p = sub.add_parser("quickstart", help="train PPO briefly on AUVHeave-v0 and compare it with the baselines")
-    p.add_argument("--timesteps", type=_positive_int, default=300_000)
-    p.add_argument("--episodes", type=_positive_int, default=20)
-    p.add_argument("--seed", type=_nonnegative_int, default=0)
-    p.add_argument("--out", default="runs/quickstart")
-    p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("quickstart", help="train PPO briefly on AUVHeave-v0 and compare it with the baselines",
+                       description="Train PPO on AUVHeave-v0 (OUT/ppo), then compare it with open-loop, geometric "
+                       "and geometric-tuned on the fixed evaluation seeds: the table, its JSON and figures in "
+                       "OUT. About 2 minutes on 2 cores with the defaults.")  # fmt: skip
+    p.add_argument("--timesteps", type=_positive_int, default=300_000, help="PPO's training steps (default 300000)")
+    p.add_argument("--episodes", type=_positive_int, default=20, help="evaluation episodes (default 20)")
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="training seed (default 0)")
+    p.add_argument("--out", default="runs/quickstart", help="output folder (default runs/quickstart)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_quickstart)
 
     p = sub.add_parser("sweep", help="run a grid of training runs on Ray (resumable), then its results page",
@@ -304,13 +338,14 @@ def build_parser() -> argparse.ArgumentParser:
                        "early stopping, trials trained on a training seed and scored on validation seeds "
                        "500-509 (disjoint from the evaluation seeds 1000-1019); writes the best in rl-zoo3's "
                        "YAML format.")  # fmt: skip
-    p.add_argument("--algo", choices=ALGO_CHOICES, required=True)
+    p.add_argument("--algo", choices=ALGO_CHOICES, required=True, help="the SB3 algorithm to tune")
     p.add_argument("--env", required=True, help="env id, e.g. AUVHeave-v0")
     p.add_argument("--trials", type=_positive_int, required=True, help="configurations to try")
     p.add_argument("--address", help="join a Ray cluster: auto, or ray://HOST:10001 (default: a local Ray)")
     p.add_argument("--timesteps", type=_positive_int, default=50_000, help="env steps per trial (default 50000)")
     p.add_argument("--out", help="rl-zoo3 YAML to write or update (default runs/tune-rl/ALGO[-residual].yml)")
-    p.add_argument("--action-mode", choices=["direct", "residual"], default="direct")
+    p.add_argument("--action-mode", choices=["direct", "residual"], default="direct",
+                   help="direct (default) or residual, as auv-gym train's")  # fmt: skip
     p.add_argument("--disturbances", default=None, help="training (and validation) world, e.g. ocean-train")
     p.add_argument("--duration", type=float, help="episode length in s, training and validation (default: the env's)")
     p.add_argument("--hyperparams", help="rl-zoo3 YAML the search starts from (default: the shipped one)")

@@ -44,7 +44,7 @@ def test_compare_writes_table_and_figures(trained, tmp_path):
                "--episodes", "2", "--out", str(tmp_path)])  # fmt: skip
     assert rc == 0
     table = (tmp_path / "AUVHeave-v0_table.md").read_text()
-    assert all(name in table for name in ("| geometric |", "| open-loop |", "| pid |", "| ppo:ppo |"))
+    assert all(name in table for name in ("| geometric |", "| open-loop |", "| pid |", "| ppo/AUVHeave-v0/seed0 |"))
     assert len(list(tmp_path.glob("*.png"))) == 3
 
 
@@ -232,3 +232,56 @@ def test_none_and_nominal_evaluate_the_nominal_world(tmp_path):
         assert main(argv + world) == 0
         returns.append(json.loads(out.read_text())["episodes"]["return"])
     assert all(r == returns[0] for r in returns)
+
+
+def _subparsers():
+    import argparse
+
+    from baselines.cli import build_parser
+
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    return sub.choices
+
+
+def test_every_option_has_help_and_its_default_is_said():
+    """Each option of each command says what it does, and where it has a default the help names it."""
+    for command, parser in _subparsers().items():
+        for action in parser._actions:
+            if action.dest == "help":
+                continue
+            assert action.help, f"{command} {action.option_strings or action.dest} has no help"
+            if action.default not in (None, False) and action.option_strings:
+                assert "default" in action.help or f"({action.default})" in action.help, (command, action.dest)
+
+
+def test_top_level_help_is_written_for_users(capsys):
+    assert main(["--help"]) == 0
+    text = capsys.readouterr().out
+    assert "auv-gym quickstart" in text and "AUVTrack-v0" in text and "geometric-integral" in text
+    assert "harness" not in text and "dispatcher" not in text  # no developer notes
+
+
+def test_evaluate_help_names_every_built_in_controller(capsys):
+    from baselines.harness.specs import BUILTIN
+
+    assert main(["evaluate", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split()).replace("- ", "-")  # argparse wraps at hyphens
+    assert all(name in text for name in BUILTIN)
+
+
+def test_an_unsupported_algorithm_is_named(capsys):
+    assert main(["evaluate", "--policy", "a2c:runs/x", "--env", "AUVHeave-v0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "unsupported algorithm 'a2c'" in err and "ppo, sac, td3" in err and len(err.splitlines()) == 1
+
+
+def test_tune_never_writes_into_the_package_by_default():
+    from pathlib import Path
+
+    import auv_gym
+    from auv_gym.control import TUNED_GAINS_FILE
+
+    default = Path(_subparsers()["tune"].get_default("out"))
+    assert not default.is_absolute() and default.parts[0] == "runs"
+    assert Path(auv_gym.__file__).parent not in (Path.cwd() / default).resolve().parents
+    assert default.resolve() != TUNED_GAINS_FILE.resolve()

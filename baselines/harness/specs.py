@@ -14,9 +14,11 @@ Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` set
 
 Labels: a trained policy is labelled ``ALGO:FOLDER`` (its run folder's name; a model file other than
 the run's final one adds its name, ``ppo:s0/best_model``, a checkpoint ``ppo:s0/rl_model_40000_steps``),
-a glob ``ALGO:PARENT/PATTERN``
-(``ppo:heave/ppo_s*``), so two runs of one algorithm stay apart in a table; ``LABEL=SPEC`` names it
-(``fast=ppo:runs/a``).
+a glob ``ALGO:PARENT/PATTERN`` (``ppo:heave/ppo_s*``), so two runs of one algorithm stay apart in a
+table. A folder whose name says nothing of the agent (``seed0`` of the shipped layout, ``seed*``, or an
+algorithm's name) is labelled by its record instead: ``ALGO[-residual]/ENV[/TRAIN_WORLD]/SEED``
+(``ppo-residual/AUVSurvey-v0/seed0``, ``sac/AUVHeave-v0/ocean-train/seed*``, the quickstart's
+``ppo/AUVHeave-v0/seed0``). ``LABEL=SPEC`` names it (``fast=ppo:runs/a``).
 
 Every specification of a command is resolved (:func:`resolve_specs`) before any episode runs, so a
 typo in the last one fails at once.
@@ -25,6 +27,7 @@ typo in the last one fails at once.
 from __future__ import annotations
 
 import glob
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -47,6 +50,10 @@ BUILTIN_TUNED_TABLE = {"geometric-tuned": "geometric", "pid": "pid", "geometric-
 """The table of ``auv_gym/tuned_gains.json`` each built-in controller (:func:`_builtin`) takes its
 gains from (keyed as :func:`auv_gym.control.tuned_entry` says); the others read no tuned gains. Sweeps
 record what a job read by it (tests/test_harness.py checks it against the controllers made)."""
+
+
+_ALGO_PREFIX = re.compile(r"[A-Za-z][\w-]+")
+"""What stands before ``:`` in ``ALGO:PATH`` (``a2c``, ``ppo_lstm``): a word, never a drive letter (``C:``)."""
 
 
 @dataclass
@@ -79,6 +86,9 @@ def resolve(spec: str, env: str, control_dt: float = 0.05) -> ResolvedSpec:
     if body in BUILTIN:
         return ResolvedSpec(spec, label or body, [_builtin(body, env_id, control_dt)])
     prefix, sep, path = body.partition(":")
+    if sep and prefix not in ALGOS and _ALGO_PREFIX.fullmatch(prefix) and not Path(body).exists():
+        raise ValueError(f"policy {spec!r}: unsupported algorithm {prefix!r}; auv-gym trains and loads "
+                         f"{', '.join(ALGOS)} (or name a built-in controller: {', '.join(BUILTIN)})")  # fmt: skip
     if not sep or prefix not in ALGOS:
         prefix, path = "", body
     pattern = glob.has_magic(path)
@@ -127,19 +137,41 @@ def _split_label(spec: str) -> tuple[str, str]:
     return label.strip(), body.strip()
 
 
+_GENERIC_RUN_NAME = re.compile(r"seed[\d*?\[\]!-]*|ppo|sac|td3")
+"""Run folder names that say nothing of the agent: the shipped and swept layout's ``seed<k>`` (and globs of
+it), and a folder named after its algorithm (the quickstart's ``ppo``)."""
+
+
+def _agent_label(policy, name: str) -> str:
+    """``ALGO[-residual]/ENV[/WORLD]/SEED``, from the run's record: what tells a run folder with a generic
+    ``name`` apart (``ppo-residual/AUVSurvey-v0/seed0``, ``ppo/AUVHeave-v0/seed0`` for the quickstart's
+    ``ppo``); ``name`` itself where it is a seed or a glob of seeds."""
+    options = policy.env_options
+    mode = "-residual" if options.get("action_mode") == "residual" else ""
+    world = options.get("disturbances")
+    world = f"/{world}" if isinstance(world, str) and world not in ("none", "nominal") else ""
+    seed = name if name.startswith("seed") else f"seed{policy.config.get('seed')}"
+    return f"{policy.algo}{mode}/{policy.env}{world}/{seed}"
+
+
 def _default_label(policy, path: str, pattern: bool) -> str:
     """``ALGO:FOLDER`` of a run (``ALGO:FOLDER/MODEL`` for a model file other than its final one), or
-    ``ALGO:PARENT/PATTERN`` of a glob (the pattern, not its first match, names the pool)."""
+    ``ALGO:PARENT/PATTERN`` of a glob (the pattern, not its first match, names the pool); a run folder or
+    pattern with a generic name (``seed0``, ``seed*``, ``ppo``) is named by what its record says instead
+    (:func:`_agent_label`)."""
     p = Path(path.rstrip("/\\"))
     if pattern:
+        if _GENERIC_RUN_NAME.fullmatch(p.name):
+            return _agent_label(policy, p.name)
         return f"{policy.algo}:{p.parent.name}/{p.name}" if p.parent.name else f"{policy.algo}:{p.name}"
     if p.is_file():
         final = p.name in ("model.zip", f"{policy.env}.zip")  # auv-gym's final model, rl-zoo3's
         from ..policies.rl import checkpoint_run
 
         run = checkpoint_run(p) or p.parent  # a checkpoint is named by its run
-        return f"{policy.algo}:{run.name}" if final else f"{policy.algo}:{run.name}/{p.stem}"
-    return f"{policy.algo}:{p.name}"
+        name = _agent_label(policy, run.name) if _GENERIC_RUN_NAME.fullmatch(run.name) else f"{policy.algo}:{run.name}"
+        return name if final else f"{name}/{p.stem}"
+    return _agent_label(policy, p.name) if _GENERIC_RUN_NAME.fullmatch(p.name) else f"{policy.algo}:{p.name}"
 
 
 def resolve_specs(specs, env: str, extra_options: dict | None = None) -> list[ResolvedSpec]:

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_gym.control import TUNED_GAINS_FILE, TUNED_TABLES, GeometricGains, tuned_entry, tuned_table
+from auv_gym.control import TUNED_TABLES, GeometricGains, tuned_entry, tuned_table
 from auv_gym.envs.registry import ENV_IDS
 from auv_gym.missions import get_mission
 
@@ -206,11 +206,18 @@ TUNABLE_MISSIONS = ("heave", "surge", "survey", "attitude")
 CONTROLLERS = TUNED_TABLES
 
 
+TUNE_OUT = "runs/tuned_gains.json"
+"""Where :func:`tune_all` (``auv-gym tune``) writes by default: never into the installed package. The envs
+and ``geometric-tuned`` read the shipped table (``auv_gym/tuned_gains.json``); a maintainer updates it by
+naming it as ``out``."""
+
+
 def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, population=16,
-             out=TUNED_GAINS_FILE, progress=print, disturbances=None) -> dict:  # fmt: skip
+             out=TUNE_OUT, progress=print, disturbances=None) -> dict:  # fmt: skip
     """Tune each controller on each mission and write the table of gains to ``out`` (atomically, after
     each mission, so an interrupted run keeps what it finished). About 7 minutes on 2 cores for
-    geometric and PID on the four missions. Returns the table.
+    geometric and PID on the four missions. Returns the table. ``out``: :data:`TUNE_OUT` by default;
+    the shipped table only when named (``auv_gym/tuned_gains.json`` in a source checkout).
 
     Each write re-reads ``out`` (the package's table if ``out`` does not exist yet) and replaces only
     the entry just tuned, so other controllers' tables, and runs of other missions in parallel, are

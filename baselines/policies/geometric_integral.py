@@ -123,7 +123,8 @@ class GeometricIntegralController(GeometricController):
         if tuned is None:
             name = get_mission(mission).name
             raise ValueError(f"no tuned geometric-integral gains for {name!r} in {TUNED_GAINS_FILE}; run "
-                             f"auv-gym tune --controllers geometric-integral --missions {name}")  # fmt: skip
+                             f"auv-gym tune --controllers geometric-integral --missions {name} "
+                             f"--out {TUNED_GAINS_FILE}")  # fmt: skip
         return GeometricIntegralGains(**tuned["gains"])
 
     @classmethod

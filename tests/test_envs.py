@@ -1,5 +1,6 @@
 """The Gymnasium environments, the native vector env, the SB3 VecEnv and the baseline policies."""
 
+import sys
 import warnings
 
 import gymnasium as gym
@@ -26,6 +27,24 @@ def test_gymnasium_env_checker(env_id):
     # The observation space is unbounded (physical errors and rates have no hard bound); the checker
     # says nothing about that. Any warning at all is unexplained here:
     assert [str(w.message) for w in caught] == []
+
+
+def test_gymnasium_env_checker_renders_without_a_spurious_warning(monkeypatch):
+    """With its render check, on a machine without a display: check_env's own human-mode env warns of no
+    window (it only checks the API); a human-mode env of the user's still does, outside the checker."""
+    from gymnasium.utils.env_checker import check_env
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(gym.make("AUVHeave-v0").unwrapped)
+        human = gym.make("AUVHeave-v0", render_mode="human").unwrapped
+        check_env(human, skip_close_check=True)
+    assert [str(w.message) for w in caught] == []
+    if sys.platform.startswith("linux"):  # where a display is found through $DISPLAY
+        with pytest.warns(UserWarning, match="shows nothing: no display"):
+            human.reset(seed=0)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -139,6 +139,19 @@ class Trail:
         return self._buffer[: self.n]
 
 
+def _in_env_checker() -> bool:
+    """Whether Gymnasium's ``check_env`` is on the call stack. It makes a ``"human"`` env of its own (every
+    declared render mode) only to reset and render it once, to check the API: a machine without a display
+    would warn there that nothing is shown, though nobody asked to watch. A human-mode env of the user's
+    still warns, at its first frame outside the checker."""
+    frame = sys._getframe(1)
+    while frame is not None:
+        if frame.f_globals.get("__name__") == "gymnasium.utils.env_checker":
+            return True
+        frame = frame.f_back
+    return False
+
+
 class _TkWindow:
     """A window showing rgb frames, with tkinter (Python's standard GUI toolkit: no extra dependency).
     Raises ``RuntimeError`` where no window can be opened (no tkinter, or no display)."""
@@ -308,6 +321,8 @@ class TrackingRenderer:
             except RuntimeError as error:
                 import gymnasium as gym
 
+                if _in_env_checker():  # not marked failed: the first frame outside the checker warns
+                    return None
                 self._window_failed = True
                 gym.logger.warn(f"render_mode='human' shows nothing: {error}; render_mode='rgb_array' gives frames")
                 return None

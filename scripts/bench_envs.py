@@ -2,7 +2,8 @@
 
 Prints a markdown table: single env.step against Pendulum-v1, the native vector env against
 SyncVectorEnv of single envs, the SB3 VecEnv, the "ocean" world against the nominal one (with the
-machine's load, as ``uptime`` gives it) and the time per rgb_array frame.
+machine's load, as ``uptime`` gives it), full-torque actions (an episode end every few steps) against
+zero actions, the SB3 VecEnv's step against the native vector env's, and the time per rgb_array frame.
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ def saturated_ratio(env_id, n=1024, steps=300, rounds=3):
     return best[1.0], best[0.0], ends
 
 
-def sb3_overhead(env_id, n=1024, steps=200, rounds=3):
+def sb3_overhead(env_id, n=1024, steps=200, rounds=5):
     """CPU time per step of the SB3 VecEnv and of the native vector env, both N = n, with zero and
     with full-torque actions (as :func:`saturated_ratio`), measured in alternation (best of ``rounds``).
     Returns {(env, fill): seconds per step}, env "native" / "sb3", fill 0.0 / 1.0."""

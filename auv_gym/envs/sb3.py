@@ -116,12 +116,12 @@ class AUVSB3VecEnv(InProcessVecEnv):
         infos = [{} for _ in range(self.num_envs)]
         done = np.flatnonzero(dones)
         if done.size:  # their last step's info and what SB3 reads, then all of them start anew at once
-            terminal = core.obs[done]
-            for m, (i, info) in enumerate(zip(done.tolist(), core.info_rows(done), strict=True)):
-                info["terminal_observation"] = terminal[m]
-                info["TimeLimit.truncated"] = bool(truncated[i])
-                if terminated[i]:
-                    info["termination_reason"] = REASONS[reasons[i]]
+            last = zip(done.tolist(), core.info_rows(done), core.obs[done], reasons[done].tolist(), strict=True)
+            for i, info, terminal, reason in last:
+                info["terminal_observation"] = terminal
+                info["TimeLimit.truncated"] = reason == 0
+                if reason:
+                    info["termination_reason"] = REASONS[reason]
                 infos[i] = info
             core.reset_vehicles(done)
             self._record_reset_infos(done)

@@ -88,7 +88,7 @@ def test_env_current_moves_the_uncontrolled_vehicle_horizontally():
     current: the horizontal gap follows the same exact law as above (axes decoupled, R = I); rkcg4
     at sim_dt = 0.01 over 15 s: 1e-6 m/s."""
     config = Disturbances(current=Current(mean_speed=0.25, vertical=0.0, sigma=0.0, bound=0.3))
-    env = gym.make("AUVHeave-v0", disturbances=config, duration=15.0)
+    env = gym.make("AUVHeave-v0", disturbances=config, duration=15.0, max_episode_steps=300)  # 15 s of 0.05 s
     _, info = env.reset(seed=1, options={"initial_error": {}})
     c = np.array(info["disturbance"]["current_mean"])[:2]
     for _ in range(300):

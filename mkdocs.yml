@@ -10,6 +10,8 @@ nav:
   - Tutorial: tutorial.md
   - The model: model.md
   - The disturbed world: disturbances.md
+  - "AUVTrack-v0: unseen references": track.md
+  - Using auv-gym from other RL libraries: other_libraries.md
   - Results: results.md
   - Performance: performance.md
   - Sweeps on Ray: sweeps.md

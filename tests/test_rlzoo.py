@@ -167,6 +167,24 @@ def test_enjoy_replays_the_run(zoo):
     assert replayed == pytest.approx(run_episodes(ours, ENV, [1000])["return"][0], abs=0.006)
 
 
+def test_record_video_runs_as_the_other_libraries_page_says(zoo):
+    """rl_zoo3.record_video has no --gym-packages: docs/other_libraries.md imports auv_gym, then runs
+    rl-zoo3's module with the same arguments. That command, as the page writes it (fewer steps), writes
+    the video."""
+    pytest.importorskip("moviepy")
+    from pathlib import Path
+
+    work, _ = zoo
+    page = (Path(__file__).resolve().parent.parent / "docs" / "other_libraries.md").read_text()
+    command = re.search(r'^python -c "(import auv_gym.*?)" \\\n\s+(--algo .*)$', page, re.M)
+    code, args = command.group(1), command.group(2).replace("-n 160", "-n 20").split()
+    assert "--deterministic" in args and "-o" in args
+    result = subprocess.run([sys.executable, "-c", code, *args], cwd=work, capture_output=True, text=True,
+                            timeout=300)  # fmt: skip
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
+    assert (work / "videos" / f"final-model-ppo-{ENV}-step-0-to-step-20.mp4").stat().st_size > 0
+
+
 @pytest.mark.slow
 def test_optimize_runs_two_trials(zoo):
     """``rl_zoo3.train -optimize`` (its report needs ``pandas``, which rl-zoo3 does not declare) runs two

@@ -87,6 +87,19 @@ def save_figure_atomic(fig, path, **kwargs) -> Path:
     return write_atomic(path, buf.getvalue())
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo`` on Linux; ``platform.processor()`` elsewhere): results that
+    depend on the instruction set (a network's float32 arithmetic, throughput) name it."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def provenance(seeds=None, command: str | None = None) -> dict:
     """What produced a result: command line, package versions, seeds, machine, time (UTC). ``command``:
     the command to record when this process's own is not it (a sweep's job runs in a Ray worker)."""
@@ -104,6 +117,7 @@ def provenance(seeds=None, command: str | None = None) -> dict:
         "versions": versions,
         "python": platform.python_version(),
         "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
+        "cpu": cpu_model(),
         "seeds": seeds,
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }

@@ -16,6 +16,7 @@ import numpy as np
 
 import auv_gym  # noqa: F401
 from auv_gym.envs.sb3 import AUVSB3VecEnv
+from baselines.io import cpu_model
 
 
 def best_of(fn, repeats=3):
@@ -115,6 +116,30 @@ def saturated_ratio(env_id, n=1024, steps=300, rounds=3):
     return best[1.0], best[0.0], ends
 
 
+def exploration_ratio(n, steps=600, warmup=200, rounds=2):
+    """Native vector env throughput of AUVHeave-v0 at N = n under sustained uniform random actions in long
+    episodes (``duration=1e4``, no TimeLimit in reach), as an exploring agent produces, against zero
+    actions, per CPU second after ``warmup`` steps (the rates and errors have grown by then; vehicles
+    that drift past the termination limits are reset, as in training). Returns (random, zero, episode
+    ends per random run)."""
+    venv = gym.make_vec("AUVHeave-v0", num_envs=n, duration=1e4, max_episode_steps=10**9)
+    actions = {"random": np.random.default_rng(0).uniform(-1, 1, (steps, n, 6)).astype(np.float32),
+               "zero": np.zeros((steps, n, 6), np.float32)}  # fmt: skip
+    best, ends = {}, 0
+    for _ in range(rounds):
+        for kind, sequence in actions.items():
+            venv.reset(seed=0)
+            count, elapsed = 0, 0.0
+            for k in range(steps):
+                start = time.process_time()
+                _, _, terminated, truncated, _ = venv.step(sequence[k])
+                elapsed += time.process_time() - start if k >= warmup else 0.0
+                count += int(terminated.sum() + truncated.sum())
+            best[kind] = max(best.get(kind, 0.0), n * (steps - warmup) / elapsed)
+            ends = count if kind == "random" else ends
+    return best["random"], best["zero"], ends
+
+
 def sb3_overhead(env_id, n=1024, steps=200, rounds=5):
     """CPU time per step of the SB3 VecEnv and of the native vector env, both N = n, with zero and
     with full-torque actions (as :func:`saturated_ratio`), measured in alternation (best of ``rounds``).
@@ -164,10 +189,11 @@ def render_times(env_id, frames=600):
 
 def main():
     auv, pendulum = single_step_time("AUVHeave-v0"), single_step_time("Pendulum-v1")
+    print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; load {', '.join(f'{x:.2f}' for x in os.getloadavg())}\n")
     print("| measurement | value | target |\n|---|---|---|")
     print(f"| AUVHeave-v0 env.step (gym.make, 5 substeps of rkcg4) | {auv * 1e6:.1f} us | |")
     print(f"| Pendulum-v1 env.step (gym.make) | {pendulum * 1e6:.1f} us | |")
-    print(f"| ratio AUVHeave / Pendulum | {auv / pendulum:.2f}x | <= 2x |")
+    print(f"| ratio AUVHeave / Pendulum | {auv / pendulum:.2f}x | <= 1.2x |")
     for n, steps in ((1024, 60), (4096, 20)):
         native = vector_throughput(gym.make_vec("AUVHeave-v0", num_envs=n), steps)
         sync = vector_throughput(
@@ -194,6 +220,13 @@ def main():
         print(
             f"| full-torque / zero actions, {env_id} native vector env N = 1024, per cpu second ({ends:,} episode "
             f"ends in 300 steps) | {saturated / zero:.2f} ({saturated:,.0f} / {zero:,.0f} env-steps/s) | >= 0.50 |"
+        )
+    for n in (1024, 4096):
+        random, zero, ends = exploration_ratio(n)
+        print(
+            f"| sustained random / zero actions, AUVHeave-v0 duration=1e4 native vector env N = {n}, per cpu second "
+            f"({ends:,} episode ends in 600 steps) | {random / zero:.2f} ({random:,.0f} / {zero:,.0f} env-steps/s) "
+            "| >= 0.90 |"
         )
     per_step = sb3_overhead("AUVAttitude-v0")
     for fill, label in ((0.0, "zero actions"), (1.0, "full torque")):

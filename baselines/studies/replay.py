@@ -35,13 +35,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 from pathlib import Path
 
 import numpy as np
 from scipy.stats import trim_mean
 
-from ..io import provenance, write_json_atomic
+from ..io import cpu_model, provenance, write_json_atomic
 from . import REPO_ROOT
 
 OUT = REPO_ROOT / "docs" / "results" / "replay.json"
@@ -58,18 +57,6 @@ REPLAY_RTOL = 1e-6
 #: An episode whose return moves by less than this (relative) when every action moves by one float32
 #: ulp is well-conditioned: its loop damps the perturbation to a tenth of an ulp of the return.
 WELL_CONDITIONED = 1e-8
-
-
-def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo`` on Linux; ``platform.processor()`` elsewhere)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 class _OneUlp:

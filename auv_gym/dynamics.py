@@ -345,6 +345,9 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
                 _scatter(x, lo, n, X)
         return True
 
+    # One name per variant: compiled code that calls two variants (the envs' fused step) links each
+    # under its own symbol, and each has its own cache file.
+    advance.__qualname__ = f"cf_advance_{int(attitude_only)}{int(lie)}{int(simd)}{int(parallel)}"
     return njit(cache=True, error_model="numpy", parallel=parallel)(advance)
 
 
@@ -536,6 +539,7 @@ def lgvi_advance(thesis: bool, simd: bool, parallel: bool):
                 _scatter(x, lo, n, X)
         return True
 
+    advance.__qualname__ = f"lgvi_advance_{int(thesis)}{int(simd)}{int(parallel)}"  # see cf_advance
     return njit(cache=True, error_model="numpy", parallel=parallel)(advance)
 
 

@@ -106,6 +106,12 @@ class Reference:
         """Write the packed reference (N, 24) at the times ``t`` (N,) into ``out``."""
         raise NotImplementedError
 
+    def kernel(self):
+        """``(evaluate, data)``: a compiled ``evaluate(t, data, out)`` that writes what
+        :meth:`evaluate_packed` writes, and its data (a tuple of arrays), for compiled callers (the
+        envs' fused step of one vehicle); None (the default) where the reference has none."""
+        return None
+
     def packed(self, t) -> np.ndarray:
         """The packed reference rows (N, 24) at times ``t`` (a float gives N = 1)."""
         t = np.atleast_1d(np.asarray(t, dtype=np.float64))
@@ -182,6 +188,12 @@ def _segments_eval(t, table, out):
         segment_row(t[n], table, table.shape[0], out[n])
 
 
+@njit(cache=True, error_model="numpy")
+def _segments_kernel(t, data, out):
+    """:meth:`SegmentPath.kernel`'s evaluation: data = (segment table,)."""
+    _segments_eval(t, data[0], out)
+
+
 class SegmentPath(Reference):
     """A chain of :class:`Translation` / :class:`Rotation` segments, each from rest to rest.
 
@@ -237,6 +249,9 @@ class SegmentPath(Reference):
     def evaluate_packed(self, t, out):
         _segments_eval(t, self._table, out)
 
+    def kernel(self):
+        return _segments_kernel, (self._table,)
+
     def __repr__(self):
         return f"SegmentPath({list(self.segments)!r})"
 
@@ -266,6 +281,12 @@ def _euler_linear_eval(t, c, out):
         o[23] = -cf * dth * dphi - st * cf * dpsi * dth - ct * sf * dpsi * dphi
 
 
+@njit(cache=True, error_model="numpy")
+def _euler_linear_kernel(t, data, out):
+    """:meth:`EulerLinearAttitude.kernel`'s evaluation: data = (coefficients,)."""
+    _euler_linear_eval(t, data[0], out)
+
+
 class EulerLinearAttitude(Reference):
     """Attitude-only reference whose (1,2,3) Euler angles are linear in t (thesis Section 9.1.1).
 
@@ -280,6 +301,9 @@ class EulerLinearAttitude(Reference):
 
     def evaluate_packed(self, t, out):
         _euler_linear_eval(t, self._coeffs, out)
+
+    def kernel(self):
+        return _euler_linear_kernel, (self._coeffs,)
 
 
 def open_loop_control(ref: dict, params, attitude_only: bool = False) -> tuple[np.ndarray, np.ndarray]:

@@ -301,6 +301,21 @@ class Simulator:
                                      f"model accepts; got {np.abs(value).max():.3g}")  # fmt: skip
         self.t += n_steps * self.dt
 
+    def kernel_parts(self) -> tuple:
+        """``(advance, X, current, P, method_args)``: what :meth:`step` hands its compiled kernel, for
+        a compiled caller that advances the vehicles itself (the envs' fused step of one vehicle):
+        ``advance(X, force, torque, current, P, *method_args, n_steps, 1)`` updates the state X (N, 18)
+        in place (serial layout only: check ``n_chunks == 1``), or returns False, changing nothing,
+        for an input that is not finite or over :data:`INPUT_LIMIT` (call :meth:`step` then: it names
+        it). The caller adds ``n_steps * dt`` to :attr:`t`, as :meth:`step` does. P may be replaced by
+        :meth:`set_params`: take the parts anew for each call."""
+        return self._advance, self._X, self._current, self._P, self._method_args
+
+    @property
+    def n_chunks(self) -> int:
+        """The work units the kernel splits the blocks into (1: the serial kernel)."""
+        return self._n_chunks
+
     def step_control(self, control: Control, n_steps: int = 1) -> None:
         """Advance ``n_steps`` steps with a continuous-time input ``control(t, b, R, nu, Omega)``.
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import types
 from collections.abc import Sequence
 
 import numpy as np
@@ -22,6 +23,7 @@ from ..missions import Mission, get_mission, initial_state, parse_initial_errors
 from ..references import REF_SIZE, unpack
 from ..simulator import Simulator
 from ..so3 import log3
+from ..trajectories import _batch_eval
 from ..validation import choice, nonnegative_number, positive_int, positive_number
 from . import reward as reward_module
 
@@ -181,6 +183,9 @@ def _actions_to_inputs(a, scale, attitude_only, force, torque):
     return True
 
 
+_FUSED_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+"""The action dtypes :meth:`TrackingCore.step_one` hands its compiled step as given."""
+
 # Termination reason codes of _rewards_and_terminations.
 REASONS = ("", "non-finite state", f"position error over {MAX_POSITION_ERROR} m",
            f"angular velocity error over {MAX_ANGULAR_VELOCITY_ERROR} rad/s")  # fmt: skip
@@ -199,6 +204,84 @@ def _terminations(X, err, reason):
         if code == 0 and not (err[n, 3] <= MAX_ANGULAR_VELOCITY_ERROR):
             code = 3
         reason[n] = code
+
+
+# --------------------------------------------------------------------------- one vehicle's fused step
+# A single env steps a batch of one: there, each call from Python into a kernel (~1-1.5 us of dispatch)
+# and the numpy calls around it cost more than the physics. The fused step does one whole
+# TrackingCore.step of vehicle 0 in one compiled call, by calling the very kernels the batched path
+# calls, in its order, on the same arrays: its results are the batched path's bit for bit.
+
+
+def _step_one(action, scale, attitude_only, force, torque, control, X, current, P, method_args, n_sub, steps,
+              control_dt, episode_duration, truncate_at, ref_data, ref, horizons, preview_offsets, offsets, obs, err,
+              weights, scales, effort_weight):  # fmt: skip
+    """The fused step's code (see :func:`fused_step`, which binds ``_advance`` and ``_evaluate``)."""
+    # check_actions' float64 (1, dim) array (float32 to float64 is exact), then the inputs
+    a = np.empty((1, action.shape[0]))
+    for j in range(action.shape[0]):
+        a[0, j] = action[j]
+    if not _actions_to_inputs(a, scale, attitude_only, force, torque):
+        return 1, 0.0, 0, False, 0.0
+    # Simulator.step's kernel call (its t is advanced by the caller)
+    if not _advance(X, force, torque, current, P, *method_args, n_sub, 1):
+        return 2, 0.0, 0, False, 0.0
+    steps[0] += 1
+    # observe(): the reference at t, the phase, the observation and error norms, the preview
+    t = np.empty(1)
+    t[0] = steps[0] * control_dt
+    _evaluate(t, ref_data, ref)
+    phase = np.empty(1)
+    phase[0] = min(t[0] / episode_duration[0], 1.0)
+    _observe(X, ref, phase, offsets, obs, err)
+    if horizons.shape[0] > 0:
+        ahead, rows = np.empty(1), np.empty((1, REF_SIZE))
+        for k in range(horizons.shape[0]):
+            ahead[0] = t[0] + horizons[k]
+            _evaluate(ahead, ref_data, rows)
+            _preview(X, rows, preview_offsets[k], PREVIEW_POSITION_BOUND, obs)
+    # the reward, the termination and the info's control
+    reward, reason = np.empty(1), np.empty(1, dtype=np.int64)
+    reward_module.rewards(err, a, weights, scales, effort_weight, reward)
+    _terminations(X, err, reason)
+    for j in range(3):
+        control[j] = force[0, j]
+        control[3 + j] = torque[0, j]
+    return 0, reward[0], reason[0], steps[0] >= truncate_at[0], t[0]
+
+
+_advance = _evaluate = None  # bound, in each compiled copy of _step_one, by fused_step
+
+
+@functools.cache
+def fused_step(advance, evaluate):
+    """The compiled step of one vehicle, for the physics kernel ``advance`` (see
+    :meth:`~auv_gym.Simulator.kernel_parts`) and the reference's ``evaluate(t, data, out)`` (see
+    :meth:`~auv_gym.references.Reference.kernel`), compiled on first use.
+
+    ``step(action, ...)`` does what :meth:`TrackingCore.step` does for N = 1 in the nominal world with
+    direct actions: the action (dim,) to force and torque (:func:`_actions_to_inputs`), ``n_sub``
+    physics steps, the step counter, the reference, observation and error norms (:meth:`TrackingCore.observe`,
+    preview included), the reward and the termination code, and the applied ``control`` (6,) of the
+    info. It returns (status, reward, reason code, truncated, t): status 0, or 1 (an action is not
+    finite) or 2 (the physics refused its input), both with nothing changed but force and torque as
+    the batched path leaves them.
+
+    Each copy is :func:`_step_one`'s code with ``advance`` and ``evaluate`` as its globals and a name of
+    its own: numba caches it under that name (a closure over dispatchers could not be cached: its key
+    would differ in every process).
+    """
+    scope = dict(globals(), _advance=advance, _evaluate=evaluate)
+    step = types.FunctionType(_step_one.__code__, scope, _step_one.__name__)
+    step.__qualname__ = f"fused_step_{advance.py_func.__qualname__}_{evaluate.py_func.__qualname__}"
+    return njit(cache=True, error_model="numpy")(step)
+
+
+@njit(cache=True, error_model="numpy")
+def _reference_batch_kernel(t, data, out):
+    """The ``evaluate(t, data, out)`` of a :class:`~auv_gym.trajectories.ReferenceBatch` (see
+    :meth:`TrackingCore._reference_kernel`): data = (vehicles, header, segments, coefficients)."""
+    _batch_eval(t, data[0], data[1], data[2], data[3], out)
 
 
 # --------------------------------------------------------------------------- numpy's draws, from raw words
@@ -549,11 +632,24 @@ class TrackingCore:
             self.dist = DisturbanceState(self.disturbances, self.num_envs, self.mission.params, self.action_scale,
                                          self.control_dt, self._offsets[:5], self.obs_low, self.obs_high)  # fmt: skip
         self._action_shape = (self.num_envs, self.action_dim)
+        self._one_action = (self.action_dim,)
         self._ref = np.empty((self.num_envs, REF_SIZE))
         self.reward = reward_module.SO3_REWARD if self.attitude_only else reward_module.SE3_REWARD
         self._reward_weights, self._reward_scales = self.reward.arrays()
         if references is None:  # drawn references are checked when drawn
             self._check_reference_bounds()
+        self.control_row = np.zeros(6)
+        """Vehicle 0's applied control (6,) at the latest :meth:`step_one` (a new array each step)."""
+        self._fused = self._fused_step()
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_fused"]  # a copy compiles nothing anew: its fused step is rebuilt on its own arrays
+        return state
+
+    def __setstate__(self, state) -> None:
+        self.__dict__.update(state)
+        self._fused = self._fused_step()
 
     @property
     def reset_reports(self) -> Sequence[dict]:
@@ -744,6 +840,56 @@ class TrackingCore:
         reward_module.rewards(self.err, a, self._reward_weights, self._reward_scales, self.reward.effort, rewards)
         _terminations(self.sim.state_array, self.err, reasons)
         return rewards, reasons, self.steps >= self.truncate_at
+
+    def step_one(self, action) -> tuple[float, int, bool, float]:
+        """The single env's step (N = 1): :meth:`step` for vehicle 0, as Python scalars (reward,
+        termination reason code, truncated, t), the info's control in :attr:`control_row`. In the
+        nominal world with direct actions it runs as one compiled call (:func:`fused_step`), bit for
+        bit :meth:`step`'s; otherwise it is :meth:`step`. Raises as :meth:`step` does, with nothing
+        changed."""
+        fused = self._fused
+        if fused is None:
+            rewards, reasons, truncated = self.step(action)
+            self.control_row = np.concatenate([self.force[0], self.torque[0]])
+            return float(rewards[0]), int(reasons[0]), bool(truncated[0]), float(self.steps[0] * self.control_dt)
+        a = action
+        if a.__class__ is not np.ndarray or a.shape != self._one_action or a.dtype not in _FUSED_DTYPES:
+            a = self.check_actions(action)[0]  # raises for a wrong shape or type, as step does
+        _, X, current, P, method_args = self.sim.kernel_parts()  # (its kernel is in the fused step)
+        status, reward, reason, truncated, t = fused[0](a, *fused[1], X, current, P, method_args, *fused[2])
+        if status == 1:
+            raise ValueError(f"action must be finite (no NaN or inf), got {np.asarray(action).tolist()}")
+        if status == 2:  # (not reached: actions are clipped far inside the model's range) Simulator.step names it
+            self.sim.step(self.force, self.torque, n_steps=self.n_sub)
+        self.sim.t += self.n_sub * self.sim.dt
+        self.control_row = self._control.copy()
+        return reward, reason, truncated, t
+
+    def _fused_step(self):
+        """(kernel, arguments before the simulator's, arguments after them) of :meth:`step_one`'s
+        compiled path, or None where it does not apply (see :meth:`step_one`)."""
+        kernel = self._reference_kernel()
+        if self.num_envs != 1 or self.dist is not None or self.action_mode != "direct" or kernel is None:
+            return None
+        if self.sim.n_chunks != 1:
+            return None
+        evaluate, ref_data = kernel
+        self._control = np.zeros(6)
+        horizons = np.array(self.preview, dtype=np.float64)
+        before = (self.action_scale, self.attitude_only, self.force, self.torque, self._control)
+        after = (self.n_sub, self.steps, self.control_dt, self.episode_duration, self.truncate_at, ref_data,
+                 self._ref, horizons, np.array(self._preview_offsets, dtype=np.int64), self._offsets, self.obs,
+                 self.err, self._reward_weights, self._reward_scales, self.reward.effort)  # fmt: skip
+        return fused_step(self.sim.kernel_parts()[0], evaluate), before, after
+
+    def _reference_kernel(self):
+        """The compiled ``(evaluate, data)`` of vehicle 0's reference (see
+        :meth:`~auv_gym.references.Reference.kernel`), or None."""
+        if self.references is None:
+            return self.mission.reference.kernel()
+        batch = self.references
+        data = (np.zeros(1, dtype=np.int64), batch.header, batch.segments, batch.coefficients)
+        return _reference_batch_kernel, data
 
     def _disturbed_step(self) -> None:
         """Thruster lag/saturation, external force/torque and current over one control interval, for

@@ -12,7 +12,7 @@ from gymnasium.wrappers import TimeLimit
 
 from ..references import unpack
 from . import reward
-from .core import REASONS, SE3_FIELDS, SO3_FIELDS, TrackingCore, field_slices
+from .core import REASONS, SE3_FIELDS, SO3_FIELDS, TrackingCore, field_slices, info_dict
 from .registry import ENV_IDS, ENVS
 from .render import TrackingRenderer
 
@@ -231,12 +231,11 @@ class AUVTrackingEnv(gym.Env):
             self._episode_end = "truncated=True (by its TimeLimit)"
             raise EpisodeEndedError(self._refusal())
         core = self.core
-        rewards, reasons, truncated = core.step(action)  # raises before anything changes
-        terminated = bool(reasons[0])
-        truncated = bool(truncated[0])
-        info = core.info(0)
+        reward, reason, truncated, t = core.step_one(action)  # raises before anything changes
+        terminated = reason != 0
+        info = info_dict(t, core.err[0].tolist(), core.control_row)
         if terminated:
-            info["termination_reason"] = REASONS[reasons[0]]
+            info["termination_reason"] = REASONS[reason]
             self._episode_end = f"terminated=True ({info['termination_reason']})"
         elif truncated:
             self._episode_end = "truncated=True"
@@ -244,7 +243,7 @@ class AUVTrackingEnv(gym.Env):
             self._renderer.record()
         if self.render_mode == "human":
             self.render()
-        return core.obs[0].copy(), float(rewards[0]), terminated, truncated, info
+        return core.obs[0].copy(), reward, terminated, truncated, info
 
     def _refusal(self) -> str:
         """The message of the :class:`EpisodeEndedError` a step raises now."""

@@ -140,8 +140,11 @@ def test_policies_on_envs_refuse_label_collisions_and_typos_and_skip_only_missin
 
     agents = Path(__file__).resolve().parent.parent / "agents"
     direct, residual = f"ppo:{agents}/ppo/direct/{{env}}/seed*", f"ppo:{agents}/ppo/residual/{{env}}/seed*"
-    with pytest.raises(ValueError, match="policy labels must be unique"):
-        resolve_on_envs([direct, residual], ["AUVHeave-v0"])
+    # Run folders are labelled by what they hold (algorithm, mode, env, seed), so these two differ ...
+    labels = [r.label for r in resolve_on_envs([direct, residual], ["AUVHeave-v0"])["AUVHeave-v0"]]
+    assert labels == ["ppo/AUVHeave-v0/seed*", "ppo-residual/AUVHeave-v0/seed*"]
+    with pytest.raises(ValueError, match="policy labels must be unique"):  # ... and a label given twice is refused
+        resolve_on_envs([f"ppo={direct}", f"ppo={residual}"], ["AUVHeave-v0"])
     with pytest.raises(ValueError, match="matches no agents on any env"):
         resolve_on_envs([f"ppo:{agents}/ppo/dirct/{{env}}/seed*"], ["AUVHeave-v0", "AUVSurge-v0"])
     resolved = resolve_on_envs([f"r={residual}", "pid"], ["AUVHeave-v0", "AUVAttitude-v0"])

@@ -19,8 +19,11 @@ AGENTS = ROOT / "agents"
     [
         ("agents/ppo/residual/AUVSurvey-v0/seed0", "AUVSurvey-v0", "ppo-residual/AUVSurvey-v0/seed0"),
         ("ppo:agents/ppo/direct/AUVHeave-v0/seed3", "AUVHeave-v0", "ppo/AUVHeave-v0/seed3"),
-        ("agents/sac/residual/AUVHeave-v0/ocean-train/seed1", "AUVHeave-v0",
-         "sac-residual/AUVHeave-v0/ocean-train/seed1"),  # fmt: skip
+        (
+            "agents/sac/residual/AUVHeave-v0/ocean-train/seed1",
+            "AUVHeave-v0",
+            "sac-residual/AUVHeave-v0/ocean-train/seed1",
+        ),  # fmt: skip
         ("agents/td3/direct/AUVHeave-v0/seed0/model.zip", "AUVHeave-v0", "td3/AUVHeave-v0/seed0"),
         ("ppo:agents/ppo/residual/AUVHeave-v0/seed*", "AUVHeave-v0", "ppo-residual/AUVHeave-v0/seed*"),
         ("mine=agents/ppo/direct/AUVHeave-v0/seed0", "AUVHeave-v0", "mine"),

@@ -48,6 +48,7 @@ def test_order_attitude_plant(name, low, high):
     assert low <= slope <= high, (slope, errors)
 
 
+@pytest.mark.slow
 def test_reversed_exponentials_lose_the_fourth_order():
     """docs/model.md: applying L before E in rkcg4's update drops the order to 2. Checks the test can
     tell the two apart (so that the order tests above would catch such a bug)."""
@@ -79,6 +80,7 @@ def test_stays_on_so3_for_100k_steps(name):
     assert np.isfinite(sim.Omega).all()
 
 
+@pytest.mark.slow
 def test_rk4_drifts_off_so3():
     """Classical RK4 on the entries of R leaves SO(3) by a truncation-error amount every step (no
     projection). On the drag-free attitude plant the body keeps spinning, so the drift keeps growing:

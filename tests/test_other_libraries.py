@@ -161,4 +161,3 @@ def test_torchrl_recipe_runs_and_gives_the_single_envs_episode():
     expected = episode_return(plain, np.zeros((STEPS, 6), np.float32))
     # TorchRL keeps each reward as float32: 160 of them agree to 1e-6 relative.
     assert zero["next", "reward"].double().sum().item() == pytest.approx(expected, rel=1e-6)
-

@@ -45,6 +45,7 @@ def disc_area(box) -> float:
     return np.pi * (ODIN_RADIUS * scale) ** 2
 
 
+@pytest.mark.slow
 def test_frame_without_pyplot_in_a_fresh_process():
     """rgb_array frames come from an Agg canvas: pyplot is never imported (it would switch the user's
     backend) and 25 envs rendering at once raise no warning (pyplot warns past 20 open figures)."""

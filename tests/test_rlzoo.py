@@ -153,6 +153,7 @@ def test_zoo_configurations(zoo, tmp_path):
     assert TrainedPolicy(bare, algo="ppo").model_file.name == "best_model.zip"  # the final model, else the best
 
 
+@pytest.mark.slow
 def test_enjoy_replays_the_run(zoo):
     """``rl_zoo3.enjoy`` (it needs ``requests``, which rl-zoo3 does not declare) replays the agent; its
     episode on seed 1000 has the return ``auv-gym evaluate`` reports for that seed."""
@@ -167,6 +168,7 @@ def test_enjoy_replays_the_run(zoo):
     assert replayed == pytest.approx(run_episodes(ours, ENV, [1000])["return"][0], abs=0.006)
 
 
+@pytest.mark.slow
 def test_record_video_runs_as_the_other_libraries_page_says(zoo):
     """rl_zoo3.record_video has no --gym-packages: docs/other_libraries.md imports auv_gym, then runs
     rl-zoo3's module with the same arguments. That command, as the page writes it (fewer steps), writes

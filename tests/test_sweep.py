@@ -305,6 +305,7 @@ def test_worker_death_is_retried_by_ray(local_ray, tmp_path):
     assert list((tmp_path / "out").glob(".crash_once-*"))  # the first attempt did die
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
     """SIGINT after the first run finished: that run is kept, the one in flight is cancelled, exit 130.
     The second run asks for 10M steps (an hour on this machine), so it is still training when the signal
@@ -333,6 +334,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
 # --------------------------------------------------------------------------- tune-rl
 
 
+@pytest.mark.slow
 def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, capsys):
     from baselines.harness.training import load_hyperparams, model_kwargs
 

@@ -8,8 +8,9 @@ from gymnasium.utils import seeding
 
 import auv_gym  # noqa: F401  (registers the envs)
 from auv_gym import disturbances as dist_module
-from auv_gym.envs import core as core_module
-from auv_gym.envs.core import INFO_KEYS, InitialErrorSampler, TrackingCore
+from auv_gym.envs import initial_errors as draws
+from auv_gym.envs.core import INFO_KEYS, TrackingCore
+from auv_gym.envs.initial_errors import InitialErrorSampler
 from auv_gym.envs.sb3 import AUVSB3VecEnv
 from auv_gym.envs.track import make_track_core
 from auv_gym.missions import Mission, initial_state, parse_initial_errors
@@ -79,10 +80,10 @@ def test_word_normals_are_numpys_standard_normals():
     words = np.random.default_rng(7).bit_generator.random_raw(n + n // 10)
     decoded, at = np.empty(n), 0
     for k in range(n):
-        decoded[k], at = core_module._word_normal(words, at)
+        decoded[k], at = draws._word_normal(words, at)
     assert at > n  # slow paths read extra words
     assert decoded.tobytes() == expected.tobytes()
-    assert core_module._word_normal(words[:0], 0)[1] == -1  # no word left: asks for more
+    assert draws._word_normal(words[:0], 0)[1] == -1  # no word left: asks for more
 
 
 @pytest.mark.parametrize("attitude_only", [False, True])
@@ -90,7 +91,7 @@ def test_batched_draw_is_the_samplers_draw_for_every_generator(attitude_only):
     """draw() over 3000 generators at once (PCG64 as the envs seed them, and the other bit generators,
     MT19937 by numpy's own calls) equals calling the sampler with each, bit for bit; the words after
     the draw are the generator's next raw outputs, and every generator ends where numpy's draw leaves it."""
-    assert core_module.word_draws()
+    assert draws.word_draws()
     sampler = InitialErrorSampler(attitude_only)
     kinds = [np.random.PCG64, np.random.PCG64DXSM, np.random.SFC64, np.random.Philox, np.random.MT19937]
 
@@ -108,7 +109,7 @@ def test_batched_draw_is_the_samplers_draw_for_every_generator(attitude_only):
         assert np.array_equal(batch[j].bit_generator.random_raw(4), rng.bit_generator.random_raw(4)), j
     words = np.stack([seeding.np_random(s)[0].bit_generator.random_raw(14) for s in range(3000)])
     used = np.empty(3000, dtype=np.int64)
-    core_module._errors_from_word_rows(words, sampler._limits, np.empty((3000, 18)), used)
+    draws._errors_from_word_rows(words, sampler._limits, np.empty((3000, 18)), used)
     assert 100 < np.sum(used < 0) < 600  # about 1 draw in 12 reads more words: those paths were taken
 
 

@@ -14,6 +14,8 @@ Parts (see each dataclass): :class:`Current`, :class:`ExternalDisturbance`, :cla
 - ``"ocean"``: a realistic mix of everything (the *evaluation* distribution).
 - ``"ocean-train"``: the same parts, milder (the *training* distribution), so agents can be trained
   on one distribution and evaluated on a harder, partly unseen one.
+- ``"thruster-failure"``: the nominal world in which one thruster, drawn per episode, fails completely
+  at a time drawn in [1, 6] s (:class:`ThrusterFault`'s defaults; thruster actions only).
 - ``"sensors"``: the nominal world with the navigation sensors (:class:`auv_gym.sensors.Sensors`,
   every default) that ``observation="estimated"`` reads; ``"ocean-sensors"``: ``"ocean"`` with them.
   The sensors part changes nothing in the world itself (the physics and ``SensorNoise`` are those of
@@ -330,6 +332,7 @@ PRESETS = {
         Actuators(tau=0.1),
         "ocean-train",
     ),
+    "thruster-failure": Disturbances(thruster_failure=ThrusterFault(), name="thruster-failure"),
 }
 """The named worlds; docs/disturbances.md gives the source of every range. ``"sensors"`` and
 ``"ocean-sensors"`` are added at the end of this module (:class:`auv_gym.sensors.Sensors` draws with

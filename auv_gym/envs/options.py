@@ -71,7 +71,7 @@ ENV_OPTIONS: tuple[EnvOption, ...] = (
     EnvOption(
         "disturbances",
         None,
-        '``"nominal"``, ``"ocean"``, ``"ocean-train"``, ``"sensors"``, ``"ocean-sensors"``, a dict of '
+        '``"nominal"``, ``"ocean"``, ``"ocean-train"``, ``"thruster-failure"``, ``"sensors"``, ``"ocean-sensors"``, a dict of '
         "parts or an ``auv_gym.disturbances.Disturbances`` (currents, external forces, model mismatch, sensor "
         'noise, thrusters; the navigation sensors of ``observation="estimated"``); at reset '
         '``info["disturbance"]`` reports the episode\'s draw (docs/disturbances.md gives every range and its '

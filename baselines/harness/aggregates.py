@@ -106,7 +106,7 @@ def format_ci(point: float, ci: list[float] | None, digits: int) -> str:
 
 def policy_label(algo: str, mode: str, train_world: str) -> str:
     """The label of a group of agents: ``ppo``, ``ppo-residual``, ``sac [ocean-train]``..."""
-    label = algo + ("-residual" if mode == "residual" else "")
+    label = algo if mode == "direct" else f"{algo}-{mode}"
     return label if train_world == "nominal" else f"{label} [{train_world}]"
 
 

@@ -22,7 +22,7 @@ Labels: a trained policy is labelled ``ALGO:FOLDER`` (its run folder's name; a m
 the run's final one adds its name, ``ppo:s0/best_model``, a checkpoint ``ppo:s0/rl_model_40000_steps``),
 a glob ``ALGO:PARENT/PATTERN`` (``ppo:heave/ppo_s*``), so two runs of one algorithm stay apart in a
 table. A folder whose name says nothing of the agent (``seed0`` of the shipped layout, ``seed*``, or an
-algorithm's name) is labelled by its record instead: ``ALGO[-residual]/ENV[/TRAIN_WORLD]/SEED``
+algorithm's name) is labelled by its record instead: ``ALGO[-MODE]/ENV[/TRAIN_WORLD]/SEED``
 (``ppo-residual/AUVSurvey-v0/seed0``, ``sac/AUVHeave-v0/ocean-train/seed*``, the quickstart's
 ``ppo/AUVHeave-v0/seed0``). ``LABEL=SPEC`` names it (``fast=ppo:runs/a``).
 
@@ -179,11 +179,12 @@ it), and a folder named after its algorithm (the quickstart's ``ppo``)."""
 
 
 def _agent_label(policy, name: str) -> str:
-    """``ALGO[-residual]/ENV[/WORLD]/SEED``, from the run's record: what tells a run folder with a generic
+    """``ALGO[-MODE]/ENV[/WORLD]/SEED``, from the run's record: what tells a run folder with a generic
     ``name`` apart (``ppo-residual/AUVSurvey-v0/seed0``, ``ppo/AUVHeave-v0/seed0`` for the quickstart's
     ``ppo``); ``name`` itself where it is a seed or a glob of seeds."""
     options = policy.env_options
-    mode = "-residual" if options.get("action_mode") == "residual" else ""
+    mode = options.get("action_mode", "direct")
+    mode = "" if mode == "direct" else f"-{mode}"
     world = options.get("disturbances")
     world = f"/{world}" if isinstance(world, str) and world not in ("none", "nominal") else ""
     seed = name if name.startswith("seed") else f"seed{policy.config.get('seed')}"

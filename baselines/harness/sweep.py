@@ -105,8 +105,8 @@ def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoi
             hp_file = stage / "hyperparams.yml"
             write_atomic(hp_file, yaml.safe_dump({env: config["hyperparams"]}, sort_keys=False))
             options = dict(env_options)
-            if config["mode"] == "residual":
-                options["action_mode"] = "residual"
+            if config["mode"] != "direct":
+                options["action_mode"] = config["mode"]
             options.update(disturbance_options(config["world"]))
             train(config["algo"], env, config["timesteps"], config["seed"], config["n_envs"], stage, options,
                   str(hp_file), progress_bar=False, n_evals=config["n_evals"], command=command)  # fmt: skip

@@ -29,7 +29,7 @@ from auv_gym.envs.registry import env_id_of
 from auv_gym.validation import positive_int, positive_number
 
 from ..policies.rl import ALGOS
-from .specs import BUILTIN, BUILTIN_TUNED_TABLE
+from .specs import ALLOCATED_SUFFIX, BUILTIN, BUILTIN_TUNED_TABLE
 
 MARKER = "complete.json"
 """The completion marker of a job folder: written last, atomically, with the configuration's hash."""
@@ -38,7 +38,8 @@ SPEC_KEYS = {
     "description": "free text, shown on the results page",
     "algos": "list of RL algorithms (ppo, sac, td3)",
     "envs": "list of env ids (or mission names)",
-    "modes": "list of action modes: direct, residual (default [direct])",
+    "modes": "list of action modes: direct, residual, certified, thrusters, residual-thrusters (default [direct]; "
+    "direct: the env's registered action mode, the wrench, or the BlueROV2 ids' thruster commands)",
     "worlds": "list of training worlds: disturbance presets (default [nominal])",
     "seeds": "list of training seeds, or N for 0..N-1 (default [0])",
     "timesteps": "int, or {algo: int or {env: int}} (default: the hyperparameters' n_timesteps)",
@@ -48,7 +49,7 @@ SPEC_KEYS = {
     "exclude": "list of {algo, env, mode, world, seed, controller: value or list}: grid points to drop (a rule "
     "matches the points that have all its keys: training runs, or controller evaluations)",
     "controllers": "list of controllers evaluated beside the agents (open-loop, pid, geometric, geometric-tuned, "
-    "geometric-integral)",
+    "geometric-integral, nmpc; NAME+alloc: on thrusters through the allocator)",
     "evaluate": "{episodes (20), seed (1000), worlds ([nominal])}: evaluation of every agent",
     "resources": "{cpus (1)}: CPUs per run",
     "retries": "retries of a failing run (default 2)",
@@ -59,7 +60,9 @@ SPEC_KEYS = {
 }
 """Every key a sweep spec may hold, with what it means."""
 
-MODES = ("direct", "residual")
+MODES = ("direct", "residual", "certified", "thrusters", "residual-thrusters")
+"""A training run's action modes: ``direct`` leaves the env's registered action mode (the wrench; the BlueROV2
+ids' thruster commands), the others set ``action_mode`` to their name."""
 EVALUATE_KEYS = {"episodes": 20, "seed": 1000, "worlds": ["nominal"]}
 RESOURCE_KEYS = {"cpus": 1}
 GRID_KEYS = {"algo": "algos", "env": "envs", "mode": "modes", "world": "worlds", "seed": "seeds",
@@ -112,7 +115,7 @@ def job_inputs(config: dict) -> dict:
 
     mission = _mission_of(config["env"])
     if config["kind"] == "controller":
-        table = BUILTIN_TUNED_TABLE.get(config["policy"])
+        table = BUILTIN_TUNED_TABLE.get(config["policy"].removesuffix(ALLOCATED_SUFFIX))
         if table is None:
             return {}
         entry = tuned_entry(table, mission)
@@ -315,8 +318,9 @@ def build_sweep(spec: dict, spec_path: str = "<spec>", base_dir: str | os.PathLi
         raise SpecError(f"unknown key {unknown[0]!r}; allowed {sorted(k for k in SPEC_KEYS if k[0] != '_')}")
     controllers = _list(spec, "controllers") if "controllers" in spec else []
     for c in controllers:
-        if c not in BUILTIN:
-            raise SpecError(f"controllers: unknown controller {c!r}; choose from {list(BUILTIN)}")
+        if c.removesuffix(ALLOCATED_SUFFIX) not in BUILTIN:
+            raise SpecError(f"controllers: unknown controller {c!r}; choose from {list(BUILTIN)}, each also as "
+                            f"NAME{ALLOCATED_SUFFIX}")  # fmt: skip
     algos = _list(spec, "algos") if "algos" in spec or not controllers else []
     for a in algos:
         if a not in ALGOS:

@@ -1,0 +1,28 @@
+# The comparison's second edition (issue 27), navigation (docs/sensors.md): every policy flies on the
+# navigation filter's estimate (observation="estimated": IMU, DVL, depth, compass and acoustic fixes
+# through the invariant EKF), trained in the nominal world, evaluated in the nominal and the ocean worlds
+# on the same 50 seeds; reward and success are scored on the true state.
+#   auv-gym sweep sweeps/edition2/estimated.yml --out runs/edition2/estimated
+description: PPO (direct, residual) and the controllers on the estimated state, 5 seeds
+algos: [ppo]
+envs: [AUVHeave-v0, AUVSurvey-v0]
+modes: [direct, residual]
+worlds: [nominal]
+seeds: [0, 1, 2, 3, 4]
+timesteps:
+  ppo: 1000000
+hyperparams:
+  ppo: ../tuned/ppo.yml
+  ppo/residual: ../tuned/ppo-residual.yml
+env_options:
+  AUVHeave-v0: {observation: estimated}
+  AUVSurvey-v0: {observation: estimated}
+controllers: [open-loop, pid, geometric, geometric-tuned, geometric-integral]
+evaluate:
+  episodes: 50
+  seed: 1000
+  worlds: [nominal, ocean]
+n_evals: 10
+resources:
+  cpus: 1
+retries: 2

@@ -1,0 +1,25 @@
+# The comparison's second edition (issue 27), thrusters (docs/thrusters.md): PPO commanding the eight
+# thrusters of ODIN and of the BlueROV2 Heavy directly, and as a residual on the allocated geometric law,
+# trained in the nominal world and in the thruster-failure world (one thruster, drawn per episode, fails
+# at 1-6 s), evaluated in both on the same 50 seeds beside the controllers through the allocator.
+#   auv-gym sweep sweeps/edition2/thrusters.yml --out runs/edition2/thrusters
+description: PPO on thrusters (ODIN and BlueROV2 Heavy), with and without a thruster failure, 5 seeds
+algos: [ppo]
+envs: [AUVHeave-v0, BlueROV2Heave-v0, AUVSurvey-v0, BlueROV2Survey-v0]
+modes: [thrusters, residual-thrusters]
+worlds: [nominal, thruster-failure]
+seeds: [0, 1, 2, 3, 4]
+timesteps:
+  ppo: 1000000
+hyperparams:
+  ppo: ../tuned/ppo.yml
+  ppo/residual-thrusters: ../tuned/ppo-residual.yml
+controllers: [open-loop+alloc, pid+alloc, geometric+alloc, geometric-tuned+alloc, geometric-integral+alloc]
+evaluate:
+  episodes: 50
+  seed: 1000
+  worlds: [nominal, thruster-failure]
+n_evals: 10
+resources:
+  cpus: 1
+retries: 2

@@ -155,3 +155,25 @@ def test_the_other_errors_keep_the_defaults_ranges():
     assert np.linalg.norm(e["x"], axis=1).max() <= 0.15 and np.abs(e["v"]).max() <= 0.05
     assert np.abs(e["omega"]).max() <= 0.3 and np.abs(global_draw(500)["omega"]).max() <= 0.03
     assert draws.word_draws()  # the raw-word path was the one tested
+
+
+@pytest.mark.parametrize("default_id, global_id", [("AUVAttitude-v0", "AUVAttitudeGlobal-v0"),
+                                                    ("AUVHeave-v0", "AUVHeaveGlobal-v0")])  # fmt: skip
+def test_reset_option_global_on_a_default_env_is_the_global_tasks_start(default_id, global_id):
+    """``reset(options={"initial_error": "global"})`` on a default env draws the almost-global task's
+    start for that seed, bit for bit (single and vector env); the next autoreset draws the default's."""
+    for seed in (0, 7):
+        start = gym.make(default_id).unwrapped
+        start.reset(seed=seed, options={"initial_error": "global"})
+        task = gym.make(global_id).unwrapped
+        task.reset(seed=seed)
+        np.testing.assert_array_equal(start.core.sim.state_array, task.core.sim.state_array)
+    vec = gym.make_vec(default_id, num_envs=3, vectorization_mode="vector_entry_point")
+    vec.reset(seed=5, options={"initial_error": "global"})
+    task_vec = gym.make_vec(global_id, num_envs=3, vectorization_mode="vector_entry_point")
+    task_vec.reset(seed=5)
+    np.testing.assert_array_equal(vec.unwrapped.core.sim.state_array, task_vec.unwrapped.core.sim.state_array)
+    plain = gym.make(default_id).unwrapped
+    plain.reset(seed=3, options={"initial_error": "global"})
+    plain.core.reset_one(0)  # an autoreset: the env's own draw, at most 75 deg
+    assert plain.core.err[0, 1] <= np.deg2rad(75) + 1e-12  # the attitude error |log Q| of the new start

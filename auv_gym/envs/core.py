@@ -31,7 +31,7 @@ from ..validation import choice, nonnegative_number, positive_int, positive_numb
 from ..vehicles import fly, get_vehicle
 from . import reward as reward_module
 from .actuation import ThrusterState
-from .initial_errors import InitialErrorSampler
+from .initial_errors import INITIAL_ERROR_KINDS, InitialErrorSampler
 from .options import env_options, options_doc
 
 FORCE_LIMIT = 150.0  # N per body axis (docs/model.md)
@@ -464,6 +464,7 @@ class TrackingCore:
             self.thrusters = ThrusterState(self.vehicle.thrusters, self.num_envs, self.control_dt, self.attitude_only)
         self.action_dim = self.vehicle.thrusters.n if self.action_mode == "thrusters" else self.action_scale.size
         self.sampler = InitialErrorSampler(self.attitude_only)
+        self._global_sampler = None  # reset(options={"initial_error": "global"})'s, made when first asked
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self.obs = np.zeros((self.num_envs, self.obs_dim), dtype=np.float32)
@@ -646,12 +647,13 @@ class TrackingCore:
                 self.reset_vehicles(np.array([i]), initial_error, **episode)
             return
         given = None  # the initial errors given (the same for every vehicle), checked before anything changes
-        if not (isinstance(initial_error, str) and initial_error == "random"):
+        sampler = self._sampler_of(initial_error)
+        if sampler is None:
             mission = self.mission if self.references is None else self.references.missions[index[0]]
             given = parse_initial_errors(initial_error, mission)
         rngs = own if self.references is None else self._draw_references(index, episode)
         compiled = given is None and compiled_initial_states() is not None  # (numpy's bits: see the function)
-        errors, words = self._initial_errors(own, rngs, given, as_rows=compiled)
+        errors, words = self._initial_errors(own, rngs, given, sampler, as_rows=compiled)
         rows = np.empty((index.size, REF_SIZE))
         self._evaluate_reference(np.zeros(index.size), rows, index)
         if compiled:  # drawn errors (an autoreset): the states in one compiled call, and one check pass
@@ -693,7 +695,19 @@ class TrackingCore:
         self.truncate_at[index] = steps if self.max_episode_steps is None else np.minimum(steps, self.max_episode_steps)
         return rngs
 
-    def _initial_errors(self, own, rngs, given, as_rows=False) -> tuple[dict | np.ndarray, np.ndarray]:
+    def _sampler_of(self, initial_error) -> InitialErrorSampler | None:
+        """The sampler of a drawn ``initial_error``: ``"random"``, the env's own; ``"global"``, Haar-uniform
+        attitude errors with the env's other ranges (the almost-global tasks' draw, on any env); None for
+        given errors."""
+        if not isinstance(initial_error, str) or initial_error not in INITIAL_ERROR_KINDS:
+            return None
+        if initial_error == "random" or self.sampler.kind == initial_error:
+            return self.sampler
+        if self._global_sampler is None:
+            self._global_sampler = InitialErrorSampler(self.attitude_only, "global", self.sampler.angular_velocity)
+        return self._global_sampler
+
+    def _initial_errors(self, own, rngs, given, sampler, as_rows=False) -> tuple[dict | np.ndarray, np.ndarray]:
         """The vehicles' initial errors (batched dict; drawn ones ``as_rows``: (k, 18), see
         :meth:`InitialErrorSampler.draw_rows`): ``given`` (parsed) or drawn with ``rngs``; and the raw
         words of each env's generator (``own``) drawn after the errors that seed its disturbance
@@ -703,7 +717,7 @@ class TrackingCore:
         extra = (8 if self.dist is not None else 0) + (SEED_WORDS if self.suite is not None else 0)
         if given is None:
             same = not extra or all(rng is mine for rng, mine in zip(rngs, own, strict=True))
-            draw = self.sampler.draw_rows if as_rows else self.sampler.draw
+            draw = sampler.draw_rows if as_rows else sampler.draw
             errors, words = draw(rngs, extra=extra if same else 0)
         else:
             errors = {key: np.broadcast_to(value, (k,) + value.shape) for key, value in given.items()}

@@ -44,8 +44,10 @@ _COMMON_DOC = """
     ## Starting State
     The reference starts at rest at b = 0, R = I. ``reset(options={{"initial_error": ...}})`` chooses the
     initial tracking errors: ``"random"`` (default; see ``auv_gym.envs.initial_errors.InitialErrorSampler``:
-    attitude error up to 75 deg about a random axis{random_text}), ``"thesis"`` (exactly the thesis'
-    initial state), or a dict with any of ``x`` (3,), ``Q`` (3, 3), ``v`` (3,), ``omega`` (3,).
+    attitude error up to 75 deg about a random axis{random_text}), ``"global"`` (the attitude error
+    Haar-uniform on SO(3), the other errors as ``"random"``: the almost-global tasks' draw, for that reset;
+    the autoresets that follow draw ``"random"``), ``"thesis"`` (exactly the thesis' initial state), or a
+    dict with any of ``x`` (3,), ``Q`` (3, 3), ``v`` (3,), ``omega`` (3,).
     Random draws use the env's ``np_random``: the same seed gives the same episode.
 
     ## Episode End

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_gym.envs.registry import mission_for
+from auv_gym.validation import positive_int
 
 from ..io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from .sweep_spec import MARKER, Job, Sweep, config_hash, job_status
@@ -158,6 +159,10 @@ def summary_entries(sweep: Sweep, out: Path) -> tuple[list[dict], list[dict], li
                 entry[f"per_seed_{name}"], entry[f"iqm_{name}"], entry[f"ci95_{name}"] = per_seed, point, ci
             entry["mean_return"] = float(np.mean(entry["per_seed_return"]))
             entry["success_rate"] = float(np.mean([np.mean(e["episodes"]["success"]) for e in evals]))
+            # Second edition (new keys): per-episode returns and final-window success, runs x evaluation seeds.
+            entry["episode_returns"] = episode_matrix(evals, "return", entry["eval_seeds"])
+            entry["episode_success_window"] = episode_matrix(evals, "success_window", entry["eval_seeds"])
+            entry["two_stage"] = two_stage_estimates(entry["episode_returns"], entry["episode_success_window"])
             entries.append(entry)
         if first["kind"] == "train":
             curve = _curve(members)
@@ -422,6 +427,271 @@ def plot_aggregates(aggregates: dict, out: Path) -> list[str]:
     return names
 
 
+# --------------------------------------------------------------------------- paired statistics (second edition)
+
+
+def _runs_by_seeds(matrix, name: str) -> np.ndarray:
+    """``matrix`` as a float array (runs, evaluation seeds, ...) (a 1-D array: one run, a controller);
+    ``ValueError`` naming ``name`` for an empty or scalar one."""
+    m = np.asarray(matrix, dtype=float)
+    if m.ndim == 1:
+        m = m[None]
+    if m.ndim < 2 or m.shape[0] == 0 or m.shape[1] == 0:
+        raise ValueError(f"{name} must be a (runs, evaluation seeds) array with at least one of each, "
+                         f"got shape {np.shape(matrix)}")  # fmt: skip
+    return m
+
+
+def two_stage_replicates(statistic, matrices, reps: int = BOOTSTRAP_REPS, seed: int = 0) -> np.ndarray:
+    """Bootstrap replicates ``(reps, ...)`` of ``statistic`` over ``matrices``, each (runs_k, E, ...) of
+    one policy on the same E evaluation seeds (column e: seed e for every matrix). Each replicate draws
+    the E columns with replacement, the same draw for every matrix (the pairing), and each matrix's rows
+    (training runs) with replacement, independently (each policy is its own stratum); a one-run matrix (a
+    controller) keeps its run, so only its seeds resample. ``statistic`` takes the resampled arrays, each
+    (r, runs_k, E, ...), and returns (r,) or (r, ...). Reproducible: NumPy's ``default_rng(seed)``."""
+    mats = [_runs_by_seeds(m, f"matrices[{k}]") for k, m in enumerate(matrices)]
+    seeds = mats[0].shape[1]
+    if any(m.shape[1] != seeds for m in mats):
+        raise ValueError(f"matrices must share their evaluation seeds (axis 1), got shapes {[m.shape for m in mats]}")
+    reps = positive_int(reps, "reps")
+    rng = np.random.default_rng(seed)
+    out = []
+    for start in range(0, reps, _CHUNK):  # chunks bound the memory of the (r, runs, runs, E) comparisons
+        r = min(_CHUNK, reps - start)
+        columns = rng.integers(0, seeds, size=(r, 1, seeds))
+        resampled = [m[rng.integers(0, m.shape[0], size=(r, m.shape[0], 1)), columns] for m in mats]
+        out.append(np.asarray(statistic(*resampled), dtype=float))
+    return np.concatenate(out)
+
+
+_CHUNK = 250
+"""Bootstrap replicates drawn at once by :func:`two_stage_replicates`."""
+SECOND_EDITION_BOOTSTRAP = {
+    "reps": BOOTSTRAP_REPS, "method": "percentile", "confidence": 0.95,
+    "over": "training runs and evaluation seeds (two-stage)", "rng": "numpy default_rng(0)",
+}  # fmt: skip
+"""How every second-edition interval is drawn (:func:`two_stage_replicates`)."""
+
+
+def percentile_ci(replicates: np.ndarray) -> list:
+    """The 95 % percentile interval ``[low, high]`` of bootstrap ``replicates`` (reps,) (or, for (reps,
+    k), ``[lows, highs]``, each of k)."""
+    low, high = np.percentile(replicates, [2.5, 97.5], axis=0)
+    return [float(low), float(high)] if np.ndim(low) == 0 else [low.tolist(), high.tolist()]
+
+
+def two_stage_ci(statistic, *matrices, reps: int = BOOTSTRAP_REPS, seed: int = 0) -> tuple[float, list[float]]:
+    """``statistic`` of ``matrices`` (each (runs, E), see :func:`two_stage_replicates`) and its 95 %
+    two-stage bootstrap percentile CI."""
+    point = float(np.asarray(statistic(*(_runs_by_seeds(m, "matrices")[None] for m in matrices))).reshape(-1)[0])
+    return point, percentile_ci(two_stage_replicates(statistic, matrices, reps, seed))
+
+
+def mean_of_runs(m: np.ndarray) -> np.ndarray:
+    """The mean over runs and evaluation seeds of (..., runs, E) arrays."""
+    return m.mean(axis=(-2, -1))
+
+
+def iqm_of_runs(m: np.ndarray) -> np.ndarray:
+    """The IQM across runs of each run's mean over the evaluation seeds, of (..., runs, E) arrays (the
+    first edition's statistic, :func:`iqm`: the middle half of the runs; one run is its own mean)."""
+    per_run = np.sort(m.mean(axis=-1), axis=-1)
+    cut = int(0.25 * per_run.shape[-1])
+    return per_run[..., cut : per_run.shape[-1] - cut].mean(axis=-1)
+
+
+def paired_poi(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """P(X > Y) on paired episodes, of (..., runs_x, E) and (..., runs_y, E) arrays: the mean over the
+    seeds e and every run pair (i, j) of 1[x_ie > y_je] + 0.5 1[x_ie = y_je]."""
+    a, b = x[..., :, None, :], y[..., None, :, :]
+    return ((a > b) + 0.5 * (a == b)).mean(axis=(-3, -2, -1))
+
+
+def paired_probability_of_improvement(x, y, reps: int = BOOTSTRAP_REPS, seed: int = 0) -> tuple[float, list[float]]:
+    """P(X > Y) of policy X's per-episode returns ``x`` (runs_x, E) over policy Y's ``y`` (runs_y, E) on
+    the same E evaluation seeds (column e of both: seed e), pairs compared seed by seed (:func:`paired_poi`),
+    with its 95 % two-stage bootstrap CI (:func:`two_stage_replicates`). A deterministic controller is one
+    run (a 1-D array). A tie counts one half, so P(Y > Y) is 0.5."""
+    return two_stage_ci(paired_poi, x, y, reps=reps, seed=seed)
+
+
+def two_stage_estimates(returns, success=None, reps: int = BOOTSTRAP_REPS) -> dict:
+    """A policy's second-edition estimates from its per-episode ``returns`` (runs, E) and ``success``
+    flags (runs, E; None: not evaluated): the mean and the IQM (across runs, of each run's mean) return
+    and the success rate (the mean of the flags), each with its 95 % two-stage bootstrap CI, every
+    statistic from the same resamples (runs and seeds)."""
+    returns = _runs_by_seeds(returns, "returns")
+    stacked = returns[..., None]
+    if success is not None:
+        success = _runs_by_seeds(success, "success")
+        if success.shape != returns.shape:
+            raise ValueError(f"success must have the shape of returns {returns.shape}, got {success.shape}")
+        stacked = np.stack([returns, success], axis=-1)
+
+    def statistics(m):  # (r, runs, E, k) -> (r, 2 or 3)
+        columns = [mean_of_runs(m[..., 0]), iqm_of_runs(m[..., 0])]
+        return np.stack(columns + ([mean_of_runs(m[..., 1])] if m.shape[-1] > 1 else []), axis=-1)
+
+    point = statistics(stacked[None])[0]
+    low, high = np.percentile(two_stage_replicates(statistics, [stacked], reps), [2.5, 97.5], axis=0)
+    out = {"runs": returns.shape[0], "episodes": returns.shape[1]}
+    names = ["mean_return", "iqm_return"] + (["success_window_rate"] if success is not None else [])
+    for i, name in enumerate(names):
+        out[name], out[f"ci95_{name}"] = float(point[i]), [float(low[i]), float(high[i])]
+    if success is None:
+        out["success_window_rate"] = out["ci95_success_window_rate"] = None
+    return out
+
+
+def episode_matrix(evals: list[dict], metric: str, seeds: list[int]) -> list[list[float]] | None:
+    """(runs, seeds) of per-episode ``metric`` from a group's evaluations of one world (one per run, as in
+    ``evaluation.json``), each run's episodes in the order of ``seeds``; None where an evaluation lacks
+    the metric (it predates it). ``ValueError`` when a run's episodes are not on ``seeds``."""
+    if any(metric not in e["episodes"] for e in evals):
+        return None
+    rows = []
+    for e in evals:
+        episode_seeds = [int(s) for s in e["episodes"]["seed"]]
+        if episode_seeds != list(seeds):
+            raise ValueError(f"paired statistics need every run on the same evaluation seeds: {seeds[:3]}... and "
+                             f"{episode_seeds[:3]}... differ")  # fmt: skip
+        rows.append([float(v) for v in e["episodes"][metric]])
+    return rows
+
+
+def paired_rows(entries: list[dict], reference: str = REFERENCE, reps: int = BOOTSTRAP_REPS) -> list[dict]:
+    """P(policy > ``reference``) on paired per-episode returns, with its two-stage CI, for every policy of
+    every (env, evaluation world) where ``reference`` was evaluated on the same seeds."""
+    rows = []
+    for e in entries:
+        ref = next((r for r in entries if (r["env"], r["world"], r["policy"]) == (e["env"], e["world"], reference)
+                    and r["algo"] is None), None)  # fmt: skip
+        if ref is None or ref["eval_seeds"] != e["eval_seeds"] or "episode_returns" not in e:
+            continue
+        point, ci = paired_probability_of_improvement(e["episode_returns"], ref["episode_returns"], reps)
+        rows.append({"env": e["env"], "world": e["world"], "policy": e["policy"], "reference": reference,
+                     "p_improvement": point, "ci95_p_improvement": ci, "runs": len(e["episode_returns"]),
+                     "reference_runs": len(ref["episode_returns"]), "episodes": len(e["eval_seeds"])})  # fmt: skip
+    return rows
+
+
+# --------------------------------------------------------------------------- performance profiles
+
+PROFILE_TAUS = tuple(float(t) for t in np.round(np.linspace(-0.5, 2.0, 101), 3))
+"""The normalised-score thresholds tau of the performance profiles: -0.5 to 2 in steps of 0.025 (the open
+loop is 0, the tuned law 1; the first edition's scores lay in about -0.3 to 1.8)."""
+
+
+def score_distribution(scores, taus) -> np.ndarray:
+    """The fraction of (..., runs, E) normalised scores above each tau of the increasing ``taus``:
+    (..., len(taus)) (rliable's ``score_distributions``, over runs x episodes). Counted through each
+    score's number of taus below it, so a bootstrap's thousands of resamples stay cheap."""
+    taus = np.asarray(taus, dtype=float)
+    if taus.ndim != 1 or taus.size == 0 or np.any(np.diff(taus) <= 0):
+        raise ValueError(f"taus must be a non-empty increasing 1-D sequence, got {taus!r}")
+    s = np.asarray(scores, dtype=float)
+    flat = s.reshape(-1, s.shape[-2] * s.shape[-1])
+    below = np.searchsorted(taus, flat, side="left")  # taus strictly below each score: it exceeds taus[:below]
+    width = taus.size + 1
+    counts = np.bincount((below + width * np.arange(flat.shape[0])[:, None]).ravel(), minlength=flat.shape[0] * width)
+    above = counts.reshape(-1, width)[:, ::-1].cumsum(axis=1)[:, ::-1][:, 1:]  # scores with more than j taus below
+    return (above / flat.shape[1]).reshape(s.shape[:-2] + (taus.size,))
+
+
+def episode_scores(entries: list[dict], world: str, missions) -> dict:
+    """{policy: {env: (runs, E) normalised per-episode scores}} in ``world`` for the policies that cover
+    ``missions``: each episode's return R as ``(R - R_open-loop) / (R_geometric-tuned - R_open-loop)``, the
+    controllers' mean returns over the evaluation episodes, as in the first edition's aggregates."""
+    floor, ref = _controller_returns(entries, world, FLOOR), _controller_returns(entries, world, REFERENCE)
+    out = {}
+    for label, by_env in _normalisable(entries, world).items():
+        if set(missions) <= set(by_env) and all("episode_returns" in by_env[env] for env in missions):
+            out[label] = {env: (np.asarray(by_env[env]["episode_returns"], dtype=float) - floor[env])
+                          / (ref[env] - floor[env]) for env in missions}  # fmt: skip
+    return out
+
+
+def performance_profiles(entries: list[dict], reps: int = BOOTSTRAP_REPS, taus=PROFILE_TAUS) -> dict:
+    """rliable's performance profiles (score distributions) per evaluation world and mission set (as
+    :func:`mission_aggregates`' tables): for each policy the fraction of its runs x episodes whose
+    normalised score exceeds tau, averaged over the missions, with 95 % two-stage bootstrap CIs
+    stratified by mission (each mission's runs and seeds resampled apart, :func:`two_stage_replicates`)."""
+    rows = []
+    for world in sorted({e["world"] for e in entries}):
+        for missions in mission_sets(entries, world):
+            for label, by_env in episode_scores(entries, world, missions).items():
+                point = np.mean([score_distribution(by_env[env], taus) for env in missions], axis=0)
+                profile = lambda s: score_distribution(s, taus)  # noqa: E731
+                # Missions are strata: each resampled apart (its own stream), the replicates averaged.
+                replicates = np.mean([two_stage_replicates(profile, [by_env[env]], reps, seed=k)
+                                      for k, env in enumerate(missions)], axis=0)  # fmt: skip
+                rows.append({"world": world, "missions": list(missions), "policy": label,
+                             "runs": [len(by_env[env]) for env in missions], "fraction": point.tolist(),
+                             "ci95_fraction": percentile_ci(replicates)})  # fmt: skip
+    return {"taus": list(taus), "score": f"(R - R_{FLOOR}) / (R_{REFERENCE} - R_{FLOOR}), per episode", "rows": rows}
+
+
+def plot_performance_profiles(profiles: dict, out: Path) -> list[str]:
+    """One figure per evaluation world and mission set: each policy's performance profile (fraction of
+    runs x episodes with normalised score > tau) and its 95 % CI band, drawn with matplotlib as rliable's
+    ``plot_performance_profiles`` draws them; written atomically; names relative to ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    taus, names = np.array(profiles["taus"]), []
+    groups = []
+    for r in profiles["rows"]:
+        if (r["world"], r["missions"]) not in groups:
+            groups.append((r["world"], r["missions"]))
+    for world, missions in groups:
+        rows = [r for r in profiles["rows"] if (r["world"], r["missions"]) == (world, missions)]
+        fig, ax = plt.subplots(figsize=(7, 4.2))
+        colours = plt.get_cmap("tab20")(np.linspace(0, 1, 20))
+        for i, r in enumerate(rows):
+            (line,) = ax.plot(taus, r["fraction"], color=colours[i % 20], lw=1.4, label=r["policy"])
+            ax.fill_between(taus, *r["ci95_fraction"], color=line.get_color(), alpha=0.15, lw=0)
+        ax.axvline(0.0, color="0.5", lw=0.8, ls=":")
+        ax.axvline(1.0, color="0.3", lw=0.8, ls="--")
+        ax.set_xlabel(rf"normalised score $\tau$ (0: {FLOOR}, 1: {REFERENCE})")
+        ax.set_ylabel(r"fraction of runs x episodes with score $> \tau$")
+        ax.set_ylim(0, 1.02)
+        ax.set_title(f"performance profiles over {len(missions)} missions, evaluation world {world} (95% two-stage "
+                     "bootstrap CI)", fontsize=8)  # fmt: skip
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=6, ncol=2, loc="lower left")
+        fig.tight_layout()
+        name = f"figures/profiles_{world}_{len(missions)}_missions.png"
+        save_figure_atomic(fig, out / name, dpi=110)
+        plt.close(fig)
+        names.append(name)
+    return names
+
+
+def second_edition_tables(summary: dict) -> str:
+    """Markdown tables of the second edition, one per (env, evaluation world), from a summary
+    (:func:`aggregate`'s): per policy the mean return, the success rate over the final window and the
+    paired P(policy > reference), each with its 95 % two-stage bootstrap CI (runs and evaluation seeds)."""
+    paired = {(r["env"], r["world"], r["policy"]): r for r in summary.get("paired", {}).get("rows", [])}
+    reference = summary.get("paired", {}).get("reference", REFERENCE)
+    blocks = []
+    for env, world in sorted({(e["env"], e["world"]) for e in summary["entries"] if e.get("two_stage")}):
+        lines = [f"### {env}, evaluation world `{world}` (paired, two-stage bootstrap)", "",
+                 f"| policy | train world | runs | episodes | mean return [95% CI] | success (final window) [95% CI] "
+                 f"| P(> {reference}) [95% CI] |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+        for e in (e for e in summary["entries"] if (e["env"], e["world"]) == (env, world) and e.get("two_stage")):
+            s, p = e["two_stage"], paired.get((env, world, e["policy"]))
+            success = "-" if s["success_window_rate"] is None else (
+                f"{100 * s['success_window_rate']:.0f}% [{100 * s['ci95_success_window_rate'][0]:.0f}, "
+                f"{100 * s['ci95_success_window_rate'][1]:.0f}]")  # fmt: skip
+            poi = "-" if p is None else format_ci(p["p_improvement"], p["ci95_p_improvement"], 2)
+            lines.append(f"| {e['policy']} | {e['train_world'] or '-'} | {s['runs']} | {s['episodes']} | "
+                         f"{format_ci(s['mean_return'], s['ci95_mean_return'], 1)} | {success} | {poi} |")  # fmt: skip
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks) + "\n" if blocks else "No entry has per-episode returns.\n"
+
+
 # --------------------------------------------------------------------------- the results page
 
 
@@ -437,7 +707,7 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     if not force and (out / "results.md").exists():
         try:
             previous = json.loads((out / "summary.json").read_text())
-            if previous.get("state") == state:
+            if previous.get("state") == state and "paired" in previous:  # (a summary of before the paired keys)
                 return previous
         except (OSError, ValueError):
             pass
@@ -445,6 +715,10 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     aggregates = mission_aggregates(entries, BOOTSTRAP_REPS)
     figures = (_plot_curves(curves, out, entries) if curves else []) + (plot_aggregates(aggregates, out)
                                                               if aggregates["rows"] else [])  # fmt: skip
+    paired = {"reference": REFERENCE, "statistic": "P(X > reference) on paired per-episode returns",
+              "bootstrap": SECOND_EDITION_BOOTSTRAP, "rows": paired_rows(entries)}  # fmt: skip
+    profiles = performance_profiles(entries) if aggregates["rows"] else {"taus": list(PROFILE_TAUS), "rows": []}
+    profile_figures = plot_performance_profiles(profiles, out) if profiles["rows"] else []
     job_times = [json.loads((out / j.path / MARKER).read_text())["wall_time_s"] for j in done_jobs]
     summary = {
         "state": state, "spec": sweep.spec_path, "description": sweep.description, "jobs": len(sweep.jobs),
@@ -452,6 +726,7 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
         "bootstrap": {"reps": BOOTSTRAP_REPS, "method": "percentile", "confidence": 0.95, "library": "rliable"},
         "incomplete": incomplete, "entries": entries, "aggregates": aggregates, "curves": curves, "figures": figures,
         "provenance": provenance(),
+        "paired": paired, "profiles": profiles, "profile_figures": profile_figures,
     }  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
     wall = sum(job_times)
@@ -471,6 +746,12 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     if aggregates["rows"]:
         text += ["## Aggregates over missions", "", aggregates_tables(aggregates)]
         text += [f"![{f}]({f})" for f in figures if "aggregates_" in f] + [""]
+    if paired["rows"]:
+        text += ["## Paired statistics (second edition)", "",
+                 "Mean return, success over the final window and P(> reference) on paired episodes, each with a 95% "
+                 "two-stage bootstrap CI (training runs and evaluation seeds resampled; docs/statistics.md).", "",
+                 second_edition_tables(summary)]  # fmt: skip
+        text += [f"![{f}]({f})" for f in profile_figures] + [""]
     if curves:
         text += ["## Learning curves", "", "Periodic evaluation during training (the training world, seeds "
                  "SEED+10000...), IQM across training seeds with 95% CI.", ""]  # fmt: skip

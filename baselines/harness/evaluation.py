@@ -16,11 +16,58 @@ from gymnasium.utils import seeding
 
 from auv_gym.envs.registry import env_entry, make_core
 from auv_gym.trajectories import TEST_SET_SIZE
-from auv_gym.validation import positive_int
+from auv_gym.validation import positive_int, positive_number
 
 # Success: final errors under these tolerances (and no divergence).
 SUCCESS_POSITION = 0.05  # m
 SUCCESS_ATTITUDE = 0.05  # rad (2.9 deg)
+
+
+@dataclass(frozen=True)
+class WindowCriterion:
+    """The ``success_window`` criterion of a mission: over the final ``window`` fraction of the episode's
+    control steps, every step's position error below ``position`` (m) and attitude error below
+    ``attitude`` (rad), and no divergence; on an attitude-only plant the attitude alone.
+
+    The reasoning (docs/statistics.md, "judgement" throughout: the thesis states no tolerance): the thesis
+    judges each mission by where the vehicle ends and by the errors' decay (Mission 1: "the final position
+    of the vehicle matches well with its desired state"; Mission 3: the -20 deg pitch held, "the errors in
+    roll and yaw also show an asymptotic decrease"), with position and attitude both part of the mission
+    (Mission 3's pitch points a camera at the seabed). 0.1 m is the reward's own position scale (its tanh
+    term reaches 76 % of its weight there); 0.05 rad moves a point 2 m from the vehicle (the missions' legs
+    are 2-5 m) by 0.1 m, so both tolerances bound the same displacement. A window of 10 % of the episode
+    (0.8 s on heave, 3 s on surge, 4.7 s on survey, 6 s on the 60 s attitude benchmark) rules out crossing
+    the target at the last step and leaves the initial transient out. The same values serve every mission:
+    in the nominal world the tuned controllers meet them on all 20 evaluation seeds of all four missions
+    (measured, docs/statistics.md).
+    """
+
+    position: float = 0.1
+    attitude: float = 0.05
+    window: float = 0.1
+
+    def __post_init__(self):
+        for name in ("position", "attitude"):
+            positive_number(getattr(self, name), f"WindowCriterion.{name}", "m" if name == "position" else "rad")
+        if not 0 < self.window <= 1:
+            raise ValueError(f"WindowCriterion.window must be a fraction of the episode in (0, 1], got {self.window!r}")
+
+    def window_steps(self, steps):
+        """The window's length in control steps of episodes of ``steps`` control steps (at least one)."""
+        steps = np.asarray(steps, dtype=float)
+        return np.maximum(1, np.ceil(np.round(self.window * steps, 9))).astype(int)
+
+
+SUCCESS_WINDOW = {name: WindowCriterion() for name in ("attitude", "heave", "surge", "survey")}
+"""The :class:`WindowCriterion` of each thesis mission (by mission name), one value for all four (see its
+docstring)."""
+DEFAULT_SUCCESS_WINDOW = WindowCriterion()
+"""The criterion of an env without an entry in :data:`SUCCESS_WINDOW` (AUVTrack-v0, the almost-global tasks)."""
+
+
+def success_criterion(env: str) -> WindowCriterion:
+    """The :class:`WindowCriterion` of ``env`` (an env id or a mission name)."""
+    return SUCCESS_WINDOW.get(env_entry(env).mission, DEFAULT_SUCCESS_WINDOW)
 
 
 @dataclass(frozen=True)
@@ -58,6 +105,7 @@ class Metric:
         return f"{100 * value:.0f}" if self.rate else f"{value:{self.fmt}}"
 
 
+_W = DEFAULT_SUCCESS_WINDOW  # (every thesis mission's criterion too)
 METRICS = (
     Metric("return", "return", "", "sum of the env's rewards over the episode", ".2f", higher_is_better=True),
     Metric("rms_position_error", "RMS position error", "m",
@@ -66,6 +114,10 @@ METRICS = (
     Metric("rms_attitude_error", "RMS attitude error", "rad",
            "root mean square over the control steps of the rotation angle |log(Q)| of Q = R_r^T R (docs/model.md)"),
     Metric("final_attitude_error", "final attitude error", "rad", "the rotation angle at the episode's last step"),
+    Metric("window_position_error", "final-window position error", "m",
+           f"largest |x| over the episode's final window (its last {100 * _W.window:g} % of control steps)"),
+    Metric("window_attitude_error", "final-window attitude error", "rad",
+           f"largest rotation angle over the episode's final window (its last {100 * _W.window:g} % of control steps)"),
     Metric("control_energy", "control energy", "N^2 s",
            "integral over the episode of |phi|^2 + |tau|^2 (torque terms in (Nm)^2 s, summed with the force's)",
            ".0f"),
@@ -74,6 +126,10 @@ METRICS = (
     Metric("success", "success", "",
            f"final position error < {SUCCESS_POSITION} m and attitude error < {SUCCESS_ATTITUDE} rad "
            "(attitude only on attitude missions), without divergence", higher_is_better=True, rate=True),
+    Metric("success_window", "success over the final window", "",
+           f"at every control step of the final window, position error < {_W.position:g} m and attitude error < "
+           f"{_W.attitude:g} rad (attitude only on attitude missions), without divergence (success_criterion)",
+           higher_is_better=True, rate=True),
     Metric("terminated", "diverged", "", "ended early by a divergence termination", rate=True),
 )  # fmt: skip
 """The per-episode metrics, in table order (see :class:`Metric`)."""
@@ -145,6 +201,7 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
     state, starts = None, np.ones(n, dtype=bool)
     series = {"t": [], "position_error": [], "attitude_error": [], "force": [], "torque": []}
     diagnostics = []  # (alive, per-vehicle report) of each step, for policies that report (the NMPC)
+    errors = []  # each step's true (|x|, |log Q|) of the vehicles alive at its start, for the final window
     for _ in range(n_steps):
         actions, state = policy.predict(core.obs.copy(), state=state, episode_start=starts, deterministic=True)
         if hasattr(policy, "step_report"):
@@ -160,6 +217,7 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
         totals["peak_f"][m] = np.maximum(totals["peak_f"][m], np.abs(core.force[m]).max(axis=1))
         totals["peak_t"][m] = np.maximum(totals["peak_t"][m], np.abs(core.torque[m]).max(axis=1))
         final[m] = core.err[m]
+        errors.append(np.where(m[:, None], core.err[:, :2], np.nan))
         if record:
             series["t"].append(core.t.copy())
             for key, value in (("position_error", core.err[:, 0]), ("attitude_error", core.err[:, 1]),
@@ -186,6 +244,8 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
     }
     position_ok = out["final_position_error"] < SUCCESS_POSITION if not core.attitude_only else True
     out["success"] = (position_ok & (out["final_attitude_error"] < SUCCESS_ATTITUDE) & ~terminated).astype(float)
+    criterion = success_criterion(env)
+    out.update(window_metrics(np.array(errors), totals["steps"], terminated, criterion, core.attitude_only))
     if diagnostics:  # per-episode counts and times over each episode's own steps (e.g. nmpc_fallbacks)
         out.update(policy.episode_statistics(diagnostics))
     if record:  # padded with NaN to the full episode length, so runs of different lengths stack
@@ -199,6 +259,26 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
                 a = np.concatenate([a, pad]) if pad.size else a
             out["series"][key] = a
     return out
+
+
+def window_metrics(errors, steps, terminated, criterion: WindowCriterion, attitude_only: bool) -> dict:
+    """The final-window metrics of episodes from their per-step errors ``errors`` (T, N, 2: |x|, |log Q|
+    of each control step; rows past an episode's end are not read), their lengths ``steps`` (N,) in
+    control steps and divergence flags ``terminated`` (N,): ``window_position_error`` and
+    ``window_attitude_error`` (the largest over each episode's last ``criterion.window`` fraction of its
+    own steps) and ``success_window`` (1.0 where both are below the criterion's tolerances, or the
+    attitude alone on an attitude-only plant, and the episode did not diverge)."""
+    errors = np.asarray(errors, dtype=float)
+    steps = np.asarray(steps).astype(int)
+    n = steps.shape[0]
+    worst = np.zeros((n, 2))
+    for i, (length, width) in enumerate(zip(steps, criterion.window_steps(steps), strict=True)):
+        if length > 0:
+            worst[i] = errors[length - width : length, i].max(axis=0)
+    position_ok = True if attitude_only else worst[:, 0] < criterion.position
+    ok = position_ok & (worst[:, 1] < criterion.attitude) & ~np.asarray(terminated, dtype=bool) & (steps > 0)
+    return {"window_position_error": worst[:, 0], "window_attitude_error": worst[:, 1],
+            "success_window": ok.astype(float)}  # fmt: skip
 
 
 def cvar(values, fraction=0.1, worst="high") -> float:

@@ -71,3 +71,34 @@ def test_auvtrack_needs_a_limit_only_below_its_longest_reference():
     gym.make("AUVTrack-v0", control_dt=0.1)  # the registered 1200 steps bound 600: the env ends each episode
     with pytest.raises(ValueError, match="max_episode_steps=2400"):
         gym.make("AUVTrack-v0", control_dt=0.025, sim_dt=0.005)
+
+
+def test_reward_weights_reweigh_the_terms_and_keep_the_reward_in_0_1():
+    """``reward_weights`` changes the weights given (the scales and the other weights stay the mission's),
+    so a step's reward is 1 - sum w_k tanh(e_k / s_k) - w_u mean(a^2) with those weights; the default is
+    the mission's reward bit for bit; weights that do not add up to 1, unknown terms or bad values raise."""
+    import math
+
+    plain = gym.make("AUVSurvey-v0").unwrapped
+    weighted = gym.make("AUVSurvey-v0", reward_weights={"position": 0.3, "attitude": 0.35}).unwrapped
+    action = np.full(6, 0.3)
+    for env in (plain, weighted):
+        env.reset(seed=4)
+    _, r_plain, *_ = plain.step(action)
+    _, r_weighted, *_ = weighted.step(action)
+    err = weighted.core.err[0]
+    w = {"position": 0.3, "attitude": 0.35, "velocity": 0.1, "angular_velocity": 0.1}
+    scales = {"position": 0.1, "attitude": 0.2, "velocity": 0.1, "angular_velocity": 0.2}
+    expected = 1 - sum(w[k] * math.tanh(e / scales[k]) for k, e in zip(w, err, strict=True)) - 0.15 * 0.09
+    assert r_weighted == pytest.approx(expected, rel=1e-12)  # the formula, to round-off
+    assert r_plain != r_weighted and 0.0 <= r_weighted <= 1.0
+    default = gym.make("AUVSurvey-v0", reward_weights=None).unwrapped
+    default.reset(seed=4)
+    assert default.step(action)[1] == r_plain
+    bad_weights = (({"attitude": 0.5}, "add up to 1"), ({"yaw": 0.1}, "unknown term 'yaw'"),
+                   ({"attitude": -0.1}, "in \\[0, 1\\]"), ({"position": 0.4, "attitude": 0.0}, "add up"))  # fmt: skip
+    for bad, says in bad_weights:
+        with pytest.raises(ValueError, match=says):
+            gym.make("AUVSurvey-v0", reward_weights=bad)
+    with pytest.raises(ValueError, match="unknown term 'position'"):  # the attitude plant has no position term
+        gym.make("AUVAttitude-v0", reward_weights={"position": 0.1})

@@ -71,9 +71,9 @@ ENV_OPTIONS: tuple[EnvOption, ...] = (
     EnvOption(
         "disturbances",
         None,
-        '``"nominal"``, ``"ocean"``, ``"ocean-train"``, ``"thruster-failure"``, ``"sensors"``, ``"ocean-sensors"``, a dict of '
-        "parts or an ``auv_gym.disturbances.Disturbances`` (currents, external forces, model mismatch, sensor "
-        'noise, thrusters; the navigation sensors of ``observation="estimated"``); at reset '
+        '``"nominal"``, ``"ocean"``, ``"ocean-train"``, ``"thruster-failure"``, ``"sensors"``, ``"ocean-sensors"``, '
+        "a dict of parts or an ``auv_gym.disturbances.Disturbances`` (currents, external forces, model mismatch, "
+        'sensor noise, thrusters; the navigation sensors of ``observation="estimated"``); at reset '
         '``info["disturbance"]`` reports the episode\'s draw (docs/disturbances.md gives every range and its '
         "source).",
         world=True,
@@ -86,6 +86,13 @@ ENV_OPTIONS: tuple[EnvOption, ...] = (
         "``sim_dt``: ``auv_gym.sensors``, ``auv_gym.estimator``; the sensors are the ``disturbances``' "
         "``sensors`` part, default ``Sensors()``); reward, termination and the info's errors stay on the "
         'truth, and ``info`` adds the estimation errors (docs/sensors.md, "In the envs").',
+    ),
+    EnvOption(
+        "reward_weights",
+        None,
+        "the reward's weights by term name (``position``, ``attitude``, ``velocity``, ``angular_velocity``; "
+        "the attitude plant: ``attitude``, ``angular_velocity``) and ``effort``, each in [0, 1], the others "
+        "the mission's, all adding up to 1 (default: the mission's; ``auv_gym.envs.reward``).",
     ),
     EnvOption(
         "severity",

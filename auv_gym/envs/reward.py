@@ -33,6 +33,26 @@ class RewardWeights:
         s = np.array([self.terms.get(k, (0.0, 1.0))[1] for k in ERROR_TERMS])
         return w, s
 
+    def reweighted(self, weights) -> RewardWeights:
+        """These terms and scales with new weights: ``weights`` maps any of this reward's term names and
+        ``"effort"`` to a weight >= 0 (the others keep theirs); the weights must still add up to 1, so that
+        every step's reward stays in [0, 1]. Raises ``ValueError`` naming the key otherwise."""
+        if not isinstance(weights, dict):
+            raise ValueError(f"reward_weights must be a dict of weights by term name, got {weights!r}")
+        allowed = [*self.terms, "effort"]
+        for key, value in weights.items():
+            if key not in allowed:
+                raise ValueError(f"reward_weights: unknown term {key!r}; this reward's terms are {allowed}")
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0.0 <= value <= 1.0:
+                raise ValueError(f"reward_weights[{key!r}] must be a number in [0, 1], got {value!r}")
+        terms = {k: (float(weights.get(k, w)), scale) for k, (w, scale) in self.terms.items()}
+        effort = float(weights.get("effort", self.effort))
+        total = sum(w for w, _ in terms.values()) + effort
+        if abs(total - 1.0) > 1e-9:
+            raise ValueError(f"reward_weights: the weights must add up to 1 (the reward stays in [0, 1]); with "
+                             f"{weights!r} they add up to {total:g}")  # fmt: skip
+        return RewardWeights(terms, effort)
+
     def describe(self) -> str:
         """The reward's terms in words, for the env docstrings."""
         units = {"position": "m", "attitude": "rad", "velocity": "m/s", "angular_velocity": "rad/s"}

@@ -48,7 +48,7 @@ from numba import njit, uint64
 
 from . import so3
 from .params import P_B as P_BUOYANCY
-from .params import P_DRAG, P_J, P_JINV, P_M, P_MINV, P_RCB, P_W, VehicleParams
+from .params import P_DRAG, P_J, P_JINV, P_LDRAG, P_M, P_MINV, P_RCB, P_W, VehicleParams
 from .validation import nonnegative_number, positive_number
 
 
@@ -138,7 +138,8 @@ class ModelMismatch:
       mass (W = m g) and the buoyancy with it, so W - B does not change (the trim does that).
     - ``added_mass``: the added mass M_A, per axis (a full matrix: one factor), and the added inertia J_A.
     - ``inertia``: the rigid-body inertia J_b, per axis (a full matrix: one factor).
-    - ``drag``: each quadratic drag coefficient.
+    - ``drag``: each quadratic drag coefficient, and the linear one of the same axis by the same factor
+      (the BlueROV2 Heavy's; ODIN has none).
     - ``trim``: the net buoyancy error, as a fraction of the nominal weight: W - B is the nominal
       W - B plus U(-trim, trim) W_nominal (N).
     - ``r_cb_offset``: the centre of buoyancy, metres per axis (absolute).
@@ -543,8 +544,8 @@ _C_SIZE = 26
 # The nominal vehicle as the episode draw reads it (:func:`_nominal_vector`): m, W, B, then the
 # matrices M_A, J_b, J_A (row-major), drag, r_cb, the three 'given as a diagonal' flags, and the
 # packed M, M^-1, J, J^-1 (copied when a draw leaves a matrix unchanged).
-_N_MA, _N_JB, _N_JA, _N_DRAG, _N_RCB, _N_DIAG, _N_M, _N_MINV, _N_J, _N_JINV, _N_SIZE = (
-    3, 12, 21, 30, 36, 39, 42, 51, 60, 69, 78)  # fmt: skip
+_N_MA, _N_JB, _N_JA, _N_DRAG, _N_RCB, _N_DIAG, _N_M, _N_MINV, _N_J, _N_JINV, _N_LDRAG, _N_SIZE = (
+    3, 12, 21, 30, 36, 39, 42, 51, 60, 69, 78, 84)  # fmt: skip
 # The episode constants (:func:`episode_constants`): which parts are on, their ranges, dt.
 (_E_MISMATCH, _E_MASS, _E_ADDED, _E_INERTIA, _E_DRAG, _E_TRIM, _E_RCB, _E_CURRENT, _E_SPEED, _E_VERTICAL,
  _E_BOUND, _E_EXTERNAL, _E_AMPLITUDE, _E_PMIN, _E_PMAX, _E_RATIO, _E_DT, _E_SIZE) = range(18)  # fmt: skip
@@ -563,6 +564,7 @@ def _nominal_vector(nominal: VehicleParams) -> np.ndarray:
         v[at : at + 9] = (np.diag(a) if a.ndim == 1 else a).ravel()
         v[_N_DIAG + flag] = a.ndim == 1
     v[_N_DRAG : _N_DRAG + 6], v[_N_RCB : _N_RCB + 3] = nominal.drag, nominal.r_cb
+    v[_N_LDRAG : _N_LDRAG + 6] = nominal.linear_drag
     packed = nominal.packed()
     for at, src in ((_N_M, P_M), (_N_MINV, P_MINV), (_N_J, P_J), (_N_JINV, P_JINV)):
         v[at : at + 9] = packed[src : src + 9]
@@ -618,8 +620,9 @@ def _draw_episode(u, nom, e, row, rep):
         _perturb(nom, _N_MA, nom[_N_DIAG] > 0, e[_E_ADDED], s[1:4], rep, _R_MA)
         _perturb(nom, _N_JA, nom[_N_DIAG + 2] > 0, e[_E_ADDED], s[4:7], rep, _R_JA)
         _perturb(nom, _N_JB, nom[_N_DIAG + 1] > 0, e[_E_INERTIA], s[7:10], rep, _R_JB)
-        for k in range(6):
+        for k in range(6):  # the linear drag of an axis by the quadratic's factor (zero on ODIN: zero)
             rep[_R_DRAG + k] = nom[_N_DRAG + k] * (1.0 + e[_E_DRAG] * s[10 + k])
+            row[P_LDRAG + k] = nom[_N_LDRAG + k] * (1.0 + e[_E_DRAG] * s[10 + k])
         for k in range(3):
             rep[_R_RCB + k] = nom[_N_RCB + k] + e[_E_RCB] * s[17 + k]
         for j in range(3):

@@ -526,3 +526,22 @@ def test_reset_report_names_the_world_and_its_severity():
     _, info = gym.make("AUVHeave-v0", disturbances=custom).reset(seed=0)
     assert info["disturbance"]["world"] == "custom"
     assert set(info["disturbance"]) == {"world", "severity", "current_mean"}
+
+
+def test_mismatch_scales_the_linear_drag_by_its_axis_quadratic_factor():
+    """The BlueROV2 Heavy's linear damping is perturbed with its quadratic drag: one factor per axis (no
+    draw added, so every other draw is unchanged); ODIN's zero linear drag stays zero."""
+    from auv_gym.params import BLUEROV2_HEAVY, P_DRAG, P_LDRAG
+
+    env = gym.make("BlueROV2Heave-v0", disturbances="ocean").unwrapped
+    env.reset(seed=2)
+    row = env.core.dist.param_rows[0]
+    linear, quadratic = np.array(BLUEROV2_HEAVY.linear_drag), np.array(BLUEROV2_HEAVY.drag)
+    has = linear != 0
+    factor = row[P_DRAG : P_DRAG + 6] / quadratic
+    assert np.ptp(factor) > 0.01  # the draw moved the drag
+    np.testing.assert_allclose(row[P_LDRAG : P_LDRAG + 6][has] / linear[has], factor[has], rtol=1e-14)
+    assert np.all(row[P_LDRAG : P_LDRAG + 6][~has] == 0)
+    odin = gym.make("AUVHeave-v0", disturbances="ocean").unwrapped
+    odin.reset(seed=2)
+    assert np.all(odin.core.dist.param_rows[0, P_LDRAG : P_LDRAG + 6] == 0)

@@ -26,6 +26,27 @@ is only comparable across policies over the same missions. So each evaluation wo
 mission set that some policy covers (:func:`mission_sets`), over the policies that cover all of it:
 here all four missions (the direct agents and the controllers) and the three SE(3) missions (every
 policy).
+
+**Second edition: paired statistics** (new summary keys; every first-edition key above keeps its value).
+Every policy is evaluated on the same evaluation seeds, and a seed fixes the episode's initial errors and
+its whole disturbance realisation whatever the policy flies (tested), so episodes pair seed by seed. A
+policy's per-episode returns form a (runs, seeds) matrix: an agent group has one row per training seed, a
+deterministic controller one row. Every second-edition interval is a 95 % percentile **two-stage
+bootstrap** (:func:`two_stage_replicates`): each resample draws the evaluation seeds with replacement
+(one draw shared by every policy compared, which keeps the pairing) and each policy's runs with
+replacement, apart; a controller's one run stays, so only its seeds resample. Agents and controllers
+therefore carry intervals of the same kind: over training runs and evaluation episodes both.
+
+- :func:`two_stage_estimates`: the mean return, the IQM return (across runs, of each run's mean) and
+  the success rate over the final window (``success_window``, docs/statistics.md), each with its CI
+  (``entry["two_stage"]``, beside ``entry["episode_returns"]`` and ``entry["episode_success_window"]``).
+- :func:`paired_probability_of_improvement`: P(X > Y) = the mean over seeds e and run pairs (i, j) of
+  1[R_X(i, e) > R_Y(j, e)] + 0.5 1[tie], against :data:`REFERENCE` (``summary["paired"]``).
+- :func:`performance_profiles`: rliable's score distributions (the fraction of runs x episodes with a
+  normalised score above tau) per evaluation world and mission set, stratified by mission
+  (``summary["profiles"]``, figures in ``summary["profile_figures"]``).
+- :func:`second_edition_tables` renders them: per env and world, mean return, success rate and
+  P(> reference), each [95 % CI].
 """
 
 from __future__ import annotations
@@ -162,7 +183,8 @@ def summary_entries(sweep: Sweep, out: Path) -> tuple[list[dict], list[dict], li
             # Second edition (new keys): per-episode returns and final-window success, runs x evaluation seeds.
             entry["episode_returns"] = episode_matrix(evals, "return", entry["eval_seeds"])
             entry["episode_success_window"] = episode_matrix(evals, "success_window", entry["eval_seeds"])
-            entry["two_stage"] = two_stage_estimates(entry["episode_returns"], entry["episode_success_window"])
+            entry["two_stage"] = two_stage_estimates(entry["episode_returns"], entry["episode_success_window"],
+                                                     BOOTSTRAP_REPS)  # fmt: skip
             entries.append(entry)
         if first["kind"] == "train":
             curve = _curve(members)
@@ -442,6 +464,15 @@ def _runs_by_seeds(matrix, name: str) -> np.ndarray:
     return m
 
 
+def _paired_matrices(matrices) -> list[np.ndarray]:
+    """``matrices`` as (runs, E, ...) float arrays (:func:`_runs_by_seeds`) on the same E evaluation
+    seeds; ``ValueError`` otherwise."""
+    mats = [_runs_by_seeds(m, f"matrices[{k}]") for k, m in enumerate(matrices)]
+    if any(m.shape[1] != mats[0].shape[1] for m in mats):
+        raise ValueError(f"matrices must share their evaluation seeds (axis 1), got shapes {[m.shape for m in mats]}")
+    return mats
+
+
 def two_stage_replicates(statistic, matrices, reps: int = BOOTSTRAP_REPS, seed: int = 0) -> np.ndarray:
     """Bootstrap replicates ``(reps, ...)`` of ``statistic`` over ``matrices``, each (runs_k, E, ...) of
     one policy on the same E evaluation seeds (column e: seed e for every matrix). Each replicate draws
@@ -449,10 +480,8 @@ def two_stage_replicates(statistic, matrices, reps: int = BOOTSTRAP_REPS, seed: 
     (training runs) with replacement, independently (each policy is its own stratum); a one-run matrix (a
     controller) keeps its run, so only its seeds resample. ``statistic`` takes the resampled arrays, each
     (r, runs_k, E, ...), and returns (r,) or (r, ...). Reproducible: NumPy's ``default_rng(seed)``."""
-    mats = [_runs_by_seeds(m, f"matrices[{k}]") for k, m in enumerate(matrices)]
+    mats = _paired_matrices(matrices)
     seeds = mats[0].shape[1]
-    if any(m.shape[1] != seeds for m in mats):
-        raise ValueError(f"matrices must share their evaluation seeds (axis 1), got shapes {[m.shape for m in mats]}")
     reps = positive_int(reps, "reps")
     rng = np.random.default_rng(seed)
     out = []
@@ -483,8 +512,9 @@ def percentile_ci(replicates: np.ndarray) -> list:
 def two_stage_ci(statistic, *matrices, reps: int = BOOTSTRAP_REPS, seed: int = 0) -> tuple[float, list[float]]:
     """``statistic`` of ``matrices`` (each (runs, E), see :func:`two_stage_replicates`) and its 95 %
     two-stage bootstrap percentile CI."""
-    point = float(np.asarray(statistic(*(_runs_by_seeds(m, "matrices")[None] for m in matrices))).reshape(-1)[0])
-    return point, percentile_ci(two_stage_replicates(statistic, matrices, reps, seed))
+    mats = _paired_matrices(matrices)
+    point = float(np.asarray(statistic(*(m[None] for m in mats))).reshape(-1)[0])
+    return point, percentile_ci(two_stage_replicates(statistic, mats, reps, seed))
 
 
 def mean_of_runs(m: np.ndarray) -> np.ndarray:
@@ -716,8 +746,10 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     figures = (_plot_curves(curves, out, entries) if curves else []) + (plot_aggregates(aggregates, out)
                                                               if aggregates["rows"] else [])  # fmt: skip
     paired = {"reference": REFERENCE, "statistic": "P(X > reference) on paired per-episode returns",
-              "bootstrap": SECOND_EDITION_BOOTSTRAP, "rows": paired_rows(entries)}  # fmt: skip
-    profiles = performance_profiles(entries) if aggregates["rows"] else {"taus": list(PROFILE_TAUS), "rows": []}
+              "bootstrap": SECOND_EDITION_BOOTSTRAP,
+              "rows": paired_rows(entries, REFERENCE, BOOTSTRAP_REPS)}  # fmt: skip
+    no_profiles = {"taus": list(PROFILE_TAUS), "rows": []}
+    profiles = performance_profiles(entries, BOOTSTRAP_REPS) if aggregates["rows"] else no_profiles
     profile_figures = plot_performance_profiles(profiles, out) if profiles["rows"] else []
     job_times = [json.loads((out / j.path / MARKER).read_text())["wall_time_s"] for j in done_jobs]
     summary = {

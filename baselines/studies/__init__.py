@@ -9,6 +9,8 @@
 - :mod:`.tune_benchmark`: the benchmark's RL hyperparameter searches (``scripts/tune_benchmark.py``);
 - :mod:`.publish_benchmark`: a benchmark sweep's agents, summary, tables and figures
   (``scripts/publish_benchmark.py``);
+- :mod:`.publish_edition2`: the same for the second edition's sweeps, ``sweeps/edition2/``
+  (``scripts/publish_edition2.py``, docs/edition2.md);
 - :mod:`.replay`: the shipped agents replayed on this CPU, against their published returns
   (``scripts/replay_agents.py``).
 

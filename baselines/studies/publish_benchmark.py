@@ -111,15 +111,17 @@ def _acts_alike(a: Path, b: Path, algo: str) -> bool:
     return True
 
 
-def ship_agents(sweep, out: Path, paths: set) -> dict:
-    """Copy the agents of the sweep's job ``paths`` into agents/; returns {sweep job path: shipped folder}."""
+def ship_agents(sweep, out: Path, paths: set, folder=None) -> dict:
+    """Copy the agents of the sweep's job ``paths`` into agents/ (``folder(job)``: where, relative to the
+    repository root; default :func:`agent_folder` of its config); returns {sweep job path: shipped folder}."""
+    folder = folder or (lambda job: agent_folder(job.config))
     shipped = {}
     for job in sweep.jobs:
         if job.kind == "train" and job.path not in paths:  # not (or no longer) behind a published number
-            shutil.rmtree(REPO_ROOT / agent_folder(job.config), ignore_errors=True)
+            shutil.rmtree(REPO_ROOT / folder(job), ignore_errors=True)
         if job.path not in paths:
             continue
-        target = REPO_ROOT / agent_folder(job.config)
+        target = REPO_ROOT / folder(job)
         staged = target.with_name(f".{target.name}.partial")
         shutil.rmtree(staged, ignore_errors=True)
         staged.mkdir(parents=True)
@@ -133,17 +135,19 @@ def ship_agents(sweep, out: Path, paths: set) -> dict:
             raise
         shutil.rmtree(target, ignore_errors=True)
         staged.rename(target)
-        shipped[job.path] = agent_folder(job.config)
+        shipped[job.path] = folder(job)
     return shipped
 
 
-def restore(sweep, out: Path) -> int:
+def restore(sweep, out: Path, folder=None) -> int:
     """Copy the shipped agents back into the sweep folder ``out`` as finished runs (their marker's hash
     must still be the spec's), so that ``auv-gym sweep`` on a fresh clone resumes instead of retraining;
-    returns the number restored. Controllers are not shipped: they rerun in seconds."""
+    returns the number restored (``folder`` as :func:`ship_agents`'). Controllers are not shipped: they
+    rerun in seconds."""
+    folder = folder or (lambda job: agent_folder(job.config))
     restored = 0
     for job in sweep.jobs:
-        source = REPO_ROOT / agent_folder(job.config) if job.kind == "train" else None
+        source = REPO_ROOT / folder(job) if job.kind == "train" else None
         if source is None or not (source / MARKER).exists():
             continue
         if json.loads((source / MARKER).read_text()).get("config_hash") != job.hash:
@@ -236,12 +240,12 @@ def headline_table(summary: dict, env: str = "AUVHeave-v0") -> str:
     return "\n".join([*lines, "", END])
 
 
-def replace_block(page: str, block: str) -> str:
-    """``page`` with the text between the markers (inclusive) replaced by ``block``."""
-    if BEGIN not in page or END not in page:
-        raise ValueError(f"no generated block: add the lines {BEGIN!r} and {END!r}")
-    head, rest = page.split(BEGIN, 1)
-    return head + block + rest.split(END, 1)[1]
+def replace_block(page: str, block: str, begin: str = BEGIN, end: str = END) -> str:
+    """``page`` with the text between the markers ``begin`` and ``end`` (inclusive) replaced by ``block``."""
+    if begin not in page or end not in page:
+        raise ValueError(f"no generated block: add the lines {begin!r} and {end!r}")
+    head, rest = page.split(begin, 1)
+    return head + block + rest.split(end, 1)[1]
 
 
 def main(argv=None) -> None:

@@ -18,6 +18,7 @@ from pathlib import Path
 from baselines.harness.worlds import disturbance_options
 
 ALGO_CHOICES = ("ppo", "sac", "td3")
+MODE_CHOICES = ("direct", "residual", "certified", "thrusters", "residual-thrusters")  # sweep_spec.MODES (a test)
 
 USAGE = """\
 Train reinforcement-learning agents on the ODIN underwater vehicle's Gymnasium environments and compare
@@ -226,7 +227,7 @@ def cmd_tune_rl(args) -> None:
                 action_mode=args.action_mode, disturbances=args.disturbances, duration=args.duration,
                 hyperparams=args.hyperparams,
                 train_seed=args.train_seed, reports=args.reports, max_concurrent=args.max_concurrent, cpus=args.cpus,
-                num_cpus=args.num_cpus, seed=args.seed)  # fmt: skip
+                num_cpus=args.num_cpus, seed=args.seed, seeds_per_trial=args.seeds_per_trial)  # fmt: skip
     except RuntimeError as exc:
         print(f"auv-gym: error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
@@ -268,10 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonnegative_int, default=0, help="training seed (default 0)")
     p.add_argument("--n-envs", type=_positive_int, help="default: the YAML's n_envs")
     p.add_argument("--out", help="run folder (default runs/ENV_ALGO_sSEED)")
-    p.add_argument("--action-mode", choices=["direct", "residual", "certified"], default="direct",
+    p.add_argument("--action-mode", choices=MODE_CHOICES, default="direct",
                    help="direct (default): the action is the wrench; residual: it is added to the tuned "
                    "geometric controller's output; certified: that residual, corrected to keep the law's "
-                   "Lyapunov decrease (auv_gym.certified)")  # fmt: skip
+                   "Lyapunov decrease (auv_gym.certified); thrusters: one command per thruster; "
+                   "residual-thrusters: the residual through the allocator (docs/thrusters.md)")  # fmt: skip
     p.add_argument("--disturbances", default=None,
                    help="training world: nominal (default; or none), ocean-train or ocean")  # fmt: skip
     p.add_argument("--severity", type=_severity, default=1.0, help=_SEVERITY_HELP)
@@ -381,13 +383,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", help="join a Ray cluster: auto, or ray://HOST:10001 (default: a local Ray)")
     p.add_argument("--timesteps", type=_positive_int, default=50_000, help="env steps per trial (default 50000)")
     p.add_argument("--out", help="rl-zoo3 YAML to write or update (default runs/tune-rl/ALGO[-residual].yml)")
-    p.add_argument("--action-mode", choices=["direct", "residual"], default="direct",
-                   help="direct (default) or residual, as auv-gym train's")  # fmt: skip
+    p.add_argument("--action-mode", choices=MODE_CHOICES, default="direct",
+                   help="direct (default), residual, certified, thrusters or residual-thrusters")  # fmt: skip
     p.add_argument("--disturbances", default=None, help="training (and validation) world, e.g. ocean-train")
     p.add_argument("--duration", type=float, help="episode length in s, training and validation (default: the env's)")
     p.add_argument("--hyperparams", help="rl-zoo3 YAML the search starts from (default: the shipped one)")
     p.add_argument("--train-seed", type=_nonnegative_int, default=0, help="training seed of every trial (default 0)")
     p.add_argument("--reports", type=_positive_int, default=5, help="validation scores per trial, ASHA's rungs (5)")
+    p.add_argument("--seeds-per-trial", type=_positive_int, default=1,
+                   help="training runs per configuration, scored by their mean; above 1 no early stopping (1)")
     p.add_argument("--max-concurrent", type=_positive_int, help="trials at once (default: as CPUs allow)")
     p.add_argument("--cpus", type=float, default=1.0, help="CPUs per trial (default 1)")
     p.add_argument("--num-cpus", type=_positive_int, help="CPUs of the local Ray (default: this machine's)")

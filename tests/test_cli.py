@@ -285,3 +285,11 @@ def test_tune_never_writes_into_the_package_by_default():
     assert not default.is_absolute() and default.parts[0] == "runs"
     assert Path(auv_gym.__file__).parent not in (Path.cwd() / default).resolve().parents
     assert default.resolve() != TUNED_GAINS_FILE.resolve()
+
+
+def test_the_cli_offers_every_action_mode_the_sweeps_take():
+    """The CLI's literal list (kept literal so that --help imports nothing heavy) is the sweeps' modes."""
+    from baselines.cli import MODE_CHOICES
+    from baselines.harness.sweep_spec import MODES
+
+    assert MODE_CHOICES == MODES

@@ -364,10 +364,42 @@ def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, ca
     assert record["budget"]["train_episodes_approx"] == record["budget"]["env_steps"] // 80
 
 
+@pytest.mark.slow
+def test_tune_rl_with_seeds_per_trial_trains_every_seed_of_every_trial(local_ray, tmp_path, capsys):
+    """The second edition's budget: every trial trains all its seeds (no early stop), its score the mean of
+    their final validation returns, and the record counts trials x seeds training runs."""
+    out = tmp_path / "ppo.yml"
+    rc = main(["tune-rl", "--algo", "ppo", "--env", "AUVHeave-v0", "--trials", "2", "--timesteps", "2048",
+               "--seeds-per-trial", "2", "--duration", "4", "--out", str(out)])  # fmt: skip
+    assert rc == 0
+    record = json.loads((tmp_path / "ppo_AUVHeave-v0_trials.json").read_text())
+    budget = record["budget"]
+    assert budget["seeds_per_trial"] == 2 and budget["training_runs"] == 4 and budget["asha_grace_reports"] is None
+    assert budget["wall_time_s"] > 0 and budget["tpe_startup_trials"] == 1
+    for t in record["trials"]:
+        assert t["reports"] == 2 and t["timesteps"] >= 2 * 2048
+
+
+def test_tune_rl_never_prunes_before_the_first_gradient_step():
+    """ASHA's grace period ends at the first report after every configuration's first update: PPO's
+    longest rollout (512 steps x n_envs), SAC's and TD3's latest learning_starts (10,000) plus a step."""
+    from baselines.harness.tune_rl import first_update, grace_reports, startup_trials
+
+    assert first_update("ppo", 16) == 512 * 16 and first_update("sac", 4) == 10_004 == first_update("td3", 4)
+    for algo, n_envs, timesteps, reports in (("ppo", 16, 200_000, 10), ("sac", 4, 80_000, 5), ("td3", 4, 20_000, 8)):
+        grace = grace_reports(algo, n_envs, timesteps, reports)
+        if grace < reports:  # ASHA may cut at the end of the grace period: after the first update
+            assert grace * (timesteps // reports) > first_update(algo, n_envs)
+    assert grace_reports("td3", 4, 20_000, 8) == 5  # 2,500 steps per report: the first after 10,004 is the 5th
+    assert [startup_trials(n) for n in (1, 4, 8, 32, 100)] == [1, 1, 2, 8, 10]  # always fewer than the trials
+    # (but one trial: it is its own start-up)
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
         (["--trials", "0"], "--trials: must be > 0"),
+        (["--seeds-per-trial", "0"], "--seeds-per-trial: must be > 0"),
         (["--env", "AUVFoo-v0"], "unknown environment 'AUVFoo-v0'"),
         (["--address", "ray://127.0.0.1:1"], "--address ray://127.0.0.1:1: unreachable"),
         (["--timesteps", "10"], "--timesteps must be >= reports x n_envs"),

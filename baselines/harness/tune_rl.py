@@ -7,7 +7,15 @@ VecEnv's envs get ``train_seed .. train_seed + n_envs - 1``) and is scored on th
 :data:`VALIDATION_SEEDS` (500-509), disjoint from the evaluation seeds 1000-1019 that results publish
 and from the CEM's training seeds 0-7. The score is the mean return over the validation episodes of
 the deterministic policy, in the training world; it is reported ``reports`` times during training
-(an SB3 callback calls ``ray.tune.report``), which is what ASHA compares.
+(an SB3 callback calls ``ray.tune.report``), which is what ASHA compares. ASHA's first cut comes only
+after every configuration the space holds has made its first gradient step (:func:`first_update`).
+
+With ``seeds_per_trial`` = k > 1 (the second edition's equal budget, docs/tuning.md), a trial trains k
+runs one after the other, with training seeds ``train_seed + 100 j`` (j < k; 100 apart, so that their
+envs' seeds never overlap), scores each at its end, and reports the mean over its runs so far after
+each; no trial is stopped early, so the search costs exactly trials x k training runs, as the
+controllers' (:mod:`baselines.harness.tuning`). Optuna's TPE starts from random samples for its first
+:func:`startup_trials` trials, fewer than the trials, so the search is guided from then on.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +35,7 @@ from auv_gym.validation import positive_int, positive_number
 from ..io import write_atomic, write_json_atomic
 from ..policies.rl import ALGOS, parse_literal
 from .evaluation import run_episodes
+from .sweep_spec import MODES
 from .worlds import NOMINAL_NAMES, disturbance_options
 
 VALIDATION_SEEDS = tuple(range(500, 510))
@@ -77,6 +87,34 @@ def search_space(algo: str) -> dict:
         ent = tune.choice(["auto_0.001", "auto_0.01", "auto_0.1"])
         return {**off_policy, "log_std_init": tune.uniform(-3.0, -0.5), "ent_coef": ent}
     return {**off_policy, "noise_std": tune.uniform(0.05, 0.5)}
+
+
+SEED_STRIDE = 100
+"""The training seeds of one trial's runs are ``train_seed + SEED_STRIDE * j``."""
+
+
+def startup_trials(trials: int) -> int:
+    """TPE's random start-up trials: a quarter of the trials, at least 1, at most Optuna's default of 10
+    (with fewer trials than its default every sample of a search would be random)."""
+    return max(1, min(10, trials // 4))
+
+
+def first_update(algo: str, n_envs: int) -> int:
+    """The env steps after which every configuration of ``algo``'s search space has made its first
+    gradient step: PPO after its longest rollout (n_steps x n_envs), SAC and TD3 after their latest
+    ``learning_starts`` plus one ``train_freq`` of the vectorised env."""
+    space = search_space(algo)
+    if algo == "ppo":
+        return max(space["n_steps"].categories) * n_envs
+    return max(space["learning_starts"].categories) + n_envs
+
+
+def grace_reports(algo: str, n_envs: int, timesteps: int, reports: int) -> int:
+    """ASHA's grace period in reports: the first report taken after :func:`first_update` (and at least a
+    quarter of the reports, as before), at most ``reports`` (then ASHA cannot stop a trial at all)."""
+    every = timesteps // reports
+    after_update = -(-(first_update(algo, n_envs) + 1) // every)  # ceil
+    return min(reports, max(1, reports // 4, after_update))
 
 
 def _native(value):
@@ -153,8 +191,9 @@ def _validation_callback(env_id: str, seeds, env_options: dict, every: int, repo
 
 
 def trial(config: dict, *, algo: str, env_id: str, timesteps: int, n_envs: int, env_options: dict, base: dict,
-          train_seed: int, val_seeds, reports: int, cpus: float) -> None:  # fmt: skip
-    """One Ray Tune trial: train ``algo`` with the sampled ``config`` and report validation returns."""
+          train_seed: int, val_seeds, reports: int, cpus: float, seeds_per_trial: int = 1) -> None:  # fmt: skip
+    """One Ray Tune trial: train ``algo`` with the sampled ``config`` and report validation returns (with
+    ``seeds_per_trial`` > 1: one report per run, the mean of its runs' final scores so far)."""
     import yaml
     from ray import tune
 
@@ -165,10 +204,32 @@ def trial(config: dict, *, algo: str, env_id: str, timesteps: int, n_envs: int, 
     with tempfile.TemporaryDirectory(prefix="auv-gym-trial-") as tmp:
         hp_file = Path(tmp) / "hyperparams.yml"
         hp_file.write_text(yaml.safe_dump({env_id: to_entry(algo, base, config)}, sort_keys=False))
+        if seeds_per_trial > 1:
+            _seeded_runs(algo, env_id, timesteps, n_envs, env_options, hp_file, train_seed, val_seeds,
+                         seeds_per_trial, Path(tmp), tune.report)  # fmt: skip
+            return
         callback = _validation_callback(env_id, list(val_seeds), env_options, timesteps // reports, reports,
                                         tune.report)  # fmt: skip
         train(algo, env_id, timesteps, train_seed, n_envs, Path(tmp) / "run", env_options, str(hp_file),
               progress_bar=False, eval_episodes=1, n_evals=1, callbacks=[callback])  # fmt: skip
+
+
+def _seeded_runs(algo, env_id, timesteps, n_envs, env_options, hp_file, train_seed, val_seeds, runs, tmp, report):
+    """Train ``runs`` runs of one configuration in turn, each scored on ``val_seeds`` at its end; after each,
+    ``report`` the mean over the runs so far (and the env steps of all of them)."""
+    from .training import train
+
+    scores, errors, steps = [], [], 0
+    for j in range(runs):
+        last = {}
+        callback = _validation_callback(env_id, list(val_seeds), env_options, timesteps, 1, last.update)
+        train(algo, env_id, timesteps, train_seed + SEED_STRIDE * j, n_envs, tmp / f"run{j}", env_options,
+              str(hp_file), progress_bar=False, eval_episodes=1, n_evals=1, callbacks=[callback])  # fmt: skip
+        scores.append(last["val_return"])
+        errors.append(last["val_rms_position_error"])
+        steps += last["timesteps"]
+        report({"val_return": float(np.mean(scores)), "val_rms_position_error": float(np.mean(errors)),
+                "timesteps": steps, "seed_returns": list(scores)})  # fmt: skip
 
 
 def trials_record(out: os.PathLike, env_id: str) -> Path:
@@ -181,7 +242,7 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
             action_mode: str = "direct", disturbances: str | None = None, duration: float | None = None,
             hyperparams=None, train_seed: int = 0,
             val_seeds=VALIDATION_SEEDS, reports: int = 5, max_concurrent: int | None = None, cpus: float = 1.0,
-            num_cpus: int | None = None, seed: int = 0, echo=print) -> dict:  # fmt: skip
+            num_cpus: int | None = None, seed: int = 0, seeds_per_trial: int = 1, echo=print) -> dict:  # fmt: skip
     """Search ``algo``'s hyperparameters on ``env`` with ``trials`` trials of ``timesteps`` env steps.
 
     Args:
@@ -202,9 +263,11 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
             (default: the shipped one).
         train_seed (int): the seed trials train with.
         val_seeds (Sequence[int]): the seeds trials are scored on.
-        reports: validation scores per trial (ASHA's time unit).
+        reports: validation scores per trial (ASHA's time unit); with ``seeds_per_trial`` > 1 one per run.
         max_concurrent (int | None): trials at a time (default: as CPUs allow).
         cpus (float): CPUs per trial.
+        seeds_per_trial (int): training runs per configuration (seeds ``train_seed + 100 j``), its score
+            the mean of theirs; above 1 no trial is stopped early (every trial costs the same).
 
     Returns:
         ``{"best": entry, "best_val_return", "trials": [...], "budget": {...}, "out": path}``.
@@ -222,10 +285,13 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     timesteps = positive_int(timesteps, "--timesteps")
     reports = positive_int(reports, "--reports")
     cpus = positive_number(cpus, "--cpus")
+    seeds_per_trial = positive_int(seeds_per_trial, "--seeds-per-trial")
+    if seeds_per_trial > 1:
+        reports = seeds_per_trial
     if max_concurrent is not None:
         max_concurrent = positive_int(max_concurrent, "--max-concurrent")
-    if action_mode not in ("direct", "residual"):
-        raise ValueError(f"--action-mode must be direct or residual, got {action_mode!r}")
+    if action_mode not in MODES:
+        raise ValueError(f"--action-mode must be one of {list(MODES)}, got {action_mode!r}")
     if disturbances is not None and disturbances not in (*PRESETS, *NOMINAL_NAMES):
         raise ValueError(f"--disturbances: unknown world {disturbances!r}; choose from {sorted(PRESETS)}")
     overlap = sorted(set(val_seeds) & set(range(1000, 1020)))
@@ -235,8 +301,8 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     n_envs = int(base.get("n_envs", 8))
     if timesteps < reports * n_envs:
         raise ValueError(f"--timesteps must be >= reports x n_envs = {reports * n_envs}, got {timesteps}")
-    out = Path(out or f"runs/tune-rl/{algo}{'-residual' if action_mode == 'residual' else ''}.yml")
-    env_options = {"action_mode": "residual"} if action_mode == "residual" else {}
+    out = Path(out or f"runs/tune-rl/{algo}{'' if action_mode == 'direct' else '-' + action_mode}.yml")
+    env_options = {} if action_mode == "direct" else {"action_mode": action_mode}
     env_options.update(disturbance_options(disturbances))
     if duration is not None:
         env_options["duration"] = positive_number(duration, "--duration", "s")
@@ -248,11 +314,11 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
         num_cpus = positive_int(num_cpus, "--num-cpus")
     check_address(address)
 
-    started = init_ray(address, num_cpus)
+    started, start = init_ray(address, num_cpus), time.time()
     storage = tempfile.mkdtemp(prefix="auv-gym-tune-", dir="/tmp")
     try:
         results = _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_seed, val_seeds,
-                          reports, max_concurrent, cpus, seed, storage)  # fmt: skip
+                          reports, max_concurrent, cpus, seed, storage, seeds_per_trial)  # fmt: skip
     finally:
         shutil.rmtree(storage, ignore_errors=True)
         if started:
@@ -264,13 +330,25 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     if not finished:
         errors = {t["error"] for t in results if t["error"]}
         raise RuntimeError(f"every trial failed; first error: {sorted(errors)[0] if errors else 'no score reported'}")
+    wall = time.time() - start
     complete = [t for t in finished if t["reports"] == reports] or finished  # ASHA-stopped ones scored less far
     best = max(complete, key=lambda t: t["val_return"])
     entry = to_entry(algo, base, best["config"])
     env_steps = int(sum(t["timesteps"] or 0 for t in results))
-    budget = {"trials": trials, "env_steps": env_steps, "train_episodes_approx": env_steps // episode,
-              "validation_episodes": int(sum(t["reports"] for t in results)) * len(val_seeds),
-              "timesteps_per_trial": timesteps, "reports_per_trial": reports, "episode_steps": episode}  # fmt: skip
+    budget = {
+        "trials": trials,
+        "seeds_per_trial": seeds_per_trial,
+        "training_runs": int(sum(t["reports"] for t in results)) if seeds_per_trial > 1 else trials,
+        "env_steps": env_steps,
+        "train_episodes_approx": env_steps // episode,
+        "validation_episodes": int(sum(t["reports"] for t in results)) * len(val_seeds),
+        "timesteps_per_run": timesteps,
+        "reports_per_trial": reports,
+        "episode_steps": episode,
+        "tpe_startup_trials": startup_trials(trials),
+        "wall_time_s": wall,
+        "asha_grace_reports": None if seeds_per_trial > 1 else grace_reports(algo, n_envs, timesteps, reports),
+    }
 
     table = {}
     if out.exists():
@@ -294,18 +372,19 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
 
 
 def _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_seed, val_seeds, reports,
-            max_concurrent, cpus, seed, storage) -> list[dict]:  # fmt: skip
+            max_concurrent, cpus, seed, storage, seeds_per_trial=1) -> list[dict]:  # fmt: skip
     """Run the Tuner; every trial's sampled config, last scores and error."""
     import optuna
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search.optuna import OptunaSearch
 
-    searcher = OptunaSearch(metric="val_return", mode="max", sampler=optuna.samplers.TPESampler(seed=seed))
+    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=startup_trials(trials))
+    searcher = OptunaSearch(metric="val_return", mode="max", sampler=sampler)
     scheduler = ASHAScheduler(
         metric="val_return", mode="max", time_attr="training_iteration", max_t=reports,
-        grace_period=max(1, reports // 4), reduction_factor=3,
-    )  # fmt: skip
+        grace_period=grace_reports(algo, n_envs, timesteps, reports), reduction_factor=3,
+    ) if seeds_per_trial == 1 else tune.schedulers.FIFOScheduler()  # fmt: skip
     fixed = {
         "algo": algo,
         "env_id": env_id,
@@ -317,6 +396,7 @@ def _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_se
         "val_seeds": tuple(val_seeds),
         "reports": reports,
         "cpus": cpus,
+        "seeds_per_trial": seeds_per_trial,
     }
     trainable = tune.with_resources(tune.with_parameters(trial, **fixed), {"cpu": cpus})
     tuner = tune.Tuner(

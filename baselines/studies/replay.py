@@ -129,8 +129,12 @@ def replay(folder: str | Path) -> dict:
 
 
 def shipped_agents() -> list[str]:
-    """Every agent folder under agents/ that publishes per-episode returns, repo-relative, sorted."""
-    return sorted(str(p.parent.relative_to(REPO_ROOT)) for p in (REPO_ROOT / "agents").rglob("evaluation.json"))
+    """Every agent folder of the first edition under agents/ that publishes per-episode returns,
+    repo-relative, sorted (the second edition's, ``agents/edition2/``, are still being trained: their
+    replay record comes with their edition)."""
+    agents = REPO_ROOT / "agents"
+    return sorted(str(p.parent.relative_to(REPO_ROOT)) for p in agents.rglob("evaluation.json")
+                  if p.relative_to(agents).parts[0] != "edition2")  # fmt: skip
 
 
 def _off(record: dict, published: list) -> list[bool]:

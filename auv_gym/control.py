@@ -196,46 +196,98 @@ def attitude_error(state: dict, ref: dict) -> np.ndarray:
 
 TUNED_GAINS_FILE = Path(__file__).with_name("tuned_gains.json")
 
+DEFAULT_VEHICLE = "odin"
+"""The vehicle whose tuned gains are the table's top level (the first edition's keys, as published)."""
+
+VEHICLE_TABLES = "vehicles"
+"""The top-level key under which another vehicle's tuned gains ship: ``table["vehicles"][vehicle]`` has
+the layout of the top level (one table per controller, ``procedure``, ``provenance``)."""
+
 
 def tuned_table() -> dict:
-    """The shipped tuning results (empty if none)."""
+    """The shipped tuning results (empty if none): ODIN's tables at the top level, other vehicles' under
+    :data:`VEHICLE_TABLES` (:func:`vehicle_table` picks one)."""
     return json.loads(TUNED_GAINS_FILE.read_text()) if TUNED_GAINS_FILE.exists() else {}
+
+
+def vehicle_table(table: dict, vehicle: str = DEFAULT_VEHICLE) -> dict:
+    """The part of a tuned-gains ``table`` (the layout of ``auv_gym/tuned_gains.json``) that holds
+    ``vehicle``'s tables: the top level for ODIN, ``table["vehicles"][vehicle]`` (empty if absent) else.
+    ``ValueError`` naming ``vehicle`` for a name that is no vehicle."""
+    from .vehicles import get_vehicle
+
+    name = get_vehicle(vehicle).name
+    return table if name == DEFAULT_VEHICLE else table.get(VEHICLE_TABLES, {}).get(name, {})
+
+
+def vehicle_of(flown) -> str:
+    """The vehicle name of ``flown``: a core (anything with a ``vehicle`` attribute, e.g. a
+    :class:`~auv_gym.envs.core.TrackingCore`), a mission name (ODIN's), or a
+    :class:`~auv_gym.missions.Mission` (the vehicle whose published parameters it carries, as
+    :func:`auv_gym.vehicles.fly` gives them; ODIN otherwise, the thesis' missions and their variants)."""
+    from .missions import get_mission
+    from .vehicles import VEHICLES
+
+    vehicle = getattr(flown, "vehicle", None)
+    if vehicle is not None:
+        return vehicle.name
+    params = get_mission(flown).params
+    for v in VEHICLES.values():
+        if not v.uses_mission_params and params == v.params:
+            return v.name
+    return DEFAULT_VEHICLE
 
 
 TUNED_TABLES = ("geometric", "pid", "geometric-integral")
 """The controllers whose tuning results ship, each a table of ``auv_gym/tuned_gains.json``."""
 
 
-def tuned_entry(controller: str, mission) -> dict | None:
-    """The shipped tuning result of ``controller`` (one of :data:`TUNED_TABLES`) for ``mission`` (a
-    :class:`~auv_gym.missions.Mission` or its name), or None if none ships. Its ``"gains"`` are the
-    controller's keyword dict. The one place that knows which key each table uses: the geometric law's
-    entries belong to a gain set (``mission.gains``: missions sharing a gain set share its tuned gains;
-    :func:`load_gains` and :func:`has_tuned_gains`, which a residual agent's base law goes through, take
-    that gain set directly), the others' to the mission (``mission.name``)."""
+def tuned_key(controller: str, mission) -> str:
+    """The key of ``mission``'s entry in ``controller``'s table: the geometric law's entries belong to a
+    gain set (``mission.gains``: missions sharing a gain set share its tuned gains), the others' to the
+    mission (``mission.name``)."""
     from .missions import get_mission
 
     if controller not in TUNED_TABLES:
         raise ValueError(f"controller must be one of {list(TUNED_TABLES)}, got {controller!r}")
     mission = get_mission(mission)
-    key = mission.gains if controller == "geometric" else mission.name
-    return tuned_table().get(controller, {}).get(key)
+    return mission.gains if controller == "geometric" else mission.name
 
 
-def has_tuned_gains(mission_gains: str) -> bool:
-    """Whether tuned geometric gains ship for this gain set."""
-    return mission_gains in tuned_table().get("geometric", {})
+def tuned_entry(controller: str, mission, vehicle: str | None = None) -> dict | None:
+    """The shipped tuning result of ``controller`` (one of :data:`TUNED_TABLES`) for ``mission`` flown
+    by ``vehicle``, or None if none ships. Its ``"gains"`` are the controller's keyword dict.
+
+    ``mission``: a :class:`~auv_gym.missions.Mission`, its name, or a core (its ``mission`` and
+    ``vehicle``). ``vehicle``: a vehicle name (default: :func:`vehicle_of` ``mission``, so a mission the
+    BlueROV2 flies, a core's included, reads the BlueROV2's entries; ODIN's lookups are the first
+    edition's, unchanged). The one place that knows which key each table uses (:func:`tuned_key`):
+    :func:`load_gains` and :func:`has_tuned_gains`, which a residual agent's base law goes through, take
+    the gain set directly. A vehicle without an entry gets None, never another vehicle's gains."""
+    if vehicle is None:
+        vehicle = vehicle_of(mission)
+    if hasattr(mission, "vehicle"):  # a core: the mission it flies
+        mission = mission.mission
+    key = tuned_key(controller, mission)
+    return vehicle_table(tuned_table(), vehicle).get(controller, {}).get(key)
 
 
-def load_gains(mission_gains: str, which: str = "tuned") -> GeometricGains:
-    """Gains by preset: ``"thesis"`` (the thesis' for the mission's gain set) or ``"tuned"`` (this
-    package's tuned gains, ``auv_gym/tuned_gains.json``, written by ``auv-gym tune --out`` naming it)."""
+def has_tuned_gains(mission_gains: str, vehicle: str = DEFAULT_VEHICLE) -> bool:
+    """Whether tuned geometric gains ship for this gain set (on ``vehicle``: ODIN by default)."""
+    return mission_gains in vehicle_table(tuned_table(), vehicle).get("geometric", {})
+
+
+def load_gains(mission_gains: str, which: str = "tuned", vehicle: str = DEFAULT_VEHICLE) -> GeometricGains:
+    """Gains by preset: ``"thesis"`` (the thesis' for the mission's gain set, whatever the vehicle) or
+    ``"tuned"`` (this package's tuned gains for ``vehicle``, ODIN by default, ``auv_gym/tuned_gains.json``,
+    written by ``auv-gym tune --out`` naming it)."""
     if which == "thesis":
         return GeometricGains.thesis(mission_gains)
     if which != "tuned":
         raise ValueError(f"gains must be 'thesis' or 'tuned', got {which!r}")
-    table = tuned_table()
+    table = vehicle_table(tuned_table(), vehicle)
     if mission_gains not in table.get("geometric", {}):
-        raise ValueError(f"no tuned gains for {mission_gains!r} in {TUNED_GAINS_FILE}; run auv-gym tune "
-                         f"--out {TUNED_GAINS_FILE}")  # fmt: skip
+        where = "" if vehicle == DEFAULT_VEHICLE else f" --vehicle {vehicle}"
+        raise ValueError(f"no tuned gains for {mission_gains!r} (vehicle {vehicle!r}) in {TUNED_GAINS_FILE}; run "
+                         f"auv-gym tune{where} --out {TUNED_GAINS_FILE}")  # fmt: skip
     return GeometricGains(**table["geometric"][mission_gains]["gains"])

@@ -146,7 +146,8 @@ def _builtin(name: str, env_id: str, control_dt: float, duration: float | None =
 
 
 def wrench_builtin(name: str, core):
-    """The built-in wrench controller ``name`` for ``core``."""
+    """The built-in wrench controller ``name`` for ``core``, its tuned gains the core's vehicle's
+    (:func:`auv_gym.control.tuned_entry`: ODIN's as published, the BlueROV2's its own)."""
     if name == "nmpc":
         from ..policies.nmpc import NMPCController  # CasADi is an optional dependency
 
@@ -158,7 +159,7 @@ def wrench_builtin(name: str, core):
     if name == "geometric":
         return GeometricController.for_env(core)
     if name == "geometric-tuned":
-        return GeometricController.for_env(core, gains=load_gains(core.mission.gains, "tuned"))
+        return GeometricController.for_env(core, gains=load_gains(core.mission.gains, "tuned", core.vehicle.name))
     return GeometricIntegralController.for_env(core, gains=GeometricIntegralController.tuned_gains(core.mission))
 
 

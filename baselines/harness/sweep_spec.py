@@ -98,11 +98,13 @@ class Job:
 
 
 @functools.cache
-def _mission_of(env_id: str):
-    """The mission whose gains ``env_id``'s built-in controllers use (AUVTrack-v0: its first reference's)."""
+def _mission_of(env_id: str, vehicle: str | None = None):
+    """The mission whose gains ``env_id``'s built-in controllers use (AUVTrack-v0: its first reference's), as
+    ``vehicle`` (a job's ``vehicle`` env option; None: the env's own) flies it: its parameters tell
+    :func:`auv_gym.control.tuned_entry` which vehicle's entries the controllers read."""
     from auv_gym.envs.registry import make_core
 
-    return make_core(env_id).mission
+    return make_core(env_id, **({} if vehicle is None else {"vehicle": vehicle})).mission
 
 
 def job_inputs(config: dict) -> dict:
@@ -111,9 +113,9 @@ def job_inputs(config: dict) -> dict:
     (the tuned geometric gains, or the thesis' where none ship, unless the spec's env options name the
     gains), else none. A job whose marker recorded other inputs is stale, so re-tuning the gains reruns
     exactly the jobs that use them (a spec's hash cannot see them: they are the package's, not the spec's)."""
-    from auv_gym.control import GeometricGains, tuned_entry
+    from auv_gym.control import DEFAULT_VEHICLE, GeometricGains, tuned_entry
 
-    mission = _mission_of(config["env"])
+    mission = _mission_of(config["env"], (config.get("env_options") or {}).get("vehicle"))
     if config["kind"] == "controller":
         table = BUILTIN_TUNED_TABLE.get(config["policy"].removesuffix(ALLOCATED_SUFFIX))
         if table is None:
@@ -122,7 +124,7 @@ def job_inputs(config: dict) -> dict:
         return {"tuned_gains": {table: entry["gains"] if entry else None}}
     if not _reads_package_base_law(config):
         return {}
-    entry = tuned_entry("geometric", mission)
+    entry = tuned_entry("geometric", mission, DEFAULT_VEHICLE)  # the core's base law reads ODIN's table
     return {"residual_gains": entry["gains"] if entry else GeometricGains.thesis(mission.gains).to_dict()}
 
 

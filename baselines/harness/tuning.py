@@ -21,21 +21,42 @@ position and attitude springs); it starts from the *tuned* geometric gains and r
 The attitude mission (the SO(3) law on the attitude-only plant) is tuned on its first 60 s
 (:data:`MISSION_ENV_OPTIONS`), and the entries of each vector that its plant never reads are held
 fixed (:data:`INERT_ON_ATTITUDE`): the geometric search has four dimensions there, PID's three.
+
+Second edition (``method="optuna"``, :func:`optuna_search`): the same vectors, starts and objective, searched
+by Optuna's CMA-ES sampler within a budget stated as trials x seeds per trial (default 32 x 3, as RL's
+32 trials x 3 training seeds): each trial is one gain set scored on the first ``seeds_per_trial`` training
+seeds. docs/tuning.md gives the procedure, the budget in env steps, episodes and wall time, and the
+comparison with the CEM on held-out seeds.
+
+Vehicles (``vehicle``): ODIN's episodes are the ``AUV*`` ids'; another vehicle's are its registered ids'
+(the BlueROV2 ids: thruster mode, the controllers' wrench through the allocator), and its results go to its
+own tables (:func:`auv_gym.control.vehicle_table`).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-from auv_gym.control import TUNED_TABLES, GeometricGains, tuned_entry, tuned_table
-from auv_gym.envs.registry import ENV_IDS
+from auv_gym.control import (
+    DEFAULT_VEHICLE,
+    TUNED_TABLES,
+    VEHICLE_TABLES,
+    GeometricGains,
+    tuned_entry,
+    tuned_table,
+)
+from auv_gym.envs.registry import ENV_IDS, ENVS, make_core
 from auv_gym.missions import get_mission
+from auv_gym.validation import positive_int
+from auv_gym.vehicles import get_vehicle
 
 from ..io import provenance, write_atomic
+from ..policies.allocated import ThrusterAllocation
 from ..policies.geometric import GeometricController
 from ..policies.geometric_integral import GeometricIntegralController, GeometricIntegralGains
 from ..policies.pid import PIDController, PIDGains
@@ -126,56 +147,163 @@ tuner holds them at their start (:func:`cross_entropy`'s ``fixed``), so that it 
 and ships those gains at their start values (to round-off)."""
 
 
-def tune_mission(mission_name: str, controller: str, iterations=16, population=16, progress=print,
-                 start_gains: dict | None = None, disturbances: str | None = None) -> dict:  # fmt: skip
-    """Tune ``controller`` (one of ``CONTROLLERS``) for a mission on TRAIN_SEEDS; returns a result dict.
+OPTUNA_TRIALS = 32
+"""The Optuna search's default trials: RL's searches' 32 (issue 27: one budget in trials x seeds for all)."""
+
+OPTUNA_SEEDS_PER_TRIAL = 3
+"""The Optuna search's default seeds per trial: each trial's gain set is scored on the first 3 training
+seeds, one episode each, as an RL trial trains 3 seeds (docs/tuning.md argues the correspondence)."""
+
+OPTUNA_SIGMA0 = 1.5
+"""The CMA-ES start's standard deviation in log-gain space: the CEM's ``sigma0``. The search box is the start
++- 3 sigma0 on each free entry (a factor e^4.5 = 90 either way), which makes it CMA-ES' default (box / 6)."""
+
+METHODS = ("cem", "gradient", "optuna")
+"""``tune_all``'s methods: the first edition's CEM, the JAX gradient (geometric law), Optuna's CMA-ES."""
+
+
+def optuna_search(objective, z0, trials=OPTUNA_TRIALS, fixed=(), seed=0, population=None, progress=None):
+    """Maximise ``objective(z)`` with Optuna's CMA-ES sampler (``optuna.samplers.CmaEsSampler``) in
+    ``trials`` evaluations, the first at ``z0``; returns (best z, best value, history: the best value after
+    each trial). The entries ``fixed`` (indices) stay at ``z0``; the free ones range over z0 +- 3
+    :data:`OPTUNA_SIGMA0`, whose centre is the CMA-ES start and a sixth of whose width its initial step.
+    ``population``: CMA-ES' population (default: its own, 4 + 3 ln(dimension)). A candidate the objective
+    scores -inf (gains outside the valid set) is pruned: it counts in the budget and CMA-ES ignores it."""
+    import optuna
+
+    trials = positive_int(trials, "trials")
+    z0 = np.asarray(z0, dtype=float)
+    free = [i for i in range(len(z0)) if i not in set(fixed)]
+    width = 3 * OPTUNA_SIGMA0
+    names = [f"z{i}" for i in free]
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.CmaEsSampler(seed=seed, popsize=population, n_startup_trials=1,
+                                           warn_independent_sampling=False)  # fmt: skip
+    study = optuna.create_study(direction="maximize", sampler=sampler)
+    study.enqueue_trial({name: float(z0[i]) for name, i in zip(names, free, strict=True)})
+    history, best, best_z = [], -np.inf, z0.copy()
+    for number in range(trials):
+        trial = study.ask()
+        z = z0.copy()
+        for name, i in zip(names, free, strict=True):
+            z[i] = trial.suggest_float(name, z0[i] - width, z0[i] + width)
+        value = float(objective(z))
+        if np.isfinite(value):
+            study.tell(trial, value)
+        else:
+            study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+        if value > best:
+            best, best_z = value, z
+        history.append(best)
+        if progress and ((number + 1) % 8 == 0 or number + 1 == trials):
+            progress(f"  trial {number + 1}/{trials}: best mean return {best:.2f}")
+    return best_z, best, history
+
+
+def tuning_env_id(mission_name: str, vehicle: str = DEFAULT_VEHICLE) -> str:
+    """The env id a mission is tuned on for ``vehicle``: ODIN's ``AUV*`` id, another vehicle's registered id
+    (``BlueROV2Heave-v0``: its thruster mode included)."""
+    name = get_vehicle(vehicle).name
+    if name == DEFAULT_VEHICLE:
+        return ENV_IDS[mission_name]
+    for e in ENVS.values():
+        if e.mission == mission_name and e.initial_error == "random" and dict(e.options).get("vehicle") == name:
+            return e.env_id
+    raise ValueError(f"vehicle {name!r} has no registered env for mission {mission_name!r}")
+
+
+def make_controller(controller: str, core, gains):
+    """``controller`` with ``gains`` for ``core`` (its flown mission, limits and layout; ``for_env``), through
+    the allocator on a core in thruster mode: what ``baselines.harness.specs`` builds for a plain name."""
+    cls = {"geometric": GeometricController, "geometric-integral": GeometricIntegralController,
+           "pid": PIDController}[controller]  # fmt: skip
+    policy = cls.for_env(core, gains=gains)
+    return policy if core.thrusters is None else ThrusterAllocation(policy, core.vehicle.thrusters)
+
+
+CEM_POPULATION = 16
+"""The CEM's candidates per iteration (``population=None``); CMA-ES' own default is 4 + 3 ln(dimension)."""
+
+
+def tune_mission(mission_name: str, controller: str, iterations=16, population=None, progress=print,
+                 start_gains: dict | None = None, disturbances: str | None = None, method: str = "cem",
+                 trials: int = OPTUNA_TRIALS, seeds_per_trial: int = OPTUNA_SEEDS_PER_TRIAL,
+                 vehicle: str = DEFAULT_VEHICLE, sampler_seed: int = 0, episode_duration: float | None = None,
+                 ) -> dict:  # fmt: skip
+    """Tune ``controller`` (one of ``CONTROLLERS``) for a mission on the training seeds; returns a result dict.
 
     ``start_gains``: for "geometric-integral", the tuned geometric gains to start from (a
-    :class:`GeometricGains` keyword dict; default: the shipped ones, ``auv_gym/tuned_gains.json``).
+    :class:`GeometricGains` keyword dict; default: the shipped ones for ``vehicle``, ``auv_gym/tuned_gains.json``).
     ``disturbances``: the world the objective's episodes run in, a preset name of
     :mod:`auv_gym.disturbances` (default: the nominal world, in which the shipped gains are tuned);
-    recorded as the result's ``"world"``."""
+    recorded as the result's ``"world"``.
+    ``method``: ``"cem"`` (:func:`cross_entropy`, ``iterations`` x ``population`` candidates on all of
+    :data:`TRAIN_SEEDS`; ``population`` None: :data:`CEM_POPULATION`) or ``"optuna"`` (:func:`optuna_search`,
+    ``trials`` candidates on the first ``seeds_per_trial`` training seeds; ``population``: CMA-ES', None for
+    its default). ``vehicle``: the
+    vehicle flown (:func:`tuning_env_id`). ``episode_duration`` (s): shorter tuning episodes (tests)."""
+    if method not in ("cem", "optuna"):
+        raise ValueError(f"method must be 'cem' or 'optuna' (tune_all runs 'gradient'), got {method!r}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
+    trials = positive_int(trials, "trials")
+    seeds_per_trial = positive_int(seeds_per_trial, "seeds_per_trial")
+    if seeds_per_trial > len(TRAIN_SEEDS):
+        raise ValueError(f"seeds_per_trial must be at most {len(TRAIN_SEEDS)} (the training seeds "
+                         f"{list(TRAIN_SEEDS)}), got {seeds_per_trial}")  # fmt: skip
+    vehicle = get_vehicle(vehicle).name
     mission = get_mission(mission_name)
-    env_id = ENV_IDS[mission.name]
-    start = time.time()
+    env_id = tuning_env_id(mission.name, vehicle)
+    start, load_at_start = time.time(), os.getloadavg()[0]
+    env_options = dict(MISSION_ENV_OPTIONS.get(mission.name, {}))
+    if episode_duration is not None:
+        env_options["duration"] = episode_duration
+    env_kwargs = {**env_options, **({"disturbances": disturbances} if disturbances is not None else {})} or None
+    core = make_core(env_id, **env_options)
+    baseline = GeometricGains.thesis(mission.gains) if controller != "pid" else PIDGains()
     if controller == "geometric-integral":
-        baseline = GeometricGains.thesis(mission.gains)
         if start_gains is None:
-            start_gains = (tuned_entry("geometric", mission) or {}).get("gains")
+            start_gains = (tuned_entry("geometric", mission, vehicle) or {}).get("gains")
             if start_gains is None:
                 raise ValueError(f"geometric-integral starts from the tuned geometric gains: tune 'geometric' "
-                                 f"on {mission.name!r} first")  # fmt: skip
+                                 f"on {mission.name!r} (vehicle {vehicle!r}) first")  # fmt: skip
         start_from = GeometricIntegralGains(**start_gains, K_ix=INTEGRAL_RATE0 * np.asarray(start_gains["N"]),
                                             K_iQ=INTEGRAL_RATE0 * np.eye(3))  # fmt: skip
         z0 = geometric_integral_to_vector(start_from, baseline)
         decode = lambda z: vector_to_geometric_integral(z, baseline)  # noqa: E731
-        make = lambda z: GeometricIntegralController(mission, gains=decode(z))  # noqa: E731
     elif controller == "geometric":
-        baseline = GeometricGains.thesis(mission.gains)
         z0 = geometric_to_vector(baseline, baseline)
-        make = lambda z: GeometricController(mission, gains=vector_to_geometric(z, baseline))  # noqa: E731
         decode = lambda z: vector_to_geometric(z, baseline)  # noqa: E731
-    elif controller == "pid":
-        baseline = PIDGains()
-        z0 = pid_to_vector(baseline)
-        make = lambda z: PIDController(mission, gains=vector_to_pid(z))  # noqa: E731
-        decode = vector_to_pid
     else:
-        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
+        z0 = pid_to_vector(baseline)
+        decode = vector_to_pid
+
+    seeds = TRAIN_SEEDS if method == "cem" else TRAIN_SEEDS[:seeds_per_trial]
+    spent = {"episodes": 0, "env_steps": 0}
 
     def objective(z):
         try:
-            return mean_return(make(z), env_id, TRAIN_SEEDS, env_kwargs)
+            run = run_episodes(make_controller(controller, core, decode(z)), env_id, seeds, env_kwargs)
         except ValueError:  # a gain vector outside the valid set (e.g. overflow): worst score
             return -np.inf
+        spent["episodes"] += len(seeds)
+        spent["env_steps"] += int(run["steps"].sum())
+        return float(run["return"].mean())
 
-    env_options = dict(MISSION_ENV_OPTIONS.get(mission.name, {}))
-    env_kwargs = {**env_options, **({"disturbances": disturbances} if disturbances is not None else {})} or None
     world = f" in the {disturbances!r} world" if disturbances is not None else ""
     fixed = INERT_ON_ATTITUDE[controller] if mission.attitude_only else ()
-    progress(f"tuning {controller} gains on {env_id}{world} ({len(TRAIN_SEEDS)} training seeds)")
-    z, best, history = cross_entropy(objective, z0, population=population, iterations=iterations, progress=progress,
-                                     fixed=fixed)  # fmt: skip
+    if method == "cem":
+        progress(f"tuning {controller} gains on {env_id}{world} by CEM ({len(seeds)} training seeds)")
+        population = CEM_POPULATION if population is None else population
+        z, best, history = cross_entropy(objective, z0, population=population, iterations=iterations,
+                                         progress=progress, fixed=fixed)  # fmt: skip
+        evaluations = 1 + iterations * population
+    else:
+        progress(f"tuning {controller} gains on {env_id}{world} by Optuna CMA-ES ({trials} trials x "
+                 f"{seeds_per_trial} seeds)")  # fmt: skip
+        z, best, history = optuna_search(objective, z0, trials, fixed=fixed, seed=sampler_seed,
+                                         population=population, progress=progress)  # fmt: skip
+        evaluations = trials
     gains = decode(z)
     to_dict = gains.to_dict() if controller != "pid" else {k: float(v) for k, v in vars(gains).items()}
     result = {
@@ -183,13 +311,23 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
         "train_mean_return": best,
         "start_mean_return": history[0],
         "history": history,
-        "train_seeds": list(TRAIN_SEEDS),
-        "evaluations": 1 + iterations * population,
+        "train_seeds": list(seeds),
+        "evaluations": evaluations,
         "env_options": env_options,
         "episode_steps": episode_steps(env_id, env_options),
         "seconds": time.time() - start,
-        "provenance": provenance(seeds=list(TRAIN_SEEDS)),
+        "provenance": provenance(seeds=list(seeds)),
     }
+    if method == "optuna":
+        import optuna
+
+        result.update(method="optuna-cmaes", sampler={"name": "CmaEsSampler", "seed": sampler_seed,
+                      "population": population, "sigma0": OPTUNA_SIGMA0, "optuna": optuna.__version__},
+                      trials=trials, seeds_per_trial=seeds_per_trial, episodes=spent["episodes"],
+                      env_steps=spent["env_steps"], env_id=env_id, vehicle=vehicle,
+                      load_average=[load_at_start, os.getloadavg()[0]])  # fmt: skip
+    elif vehicle != DEFAULT_VEHICLE:
+        result.update(env_id=env_id, vehicle=vehicle)
     if disturbances is not None:
         result["world"] = disturbances
     return result
@@ -197,8 +335,6 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=1
 
 def episode_steps(env_id: str, env_options: dict) -> int:
     """Control steps of one tuning (and evaluation) episode of ``env_id`` made with ``env_options``."""
-    from auv_gym.envs.registry import make_core
-
     return int(make_core(env_id, **env_options).mission_steps)
 
 
@@ -212,56 +348,103 @@ and ``geometric-tuned`` read the shipped table (``auv_gym/tuned_gains.json``); a
 naming it as ``out``."""
 
 
-def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, population=16,
-             out=TUNE_OUT, progress=print, disturbances=None, method="cem") -> dict:  # fmt: skip
+def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, population=None,
+             out=TUNE_OUT, progress=print, disturbances=None, method="cem", trials=OPTUNA_TRIALS,
+             seeds_per_trial=OPTUNA_SEEDS_PER_TRIAL, vehicle=DEFAULT_VEHICLE, resume=False,
+             episode_duration=None) -> dict:  # fmt: skip
     """Tune each controller on each mission and write the table of gains to ``out`` (atomically, after
     each mission, so an interrupted run keeps what it finished). About 7 minutes on 2 cores for
-    geometric and PID on the four missions. Returns the table. ``out``: :data:`TUNE_OUT` by default;
+    geometric and PID on the four missions by CEM. Returns the table. ``out``: :data:`TUNE_OUT` by default;
     the shipped table only when named (``auv_gym/tuned_gains.json`` in a source checkout).
 
-    Each write re-reads ``out`` (the package's table if ``out`` does not exist yet) and replaces only
-    the entry just tuned, so other controllers' tables, and runs of other missions in parallel, are
-    kept. Each entry carries its own provenance; the table's top-level ``provenance`` is the first
-    run's. "geometric-integral" starts from the "geometric" entry of ``out`` (or the package's).
-    ``disturbances``: the tuning world (see :func:`tune_mission`); the shipped table is the nominal one's.
-    ``method``: ``"cem"`` (this module's search) or ``"gradient"`` (the geometric law only, nominal world:
-    :func:`baselines.harness.gradient_tuning.tune_gradient`, at the env steps of the search it replaces)."""
-    if method not in ("cem", "gradient"):
-        raise ValueError(f"method must be 'cem' or 'gradient', got {method!r}")
-    if method == "gradient" and (set(controllers) != {"geometric"} or disturbances is not None):
-        raise ValueError("method 'gradient' tunes the geometric law in the nominal world only: pass "
-                         "controllers=['geometric'] and no disturbances")  # fmt: skip
+    Each write re-reads ``out`` and replaces only the entry just tuned, so other controllers' tables, other
+    vehicles' and runs of other missions in parallel, are kept. Where ``out`` does not exist yet, CEM and
+    gradient start it from the package's table; Optuna from an empty one (a second edition's file holds only
+    what it tuned). Each entry carries its own provenance; a table's top-level ``provenance`` is its first
+    run's. "geometric-integral" starts from the "geometric" entry of ``out`` (or the package's), the
+    vehicle's. ``disturbances``: the tuning world (see :func:`tune_mission`); the shipped table is the
+    nominal one's. ``method`` (:data:`METHODS`): ``"cem"`` (:func:`cross_entropy`), ``"optuna"``
+    (:func:`optuna_search`, ``trials`` x ``seeds_per_trial``) or ``"gradient"`` (the geometric law only,
+    ODIN, nominal world: :func:`baselines.harness.gradient_tuning.tune_gradient`, at the env steps of the
+    search it replaces).
+    ``vehicle``: the vehicle flown (ODIN's tables are the top level; another's go under ``"vehicles"``).
+    ``population``: the CEM's candidates per iteration (None: :data:`CEM_POPULATION`), CMA-ES' population
+    (None: its own). ``resume``: skip the entries ``out`` already holds from this method at this budget (an interrupted
+    run picks up where it stopped). ``episode_duration`` (s): shorter tuning episodes (tests)."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
+    if method == "gradient" and (set(controllers) != {"geometric"} or disturbances is not None
+                                 or get_vehicle(vehicle).name != DEFAULT_VEHICLE):  # fmt: skip
+        raise ValueError("method 'gradient' tunes the geometric law of ODIN in the nominal world only: pass "
+                         "controllers=['geometric'], no disturbances and vehicle 'odin'")  # fmt: skip
+    if method == "optuna":
+        positive_int(trials, "trials")
+        positive_int(seeds_per_trial, "seeds_per_trial")
     for name in missions:
         if name not in TUNABLE_MISSIONS:
             raise ValueError(f"missions: {name!r} is not tunable; choose from {list(TUNABLE_MISSIONS)}")
     for name in controllers:
         if name not in CONTROLLERS:
             raise ValueError(f"controllers: unknown {name!r}; choose from {list(CONTROLLERS)}")
+    vehicle = get_vehicle(vehicle).name
+    for name in missions:
+        tuning_env_id(name, vehicle)  # every env exists before anything runs
     out = Path(out)
 
     def current() -> dict:
-        return json.loads(out.read_text()) if out.exists() else tuned_table()
+        if out.exists():
+            return json.loads(out.read_text())
+        return {} if method == "optuna" else tuned_table()
 
-    table = current()
+    def tables(table: dict) -> dict:
+        """The part of ``table`` that holds ``vehicle``'s tables (made where absent)."""
+        if vehicle == DEFAULT_VEHICLE:
+            return table
+        return table.setdefault(VEHICLE_TABLES, {}).setdefault(vehicle, {})
+
+    procedure = _procedure(method, trials, seeds_per_trial)
+    cem_population = CEM_POPULATION if population is None else population
     for controller in controllers:
         for mission in missions:
-            start_gains = table.get("geometric", {}).get(mission, {}).get("gains")
+            done = tables(current()).get(controller, {}).get(mission)
+            if resume and done is not None and _same_budget(done, method, trials, seeds_per_trial,
+                                                            1 + iterations * cem_population):  # fmt: skip
+                progress(f"{controller} {mission}: already in {out}, skipped (resume)")
+                continue
+            start_gains = tables(current()).get("geometric", {}).get(mission, {}).get("gains")
             if method == "gradient":
                 from .gradient_tuning import tune_gradient
 
-                result = tune_gradient(mission, cem_iterations=iterations, cem_population=population,
+                result = tune_gradient(mission, cem_iterations=iterations, cem_population=cem_population,
                                        progress=progress)  # fmt: skip
             else:
                 result = tune_mission(mission, controller, iterations=iterations, population=population,
-                                      progress=progress, start_gains=start_gains,
-                                      disturbances=disturbances)  # fmt: skip
+                                      progress=progress, start_gains=start_gains, disturbances=disturbances,
+                                      method=method, trials=trials, seeds_per_trial=seeds_per_trial,
+                                      vehicle=vehicle, episode_duration=episode_duration)  # fmt: skip
             table = current()
-            table.setdefault(controller, {})[mission] = result
-            table["procedure"] = (
-                "cross-entropy method in log-gain space on the mean env return over training seeds "
-                f"{list(TRAIN_SEEDS)} (see baselines/harness/tuning.py)"
-            )
-            table.setdefault("provenance", result["provenance"])
+            part = tables(table)
+            part.setdefault(controller, {})[mission] = result
+            part["procedure"] = procedure
+            part.setdefault("provenance", result["provenance"])
             write_atomic(out, json.dumps(table, indent=2) + "\n")
             progress(f"{controller} {mission}: {result['start_mean_return']:.2f} -> {result['train_mean_return']:.2f}")
-    return table
+    return current()
+
+
+def _procedure(method: str, trials: int, seeds_per_trial: int) -> str:
+    """The ``procedure`` line of a table tuned by ``method``."""
+    if method == "optuna":
+        return (f"Optuna CMA-ES (CmaEsSampler) in log-gain space, {trials} trials x {seeds_per_trial} seeds per "
+                f"trial, on the mean env return over training seeds {list(TRAIN_SEEDS[:seeds_per_trial])} "
+                "(see baselines/harness/tuning.py, docs/tuning.md)")  # fmt: skip
+    return ("cross-entropy method in log-gain space on the mean env return over training seeds "
+            f"{list(TRAIN_SEEDS)} (see baselines/harness/tuning.py)")  # fmt: skip
+
+
+def _same_budget(entry: dict, method: str, trials: int, seeds_per_trial: int, cem_evaluations: int) -> bool:
+    """Whether a written ``entry`` came from ``method`` at this budget (what ``resume`` skips)."""
+    if method != "optuna":
+        return "method" not in entry and entry.get("evaluations") == cem_evaluations
+    budget = (entry.get("method"), entry.get("trials"), entry.get("seeds_per_trial"))
+    return budget == ("optuna-cmaes", trials, seeds_per_trial)

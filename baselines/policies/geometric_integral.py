@@ -84,7 +84,8 @@ class GeometricIntegralController(GeometricController):
     Args:
         mission (Mission | str): mission (or name) whose nominal model is used.
         gains: :class:`GeometricIntegralGains` (default: this package's tuned ``geometric-integral``
-            gains for the mission if shipped, else the thesis' gains with zero integral gains).
+            gains for the mission and the vehicle whose parameters it carries, if shipped, else the thesis'
+            gains with zero integral gains).
         action_scale (array_like | None): actuator limits per action component (default: the env's); the anti-windup
             treats a command at or beyond them as saturated.
         params (VehicleParams | None): the nominal model the law assumes (default: the mission's).
@@ -114,17 +115,20 @@ class GeometricIntegralController(GeometricController):
 
     @staticmethod
     def tuned_gains(mission) -> GeometricIntegralGains:
-        """This package's tuned gains for ``mission`` (``auv_gym/tuned_gains.json``); ``ValueError`` if none
-        ship for it."""
-        from auv_gym.control import TUNED_GAINS_FILE, tuned_entry
+        """This package's tuned gains for ``mission`` (``auv_gym/tuned_gains.json``; a mission, its name or a
+        core: the entries of the vehicle flying it, :func:`auv_gym.control.tuned_entry`); ``ValueError`` if
+        none ship for it."""
+        from auv_gym.control import DEFAULT_VEHICLE, TUNED_GAINS_FILE, tuned_entry, vehicle_of
         from auv_gym.missions import get_mission
 
         tuned = tuned_entry("geometric-integral", mission)
         if tuned is None:
-            name = get_mission(mission).name
-            raise ValueError(f"no tuned geometric-integral gains for {name!r} in {TUNED_GAINS_FILE}; run "
-                             f"auv-gym tune --controllers geometric-integral --missions {name} "
-                             f"--out {TUNED_GAINS_FILE}")  # fmt: skip
+            name = get_mission(mission.mission if hasattr(mission, "vehicle") else mission).name
+            vehicle = vehicle_of(mission)
+            flag = "" if vehicle == DEFAULT_VEHICLE else f" --method optuna --vehicle {vehicle}"
+            raise ValueError(f"no tuned geometric-integral gains for {name!r} (vehicle {vehicle!r}) in "
+                             f"{TUNED_GAINS_FILE}; run auv-gym tune{flag} --controllers "
+                             f"geometric-integral --missions {name} --out {TUNED_GAINS_FILE}")  # fmt: skip
         return GeometricIntegralGains(**tuned["gains"])
 
     @classmethod

@@ -43,7 +43,8 @@ class PIDController(ObservationPolicy):
 
     Args:
         mission (Mission | str): mission (or name).
-        gains: :class:`PIDGains` (default: this package's tuned gains for the mission, if shipped).
+        gains: :class:`PIDGains` (default: this package's tuned gains for the mission and the vehicle whose
+            parameters it carries, :func:`auv_gym.control.tuned_entry`, if shipped; else the defaults).
         control_dt (float): the env's control interval (s), for the integrals.
     """
 

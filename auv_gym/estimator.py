@@ -19,7 +19,9 @@ innovation fails a chi-square gate are rejected.
 
 from __future__ import annotations
 
+import functools
 import math
+import types
 
 import numpy as np
 from numba import njit
@@ -27,7 +29,7 @@ from scipy.stats import chi2
 
 from . import sensors as sn
 from . import so3
-from .so3 import exp_entries, log3
+from .so3 import SERIES_ANGLE2, exp_coefficients, exp_entries, exp_entries_from, exp_series, log3
 from .validation import positive_int, real_array
 
 ERROR_SIZE = 15
@@ -37,8 +39,8 @@ ERROR_SIZE = 15
 _E_R, _E_V, _E_P, _E_BG, _E_BA, _E_W, _E_SIZE = 0, 9, 12, 15, 18, 21, 24
 # Constants vector of the filter: noise densities squared, walks squared, measurement variances,
 # the magnetometer's field, gravity, the fix gate.
-(_K_GN, _K_AN, _K_GW, _K_AW, _K_DVL, _K_DEPTH, _K_FIX, _K_MAG, _K_M, _K_G, _K_GATE, _K_SIZE) = (
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 11, 12, 13)  # fmt: skip
+(_K_GN, _K_AN, _K_GW, _K_AW, _K_DVL, _K_DEPTH, _K_FIX, _K_MAG, _K_M, _K_G, _K_GATE, _K_U, _K_SIZE) = (
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 11, 12, 13, 19)  # fmt: skip
 # Counters per vehicle (N, 6): DVL, depth, magnetometer updates, fixes accepted, fixes rejected,
 # IMU samples.
 CHUNK = 0.05
@@ -86,336 +88,367 @@ def _apply_series(w, x, out, b, c):
     out[0], out[1], out[2] = x[0] + b * y0 + c * z0, x[1] + b * y1 + c * z1, x[2] + b * y2 + c * z2
 
 
-@njit(cache=True, error_model="numpy")
-def _phi_columns(M, h, g):
-    """In place, M (9, k) <- Phi(h) M, Phi(h) = exp(A h) = [[I, 0, 0], [h G, I, 0], [h^2/2 G, h I, I]]
-    with G = hat(g e3): the error's transition over h without biases (A is nilpotent: exact)."""
-    for j in range(M.shape[1]):
-        r0, r1 = M[0, j], M[1, j]
-        gx, gy = -g * r1, g * r0  # G x = g e3 x x
-        for k in range(3):
-            M[6 + k, j] += h * M[3 + k, j]
-        M[6, j] += 0.5 * h * h * gx
-        M[7, j] += 0.5 * h * h * gy
-        M[3, j] += h * gx
-        M[4, j] += h * gy
-
-
-@njit(cache=True, error_model="numpy")
-def _phi_rows(M, h, g):
-    """In place, M (k, 9) <- M Phi(h)^T (each row a 9-vector mapped by Phi(h))."""
-    for j in range(M.shape[0]):
-        r0, r1 = M[j, 0], M[j, 1]
-        gx, gy = -g * r1, g * r0
-        for k in range(3):
-            M[j, 6 + k] += h * M[j, 3 + k]
-        M[j, 6] += 0.5 * h * h * gx
-        M[j, 7] += 0.5 * h * h * gy
-        M[j, 3] += h * gx
-        M[j, 4] += h * gy
-
-
 # --------------------------------------------------------------------------- propagation
 
 
-@njit(cache=True, error_model="numpy")
-def _accumulate(E, i, G, Q, dt, k, W):
-    """Vehicle i's error transition over one IMU interval dt, composed into its accumulators:
-    G (9, 6) <- Phi(dt) G - dt Phi(dt/2) Ad (the bias block; Ad = Ad(X_hat) restricted to the gyro
-    and accelerometer inputs, at the interval's start), Q (9, 9) <- Phi Q Phi^T + L dt, with L the
-    covariance of Ad (n_g, n_a) for isotropic white noise. W (9, 9) is scratch."""
-    g = k[_K_G]
-    _phi_columns(G, dt, g)
-    for a in range(9):
-        for b in range(6):
-            W[a, b] = 0.0
-    R, v, p = E[i, _E_R : _E_R + 9], E[i, _E_V : _E_V + 3], E[i, _E_P : _E_P + 3]
-    for a in range(3):
-        for b in range(3):
-            r = R[3 * a + b]
-            W[a, b] = r
-            W[3 + a, 3 + b] = r
-    for b in range(3):  # hat(v) R and hat(p) R, column b
-        c0, c1, c2 = R[b], R[3 + b], R[6 + b]
-        W[3, b], W[4, b], W[5, b] = v[1] * c2 - v[2] * c1, v[2] * c0 - v[0] * c2, v[0] * c1 - v[1] * c0
-        W[6, b], W[7, b], W[8, b] = p[1] * c2 - p[2] * c1, p[2] * c0 - p[0] * c2, p[0] * c1 - p[1] * c0
-    _phi_columns(W[:, :6], 0.5 * dt, g)
-    for a in range(9):
-        for b in range(6):
-            G[a, b] -= dt * W[a, b]
-    _phi_columns(Q, dt, g)
-    _phi_rows(Q, dt, g)
-    sg, sa = k[_K_GN] * dt, k[_K_AN] * dt
-    # L: blocks of cov(a, b, c) with a = n, b = hat(v) n + m, c = hat(p) n (n, m isotropic)
-    for x in range(3):
-        for y in range(3):
-            vv = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * (x == y) - v[x] * v[y]  # -hat(v)^2
-            pp = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]) * (x == y) - p[x] * p[y]
-            vp = (v[0] * p[0] + v[1] * p[1] + v[2] * p[2]) * (x == y) - p[x] * v[y]  # -hat(v) hat(p)
-            Q[x, y] += sg * (x == y)
-            Q[3 + x, 3 + y] += sg * vv + sa * (x == y)
-            Q[6 + x, 6 + y] += sg * pp
-            Q[3 + x, 6 + y] += sg * vp
-            Q[6 + y, 3 + x] += sg * vp
-    for x in range(3):  # -hat(v), -hat(p) in the rotation's row and column
-        for y in range(3):
-            hv = _hat_entry(v, x, y)
-            hp = _hat_entry(p, x, y)
-            Q[x, 3 + y] += -sg * hv
-            Q[3 + y, x] += -sg * hv
-            Q[x, 6 + y] += -sg * hp
-            Q[6 + y, x] += -sg * hp
-
-
 @njit(cache=True, error_model="numpy", inline="always")
-def _hat_entry(w, x, y):
+def _hat_entry(w0, w1, w2, x, y):
     """hat(w)[x, y]."""
     if x == y:
         return 0.0
     if x == 0:
-        return -w[2] if y == 1 else w[1]
+        return -w2 if y == 1 else w1
     if x == 1:
-        return w[2] if y == 0 else -w[0]
-    return -w[1] if y == 0 else w[0]
+        return w2 if y == 0 else -w0
+    return -w1 if y == 0 else w0
 
 
 @njit(cache=True, error_model="numpy")
-def _propagate(E, i, Y, dt, k, cum):
+def _chunk(E, P, i, h, k, W):
+    """Vehicle i's covariance over one chunk of IMU time h (the chunk's end: now):
+    P <- Phi P Phi^T + Q_d with Phi = [[F, G], [0, I]], F = exp(A h), G = -h F(h/2) Ad (the bias block;
+    Ad = Ad(X_hat) restricted to the gyro and accelerometer inputs, at the estimate now) and
+    Q_d = [[L h, 0], [0, walks^2 h I]], L the covariance of Ad (n_g, n_a) for isotropic white noise
+    (the bias walks enter at the chunk's end: their coupling through G over a chunk is O(h^2) of a tiny
+    variance). In blocks, P = [[A, B], [B^T, C]]: U = F B, B' = U + G C,
+    A' = F A F^T + Z G^T + G Z^T + L h with Z = U + G C / 2 (= F A F^T + U G^T + G U^T + G C G^T + L h),
+    C' = C + walks^2 h. The products run as row updates (inner loops over contiguous rows, which
+    vectorise); the upper triangle is mirrored at the end. W (4, 15, 15) is scratch."""
+    if h <= 0.0:
+        return
+    g = k[_K_G]
+    Pi, G, Z = P[i], W[0], W[1]
+    v0, v1, v2 = E[i, _E_V], E[i, _E_V + 1], E[i, _E_V + 2]
+    p0, p1, p2 = E[i, _E_P], E[i, _E_P + 1], E[i, _E_P + 2]
+    hh = 0.5 * h
+    for b in range(3):  # G, column b (gyro): -h F(h/2) (R e_b, hat(v) R e_b, hat(p) R e_b); 3 + b (accel)
+        c0, c1, c2 = E[i, _E_R + b], E[i, _E_R + 3 + b], E[i, _E_R + 6 + b]
+        x0, x1, x2 = v1 * c2 - v2 * c1, v2 * c0 - v0 * c2, v0 * c1 - v1 * c0
+        y0, y1, y2 = p1 * c2 - p2 * c1, p2 * c0 - p0 * c2, p0 * c1 - p1 * c0
+        y0, y1, y2 = y0 + hh * x0 - 0.5 * hh * hh * g * c1, y1 + hh * x1 + 0.5 * hh * hh * g * c0, y2 + hh * x2
+        x0, x1 = x0 - hh * g * c1, x1 + hh * g * c0
+        G[0, b], G[1, b], G[2, b] = -h * c0, -h * c1, -h * c2
+        G[3, b], G[4, b], G[5, b] = -h * x0, -h * x1, -h * x2
+        G[6, b], G[7, b], G[8, b] = -h * y0, -h * y1, -h * y2
+        G[0, 3 + b], G[1, 3 + b], G[2, 3 + b] = 0.0, 0.0, 0.0
+        G[3, 3 + b], G[4, 3 + b], G[5, 3 + b] = -h * c0, -h * c1, -h * c2
+        G[6, 3 + b], G[7, 3 + b], G[8, 3 + b] = -h * hh * c0, -h * hh * c1, -h * hh * c2
+    for a in range(9):  # Z <- G C (for now)
+        for b in range(6):
+            Z[a, b] = 0.0
+        for c in range(6):
+            q = G[a, c]
+            for b in range(6):
+                Z[a, b] += q * Pi[9 + c, 9 + b]
+    # F on the rows 0:9 of P (A and B): v += h G_e R, p += h v + h^2/2 G_e R, G_e x = g (-x_1, x_0, 0)
+    for b in range(15):
+        q0, q1 = Pi[0, b], Pi[1, b]
+        for a in range(3):
+            Pi[6 + a, b] += h * Pi[3 + a, b]
+        Pi[6, b] -= 0.5 * h * h * g * q1
+        Pi[7, b] += 0.5 * h * h * g * q0
+        Pi[3, b] -= h * g * q1
+        Pi[4, b] += h * g * q0
+    for a in range(9):  # and on the columns 0:9 of A: F A F^T
+        q0, q1 = Pi[a, 0], Pi[a, 1]
+        for b in range(3):
+            Pi[a, 6 + b] += h * Pi[a, 3 + b]
+        Pi[a, 6] -= 0.5 * h * h * g * q1
+        Pi[a, 7] += 0.5 * h * h * g * q0
+        Pi[a, 3] -= h * g * q1
+        Pi[a, 4] += h * g * q0
+    for a in range(9):  # rows 0:9, columns 9:15 hold U = F B: Z = U + G C / 2, B' = U + G C
+        for b in range(6):
+            gc = Z[a, b]
+            Z[a, b] = Pi[a, 9 + b] + 0.5 * gc
+            Pi[a, 9 + b] += gc
+    for a in range(9):  # A += Z G^T + G Z^T, upper triangle (G[0:3, 3:6] = 0: the accelerometer does not turn)
+        for b in range(a, 9):
+            s = 0.0
+            for c in range(3):
+                s += Z[a, c] * G[b, c] + G[a, c] * Z[b, c]
+            if b >= 3:
+                for c in range(3, 6):
+                    s += Z[a, c] * G[b, c]
+            if a >= 3:
+                for c in range(3, 6):
+                    s += G[a, c] * Z[b, c]
+            Pi[a, b] += s
+    sg, sa = k[_K_GN] * h, k[_K_AN] * h
+    vv, pp, vp = v0 * v0 + v1 * v1 + v2 * v2, p0 * p0 + p1 * p1 + p2 * p2, v0 * p0 + v1 * p1 + v2 * p2
+    for x in range(3):  # + L h, upper triangle: cov(a, b, c) of a = n, b = hat(v) n + m, c = hat(p) n
+        vx = v0 if x == 0 else (v1 if x == 1 else v2)
+        px = p0 if x == 0 else (p1 if x == 1 else p2)
+        Pi[x, x] += sg
+        for y in range(3):
+            vy = v0 if y == 0 else (v1 if y == 1 else v2)
+            py = p0 if y == 0 else (p1 if y == 1 else p2)
+            eye = 1.0 if x == y else 0.0
+            if y >= x:
+                Pi[3 + x, 3 + y] += sg * (vv * eye - vx * vy) + sa * eye  # -hat(v)^2
+                Pi[6 + x, 6 + y] += sg * (pp * eye - px * py)
+            Pi[3 + x, 6 + y] += sg * (vp * eye - px * vy)  # -hat(v) hat(p)
+            Pi[x, 3 + y] -= sg * _hat_entry(v0, v1, v2, x, y)
+            Pi[x, 6 + y] -= sg * _hat_entry(p0, p1, p2, x, y)
+    for a in range(3):
+        Pi[9 + a, 9 + a] += k[_K_GW] * h
+        Pi[12 + a, 12 + a] += k[_K_AW] * h
+    for a in range(15):  # mirror the upper triangle
+        for b in range(a + 1, 15):
+            Pi[b, a] = Pi[a, b]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rate(E, i, Y):
+    """Vehicle i's bias-corrected gyro reading (rad/s)."""
+    return (Y[i, sn.GYRO] - E[i, _E_BG], Y[i, sn.GYRO + 1] - E[i, _E_BG + 1], Y[i, sn.GYRO + 2] - E[i, _E_BG + 2])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _propagate(E, i, Y, dt, k, cum, series):
     """Vehicle i's mean over an IMU interval dt from its gyro and accelerometer readings (interval
     means, the specific force in the body frame at the interval's start): p += v dt + (R a + g e3)
     dt^2 / 2, v += (R a + g e3) dt, R <- R exp(hat(w dt)), with w, a the bias-corrected readings;
-    the displacement is added to cum (3,)."""
-    w0, w1, w2 = (Y[i, sn.GYRO] - E[i, _E_BG], Y[i, sn.GYRO + 1] - E[i, _E_BG + 1],
-                  Y[i, sn.GYRO + 2] - E[i, _E_BG + 2])  # fmt: skip
+    the displacement is added to cum[i] (3,). ``series``: |w dt| is known to be below 0.05 rad, so
+    exp's coefficients are its series (branch-free: the loop over vehicles vectorises); the numbers
+    are those of :func:`auv_gym.so3.exp_coefficients` either way."""
+    w0, w1, w2 = _rate(E, i, Y)
     a0, a1, a2 = (Y[i, sn.ACCEL] - E[i, _E_BA], Y[i, sn.ACCEL + 1] - E[i, _E_BA + 1],
                   Y[i, sn.ACCEL + 2] - E[i, _E_BA + 2])  # fmt: skip
-    R = E[i, _E_R : _E_R + 9]
-    f0 = R[0] * a0 + R[1] * a1 + R[2] * a2
-    f1 = R[3] * a0 + R[4] * a1 + R[5] * a2
-    f2 = R[6] * a0 + R[7] * a1 + R[8] * a2 + k[_K_G]
+    f0 = E[i, _E_R] * a0 + E[i, _E_R + 1] * a1 + E[i, _E_R + 2] * a2
+    f1 = E[i, _E_R + 3] * a0 + E[i, _E_R + 4] * a1 + E[i, _E_R + 5] * a2
+    f2 = E[i, _E_R + 6] * a0 + E[i, _E_R + 7] * a1 + E[i, _E_R + 8] * a2 + k[_K_G]
     for a in range(3):
         f = f0 if a == 0 else (f1 if a == 1 else f2)
         d = E[i, _E_V + a] * dt + 0.5 * f * dt * dt
         E[i, _E_P + a] += d
-        cum[a] += d
+        cum[i, a] += d
         E[i, _E_V + a] += f * dt
-    e = exp_entries(w0 * dt, w1 * dt, w2 * dt)
+    x0, x1, x2 = w0 * dt, w1 * dt, w2 * dt
+    t2 = x0 * x0 + x1 * x1 + x2 * x2
+    ca, cb = exp_series(t2) if series else exp_coefficients(t2)
+    e = exp_entries_from(x0, x1, x2, t2, ca, cb)
     for r in range(3):
-        m0, m1, m2 = R[3 * r], R[3 * r + 1], R[3 * r + 2]
-        R[3 * r] = m0 * e[0] + m1 * e[3] + m2 * e[6]
-        R[3 * r + 1] = m0 * e[1] + m1 * e[4] + m2 * e[7]
-        R[3 * r + 2] = m0 * e[2] + m1 * e[5] + m2 * e[8]
+        q = _E_R + 3 * r
+        m0, m1, m2 = E[i, q], E[i, q + 1], E[i, q + 2]
+        E[i, q] = m0 * e[0] + m1 * e[3] + m2 * e[6]
+        E[i, q + 1] = m0 * e[1] + m1 * e[4] + m2 * e[7]
+        E[i, q + 2] = m0 * e[2] + m1 * e[5] + m2 * e[8]
     E[i, _E_W], E[i, _E_W + 1], E[i, _E_W + 2] = w0, w1, w2
 
 
 @njit(cache=True, error_model="numpy")
-def _flush(E, P, G, Q, T, Tp, k, i, W):
-    """Vehicle i's covariance brought to the filter's time: the pending IMU time Tp composed into the
-    accumulators first (:func:`_accumulate`), then P <- Phi P Phi^T + Q_d with
-    Phi = [[exp(A T), G], [0, I]] and Q_d = [[Q, 0], [0, walks^2 T]] (the bias walks enter at the
-    interval's end: their coupling through G over one interval is O(T^2) of a tiny variance), and
-    the accumulators restart. In blocks, P = [[A, B], [B^T, C]]: U = Phi11 B, B' = U + G C,
-    A' = Phi11 A Phi11^T + B' G^T + G U^T (C is unchanged). W (15, 15) is scratch."""
-    if Tp[i] > 0.0:
-        _accumulate(E, i, G[i], Q[i], Tp[i], k, W)
-        Tp[i] = 0.0
-    h = T[i]
-    if h <= 0.0:
+def _propagate_all(E, tc, tf, cum, k, Y, fresh, stamp, moved):
+    """Every vehicle's mean over its new IMU interval (``moved[i]``: it had one). When every vehicle
+    has one and every |w dt| is inside exp's series range (the rule), one branch-free loop that
+    vectorises across vehicles; otherwise vehicle by vehicle (the same numbers)."""
+    n = E.shape[0]
+    every = True
+    for i in range(n):
+        dt = stamp[i, sn.IMU_SLOT] - tf[i]
+        moved[i] = fresh[i, sn.IMU_SLOT] != 0 and dt > 0.0
+        w0, w1, w2 = _rate(E, i, Y)
+        every &= moved[i] and (w0 * w0 + w1 * w1 + w2 * w2) * dt * dt < SERIES_ANGLE2
+    if every:
+        for i in range(n):
+            dt = stamp[i, sn.IMU_SLOT] - tf[i]
+            _propagate(E, i, Y, dt, k, cum, True)
+            tc[i] += dt
+            tf[i] = stamp[i, sn.IMU_SLOT]
         return
-    Pi, Gi, g = P[i], G[i], k[_K_G]
-    _phi_columns(Pi[0:9, 9:15], h, g)  # U = Phi11 B, in place
-    for a in range(9):  # W[0:9, 0:6] = G C
-        for b in range(6):
-            s = 0.0
-            for c in range(6):
-                s += Gi[a, c] * Pi[9 + c, 9 + b]
-            W[a, b] = s
-    _phi_columns(Pi[0:9, 0:9], h, g)  # Phi11 A Phi11^T
-    _phi_rows(Pi[0:9, 0:9], h, g)
-    Qi = Q[i]
-    for a in range(9):  # A' (upper triangle) = Phi11 A Phi11^T + (U + G C) G^T + G U^T + Q
-        for b in range(a, 9):
-            s = Qi[a, b]
-            for c in range(6):
-                s += (Pi[a, 9 + c] + W[a, c]) * Gi[b, c] + Gi[a, c] * Pi[b, 9 + c]
-            Pi[a, b] += s
-            Pi[b, a] = Pi[a, b]
-    for a in range(9):  # B' = U + G C
-        for b in range(6):
-            Pi[a, 9 + b] += W[a, b]
-            Pi[9 + b, a] = Pi[a, 9 + b]
-    for a in range(9):
-        for b in range(9):
-            Qi[a, b] = 0.0
-        for b in range(6):
-            Gi[a, b] = 0.0
-    for a in range(3):
-        Pi[9 + a, 9 + a] += k[_K_GW] * h
-        Pi[12 + a, 12 + a] += k[_K_AW] * h
-    T[i] = 0.0
+    for i in range(n):
+        if moved[i]:
+            dt = stamp[i, sn.IMU_SLOT] - tf[i]
+            _propagate(E, i, Y, dt, k, cum, False)
+            tc[i] += dt
+            tf[i] = stamp[i, sn.IMU_SLOT]
 
 
 # --------------------------------------------------------------------------- updates
 
 
-@njit(cache=True, error_model="numpy")
-def _invert_small(S, m, Sinv):
-    """Sinv = S^-1 for an m x m (m <= 3) symmetric positive definite S (cofactors)."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _invert_small(A, m):
+    """A[6:6+m, 0:m] = S^-1 for the m x m (m <= 3) symmetric positive definite S = A[3:3+m, 0:m]
+    (cofactors)."""
     if m == 1:
-        Sinv[0, 0] = 1.0 / S[0, 0]
+        A[6, 0] = 1.0 / A[3, 0]
         return
     if m == 2:
-        det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
-        Sinv[0, 0], Sinv[0, 1], Sinv[1, 0], Sinv[1, 1] = S[1, 1] / det, -S[0, 1] / det, -S[1, 0] / det, S[0, 0] / det
+        det = A[3, 0] * A[4, 1] - A[3, 1] * A[4, 0]
+        A[6, 0], A[6, 1], A[7, 0], A[7, 1] = A[4, 1] / det, -A[3, 1] / det, -A[4, 0] / det, A[3, 0] / det
         return
-    a, b, c, d, e, f, g, h, j = S[0, 0], S[0, 1], S[0, 2], S[1, 0], S[1, 1], S[1, 2], S[2, 0], S[2, 1], S[2, 2]
+    a, b, c, d, e, f, g, h, j = A[3, 0], A[3, 1], A[3, 2], A[4, 0], A[4, 1], A[4, 2], A[5, 0], A[5, 1], A[5, 2]
     c0, c1, c2 = e * j - f * h, f * g - d * j, d * h - e * g
     det = a * c0 + b * c1 + c * c2
-    Sinv[0, 0], Sinv[0, 1], Sinv[0, 2] = c0 / det, (c * h - b * j) / det, (b * f - c * e) / det
-    Sinv[1, 0], Sinv[1, 1], Sinv[1, 2] = c1 / det, (a * j - c * g) / det, (c * d - a * f) / det
-    Sinv[2, 0], Sinv[2, 1], Sinv[2, 2] = c2 / det, (b * g - a * h) / det, (a * e - b * d) / det
+    A[6, 0], A[6, 1], A[6, 2] = c0 / det, (c * h - b * j) / det, (b * f - c * e) / det
+    A[7, 0], A[7, 1], A[7, 2] = c1 / det, (a * j - c * g) / det, (c * d - a * f) / det
+    A[8, 0], A[8, 1], A[8, 2] = c2 / det, (b * g - a * h) / det, (a * e - b * d) / det
 
 
 @njit(cache=True, error_model="numpy")
-def _kalman(E, P, i, H, c0, c1, r, Rm, m, gate, scratch):
-    """Vehicle i's Kalman update with the m (<= 3) rows of H (3, 15), zero outside the columns
-    [c0, c1), residual r (3,) and noise covariance Rm (3, 3): S = H P H^T + Rm; if r^T S^-1 r exceeds
-    ``gate``, nothing changes and False is returned. Otherwise K = P H^T S^-1,
-    P <- P - K S K^T = P - K (H P) (one triangle computed, mirrored), and the correction K r is
-    applied on the group: X_hat <- exp(K r) X_hat, b_hat <- b_hat + (K r)[9:15]."""
-    HP, S, Sinv, K, d = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
-    Pi = P[i]
-    for b in range(m):  # HP = H P (m x 15; P symmetric, so HP^T = P H^T): rows of P, contiguous
-        for a in range(15):
-            HP[b, a] = 0.0
-        for c in range(c0, c1):
-            h = H[b, c]
-            if h != 0.0:
-                for a in range(15):
-                    HP[b, a] += h * Pi[c, a]
-    for a in range(m):
+def _kalman(E, P, i, H, r, noise, m, gate, tau, g, scratch):
+    """Vehicle i's Kalman update with the m (<= 3) rows of H (3, 15; error columns 0:9), a measurement
+    of the error now, residual r (3,), independent noise variances ``noise`` (m,).
+
+    P is the covariance at the chunk's start, tau of IMU time ago (the chunk's propagation runs at its
+    end, :func:`_chunk`): the error now is F(tau) eps_0 plus the bias coupling and noise of those tau
+    seconds, at most a chunk's; the update reads H F(tau) on eps_0 (F = exp(A tau), exact) and
+    neglects the rest (:data:`CHUNK`). With a finite ``gate``, the measurement is rejected (nothing
+    changes, False returned) when r^T S^-1 r > gate, S = H P H^T + N. The rows are then fused one
+    after another (independent noises: the same posterior as the joint update), each a symmetric
+    rank-one downdate P <- P - w w^T with w = P h^T / sqrt(s), s = h P h^T + n, and the correction
+    d += w (r - h d) / sqrt(s); d, a correction of eps_0, is moved to now by F(tau) and applied on
+    the group: X_hat <- exp(d) X_hat, b_hat <- b_hat + d_b. ``scratch`` (12, 15) is scratch."""
+    # scratch rows: 0:3 H P, 3:6 S, 6:9 S^-1, 9 w, 10 d, 11 (3,) for _correct
+    if tau > 0.0:  # H <- H F(tau); u G_e = g (u_1, -u_0, 0) for a row u
         for b in range(m):
-            s = Rm[a, b]
-            for c in range(c0, c1):
-                s += H[a, c] * HP[b, c]
-            S[a, b] = s
-    _invert_small(S, m, Sinv)
-    d2 = 0.0
-    for a in range(m):
-        for b in range(m):
-            d2 += r[a] * Sinv[a, b] * r[b]
-    if not d2 <= gate:  # NaN fails too
-        return False
-    for b in range(m):  # K^T = S^-1 H P (m x 15)
-        for a in range(15):
-            K[b, a] = 0.0
-        for c in range(m):
-            q = Sinv[b, c]
+            H[b, 0] += g * (tau * H[b, 4] + 0.5 * tau * tau * H[b, 7])
+            H[b, 1] -= g * (tau * H[b, 3] + 0.5 * tau * tau * H[b, 6])
+            for a in range(3):
+                H[b, 3 + a] += tau * H[b, 6 + a]
+    if gate < math.inf:
+        for b in range(m):  # H P (m x 15) over the nonzero entries of H
             for a in range(15):
-                K[b, a] += q * HP[c, a]
-    for a in range(15):  # P <- P - K (H P), symmetric: the upper triangle, mirrored
-        for b in range(a, 15):
-            s = 0.0
-            for c in range(m):
-                s += K[c, a] * HP[c, b]
-            Pi[a, b] -= s
-            Pi[b, a] = Pi[a, b]
+                scratch[b, a] = 0.0
+            for c in range(9):
+                q = H[b, c]
+                if q != 0.0:
+                    for a in range(15):
+                        scratch[b, a] += q * P[i, c, a]
+        for a in range(m):
+            for b in range(m):
+                s = noise[a] if a == b else 0.0
+                for c in range(9):
+                    s += H[a, c] * scratch[b, c]
+                scratch[3 + a, b] = s
+        _invert_small(scratch, m)
+        d2 = 0.0
+        for a in range(m):
+            for b in range(m):
+                d2 += r[a] * scratch[6 + a, b] * r[b]
+        if not d2 <= gate:  # NaN fails too
+            return False
     for a in range(15):
-        s = 0.0
-        for c in range(m):
-            s += K[c, a] * r[c]
-        d[0, a] = s
-    _correct(E, i, d[0], d[1])
+        scratch[10, a] = 0.0
+    for b in range(m):
+        for a in range(15):
+            scratch[9, a] = 0.0
+        for c in range(9):
+            q = H[b, c]
+            if q != 0.0:
+                for a in range(15):
+                    scratch[9, a] += q * P[i, c, a]
+        s, e = noise[b], r[b]
+        for c in range(9):
+            s += H[b, c] * scratch[9, c]
+            e -= H[b, c] * scratch[10, c]
+        scale = 1.0 / math.sqrt(s)
+        e *= scale
+        for a in range(15):
+            scratch[9, a] *= scale
+            scratch[10, a] += scratch[9, a] * e
+        for a in range(15):
+            wa = scratch[9, a]
+            for c in range(a, 15):
+                q = P[i, a, c] - wa * scratch[9, c]
+                P[i, a, c] = q
+                P[i, c, a] = q
+    if tau > 0.0:  # d[0:9] <- F(tau) d[0:9]
+        q0, q1 = scratch[10, 0], scratch[10, 1]
+        for a in range(3):
+            scratch[10, 6 + a] += tau * scratch[10, 3 + a]
+        scratch[10, 6] -= 0.5 * tau * tau * g * q1
+        scratch[10, 7] += 0.5 * tau * tau * g * q0
+        scratch[10, 3] -= tau * g * q1
+        scratch[10, 4] += tau * g * q0
+    _correct(E, i, scratch, 10)
     return True
 
 
-@njit(cache=True, error_model="numpy")
-def _correct(E, i, d, out):
+@njit(cache=True, error_model="numpy", inline="always")
+def _correct(E, i, D, j):
     """X_hat <- exp(d[0:9]) X_hat on SE_2(3) (R <- Exp(d_R) R, v <- Exp(d_R) v + J(d_R) d_v, p alike),
-    biases += d[9:15]; out (3,) is scratch."""
-    w = d[0:3]
-    e = exp_entries(w[0], w[1], w[2])
-    b, c = _jacobian_coefficients(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    biases += d[9:15], for d = D[j] (15,)."""
+    w0, w1, w2 = D[j, 0], D[j, 1], D[j, 2]
+    e = exp_entries(w0, w1, w2)
+    b, c = _jacobian_coefficients(w0 * w0 + w1 * w1 + w2 * w2)
     for at, dat in ((_E_V, 3), (_E_P, 6)):
-        x0, x1, x2 = E[i, at], E[i, at + 1], E[i, at + 2]
-        _apply_series(w, d[dat : dat + 3], out, b, c)
-        E[i, at] = e[0] * x0 + e[1] * x1 + e[2] * x2 + out[0]
-        E[i, at + 1] = e[3] * x0 + e[4] * x1 + e[5] * x2 + out[1]
-        E[i, at + 2] = e[6] * x0 + e[7] * x1 + e[8] * x2 + out[2]
+        x0, x1, x2 = D[j, dat], D[j, dat + 1], D[j, dat + 2]  # J(w) x = x + b w x x + c w x (w x x)
+        y0, y1, y2 = w1 * x2 - w2 * x1, w2 * x0 - w0 * x2, w0 * x1 - w1 * x0
+        z0, z1, z2 = w1 * y2 - w2 * y1, w2 * y0 - w0 * y2, w0 * y1 - w1 * y0
+        u0, u1, u2 = E[i, at], E[i, at + 1], E[i, at + 2]
+        E[i, at] = e[0] * u0 + e[1] * u1 + e[2] * u2 + (x0 + b * y0 + c * z0)
+        E[i, at + 1] = e[3] * u0 + e[4] * u1 + e[5] * u2 + (x1 + b * y1 + c * z1)
+        E[i, at + 2] = e[6] * u0 + e[7] * u1 + e[8] * u2 + (x2 + b * y2 + c * z2)
     for col in range(3):
         r0, r1, r2 = E[i, _E_R + col], E[i, _E_R + 3 + col], E[i, _E_R + 6 + col]
         E[i, _E_R + col] = e[0] * r0 + e[1] * r1 + e[2] * r2
         E[i, _E_R + 3 + col] = e[3] * r0 + e[4] * r1 + e[5] * r2
         E[i, _E_R + 6 + col] = e[6] * r0 + e[7] * r1 + e[8] * r2
     for a in range(6):
-        E[i, _E_BG + a] += d[9 + a]
+        E[i, _E_BG + a] += D[j, 9 + a]
 
 
-@njit(cache=True, error_model="numpy")
-def _clear(H, Rm):
+@njit(cache=True, error_model="numpy", inline="always")
+def _clear(H):
     for a in range(3):
         for b in range(15):
             H[a, b] = 0.0
-        for b in range(3):
-            Rm[a, b] = 0.0
 
 
 @njit(cache=True, error_model="numpy")
-def _update_all(E, P, G, Q, T, Tp, tf, cum, ring_t, ring_c, head, counts, k, Y, fresh, stamp, scratch, W):
-    """Every vehicle's filter step for the readings of one clock instant: the IMU interval first
-    (mean now; the error transition composed once per chunk of :data:`CHUNK` s, or at a flush), then
-    each aiding reading (covariance flushed, Kalman update): DVL, depth, magnetometer, acoustic fix
-    (gated)."""
+def _update_all(E, P, tc, tf, cum, ring_t, ring_c, head, counts, k, Y, fresh, stamp, scratch, W):
+    """Every vehicle's filter step for the readings of one clock instant: the IMU interval first (the
+    mean; the covariance's chunk closed once it holds :data:`CHUNK` s of IMU time), then each aiding
+    reading's Kalman update (:func:`_kalman`): DVL, depth, magnetometer, acoustic fix (gated)."""
     n = E.shape[0]
-    H, Rm, r = np.zeros((3, 15)), np.zeros((3, 3)), np.zeros(3)
-    ps, dsp = np.empty(3), np.empty(3)
+    g = k[_K_G]
+    H, r, noise = np.zeros((3, 15)), np.zeros(3), np.zeros(3)
+    ps = np.empty(3)
     nring = ring_t.shape[1]
+    moved = np.empty(n, np.bool_)
+    _propagate_all(E, tc, tf, cum, k, Y, fresh, stamp, moved)
     for i in range(n):
-        if fresh[i, sn.IMU_SLOT]:
-            dt = stamp[i, sn.IMU_SLOT] - tf[i]
-            if dt > 0.0:
-                Tp[i] += dt
-                if Tp[i] >= CHUNK - 1e-9:  # with the state at the chunk's last sample's start
-                    _accumulate(E, i, G[i], Q[i], Tp[i], k, W)
-                    Tp[i] = 0.0
-                T[i] += dt
-                _propagate(E, i, Y, dt, k, cum[i])
-                tf[i] = stamp[i, sn.IMU_SLOT]
-                h = (head[i] + 1) % nring
-                head[i] = h
-                ring_t[i, h] = tf[i]
-                for a in range(3):
-                    ring_c[i, h, a] = cum[i, a]
-                counts[i, 5] += 1
-        R, v, p = E[i, _E_R : _E_R + 9], E[i, _E_V : _E_V + 3], E[i, _E_P : _E_P + 3]
-        if fresh[i, sn.DVL_SLOT]:
-            _flush(E, P, G, Q, T, Tp, k, i, W)
-            _clear(H, Rm)
+        if moved[i]:
+            if tc[i] >= CHUNK - 1e-9:
+                _chunk(E, P, i, tc[i], k, W)
+                tc[i] = 0.0
+            h = (head[i] + 1) % nring
+            head[i] = h
+            ring_t[i, h] = tf[i]
             for a in range(3):
-                for b in range(3):
-                    H[a, 3 + b] = R[3 * b + a]
-                r[a] = Y[i, sn.DVL_VEL + a] - (R[a] * v[0] + R[3 + a] * v[1] + R[6 + a] * v[2])
-                Rm[a, a] = k[_K_DVL]
-            if _kalman(E, P, i, H, 3, 6, r, Rm, 3, math.inf, scratch):
+                ring_c[i, h, a] = cum[i, a]
+            counts[i, 5] += 1
+        if fresh[i, sn.DVL_SLOT]:  # y = R^T v + n: in the world frame R_hat y - v_hat, H = [0, I, 0], noise sd^2 I
+            _clear(H)
+            for a in range(3):
+                H[a, 3 + a] = 1.0
+                r[a] = (E[i, _E_R + 3 * a] * Y[i, sn.DVL_VEL] + E[i, _E_R + 3 * a + 1] * Y[i, sn.DVL_VEL + 1]
+                        + E[i, _E_R + 3 * a + 2] * Y[i, sn.DVL_VEL + 2] - E[i, _E_V + a])  # fmt: skip
+                noise[a] = k[_K_DVL]
+            if _kalman(E, P, i, H, r, noise, 3, math.inf, tc[i], g, scratch):
                 counts[i, 0] += 1
-        if fresh[i, sn.DEPTH_SLOT]:
-            _flush(E, P, G, Q, T, Tp, k, i, W)
-            _clear(H, Rm)
-            H[0, 0], H[0, 1], H[0, 8] = p[1], -p[0], 1.0
-            r[0] = Y[i, sn.DEPTH_AT] - p[2]
-            Rm[0, 0] = k[_K_DEPTH]
-            if _kalman(E, P, i, H, 0, 9, r, Rm, 1, math.inf, scratch):
+        if fresh[i, sn.DEPTH_SLOT]:  # y = p_3: H = e3^T [-hat(p), 0, I]
+            _clear(H)
+            H[0, 0], H[0, 1], H[0, 8] = E[i, _E_P + 1], -E[i, _E_P], 1.0
+            r[0] = Y[i, sn.DEPTH_AT] - E[i, _E_P + 2]
+            noise[0] = k[_K_DEPTH]
+            if _kalman(E, P, i, H, r, noise, 1, math.inf, tc[i], g, scratch):
                 counts[i, 1] += 1
-        if fresh[i, sn.MAG_SLOT]:
-            _flush(E, P, G, Q, T, Tp, k, i, W)
-            _clear(H, Rm)
-            m = k[_K_M : _K_M + 3]
-            for a in range(3):  # H_R = R^T hat(m): row a is (R[:, a] x m)^T
-                c0, c1, c2 = R[a], R[3 + a], R[6 + a]  # column a of R
-                H[a, 0], H[a, 1], H[a, 2] = c1 * m[2] - c2 * m[1], c2 * m[0] - c0 * m[2], c0 * m[1] - c1 * m[0]
-                r[a] = Y[i, sn.MAG_AT + a] - (c0 * m[0] + c1 * m[1] + c2 * m[2])
-                Rm[a, a] = k[_K_MAG]
-            if _kalman(E, P, i, H, 0, 3, r, Rm, 3, math.inf, scratch):
+        if fresh[i, sn.MAG_SLOT]:  # y = R^T m + n: R_hat y - m = hat(m) eps_R + n', read along u1, u2 normal to m
+            _clear(H)
+            y0, y1, y2 = Y[i, sn.MAG_AT], Y[i, sn.MAG_AT + 1], Y[i, sn.MAG_AT + 2]
+            for a in range(3):
+                rw = E[i, _E_R + 3 * a] * y0 + E[i, _E_R + 3 * a + 1] * y1 + E[i, _E_R + 3 * a + 2] * y2 - k[_K_M + a]
+                for b in range(2):
+                    r[b] = rw * k[_K_U + 3 * b + a] if a == 0 else r[b] + rw * k[_K_U + 3 * b + a]
+            for b in range(2):  # h_R = u x m
+                u0, u1, u2 = k[_K_U + 3 * b], k[_K_U + 3 * b + 1], k[_K_U + 3 * b + 2]
+                m0, m1, m2 = k[_K_M], k[_K_M + 1], k[_K_M + 2]
+                H[b, 0], H[b, 1], H[b, 2] = u1 * m2 - u2 * m1, u2 * m0 - u0 * m2, u0 * m1 - u1 * m0
+                noise[b] = k[_K_MAG]
+            if _kalman(E, P, i, H, r, noise, 2, math.inf, tc[i], g, scratch):
                 counts[i, 2] += 1
         if fresh[i, sn.FIX_SLOT]:
             s = stamp[i, sn.FIX_SLOT]
@@ -424,32 +457,35 @@ def _update_all(E, P, G, Q, T, Tp, tf, cum, ring_t, ring_c, head, counts, k, Y, 
                 dgap = abs(ring_t[i, j] - s)
                 if dgap < gap:
                     best, gap = j, dgap
-            tau = max(tf[i] - s, 0.0)
+            lag = max(tf[i] - s, 0.0)
             for a in range(3):  # the displacement since the ping (the nearest entry, moved to the ping by v)
+                v = E[i, _E_V + a]
                 if gap < math.inf:
-                    dsp[a] = cum[i, a] - ring_c[i, best, a] - (s - ring_t[i, best]) * v[a]
+                    dsp = cum[i, a] - ring_c[i, best, a] - (s - ring_t[i, best]) * v
                 else:
-                    dsp[a] = tau * v[a]
-                ps[a] = p[a] - dsp[a]  # the position at the ping, as the filter now believes it
-            _flush(E, P, G, Q, T, Tp, k, i, W)
-            _clear(H, Rm)
-            for a in range(3):
+                    dsp = lag * v
+                ps[a] = E[i, _E_P + a] - dsp  # the position at the ping, as the filter now believes it
+            _clear(H)
+            for a in range(3):  # H = [-hat(p_s), -lag I, I]
                 for b in range(3):
-                    H[a, b] = -_hat_entry(ps, a, b)
-                H[a, 3 + a] = -tau
+                    H[a, b] = -_hat_entry(ps[0], ps[1], ps[2], a, b)
+                H[a, 3 + a] = -lag
                 H[a, 6 + a] = 1.0
                 r[a] = Y[i, sn.FIX_POS + a] - ps[a]
-                Rm[a, a] = k[_K_FIX]
-            if _kalman(E, P, i, H, 0, 9, r, Rm, 3, k[_K_GATE], scratch):
+                noise[a] = k[_K_FIX]
+            if _kalman(E, P, i, H, r, noise, 3, k[_K_GATE], tc[i], g, scratch):
                 counts[i, 3] += 1
             else:
                 counts[i, 4] += 1
 
 
 @njit(cache=True, error_model="numpy")
-def _flush_all(E, P, G, Q, T, Tp, k, W):
+def _flush_all(E, P, tc, k, W):
+    """Close every vehicle's open chunk now (the covariance at the filter's time)."""
     for i in range(P.shape[0]):
-        _flush(E, P, G, Q, T, Tp, k, i, W)
+        if tc[i] > 0.0:
+            _chunk(E, P, i, tc[i], k, W)
+            tc[i] = 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -493,6 +529,49 @@ def _errors(E, X, biases, out):
             out[i, 9 + a] = biases[i, a] - E[i, _E_BG + a]
 
 
+# --------------------------------------------------------------------------- one control step, compiled
+
+
+def _estimated_steps(X, force, torque, current, params, method_args, n_sub, first, sim_dt, clock, suite_parts, readings,
+                     fresh, stamps, Z, raw, filter_parts, scratch, W, state):  # fmt: skip
+    """The code of :func:`estimated_steps` (which binds ``_advance``)."""
+    for j in range(1, n_sub + 1):
+        if not _advance(X, force, torque, current, params, *method_args, 1, 1):
+            return False
+        for i in range(X.shape[0]):
+            clock[i] = (first[i] + j) * sim_dt
+        sn._sample(*suite_parts, clock, X, readings, fresh, stamps, Z, raw)
+        _update_all(*filter_parts, readings, fresh, stamps, scratch, W)
+    _state_rows(filter_parts[0], state)
+    return True
+
+
+_advance = None  # bound, in each compiled copy of _estimated_steps, by estimated_steps
+
+
+@functools.cache
+def estimated_steps(advance):
+    """One control interval of an env with ``observation="estimated"`` as one compiled call, for the
+    physics kernel ``advance`` (see :meth:`auv_gym.Simulator.kernel_parts`; serial layout only).
+
+    ``run(X, force, torque, current, params, method_args, n_sub, first, sim_dt, clock, suite_parts,
+    readings, fresh, stamps, Z, raw, filter_parts, scratch, W, state)`` does ``n_sub`` times: one
+    physics step, the sensors sampled at each vehicle's episode time (first[i] + j) * sim_dt
+    (:meth:`auv_gym.sensors.SensorSuite.sample`), the filter updated (:meth:`Estimator.update`); then
+    the estimate's rows into ``state``. The very kernels of the step-by-step loop, in its order, on the
+    same arrays: the results are that loop's bit for bit. It returns False, with nothing changed, if
+    the physics refused its input (call :meth:`~auv_gym.Simulator.step` then: it names it). The caller
+    advances the simulator's t.
+
+    Each copy is :func:`_estimated_steps`' code with ``advance`` as its global and a name of its own,
+    so numba caches it (as the envs' fused single-vehicle step, :func:`auv_gym.envs.core.fused_step`).
+    """
+    scope = dict(globals(), _advance=advance)
+    run = types.FunctionType(_estimated_steps.__code__, scope, _estimated_steps.__name__)
+    run.__qualname__ = f"estimated_steps_{advance.py_func.__qualname__}"
+    return njit(cache=True, error_model="numpy")(run)
+
+
 class Estimator:
     """The invariant EKF of N vehicles (see the module docstring and docs/sensors.md).
 
@@ -524,7 +603,11 @@ class Estimator:
         k[_K_DEPTH] = config.depth.noise**2 if config.depth is not None else 1.0
         k[_K_FIX] = config.fix.noise**2 if config.fix is not None else 1.0
         if config.magnetometer is not None:
-            k[_K_MAG], k[_K_M : _K_M + 3] = config.magnetometer.noise**2, config.magnetometer.field
+            m = config.magnetometer.field
+            k[_K_MAG], k[_K_M : _K_M + 3] = config.magnetometer.noise**2, m
+            u1 = np.cross(m, [0.0, 1.0, 0.0] if abs(m[1]) < 0.9 else [1.0, 0.0, 0.0])
+            u1 /= np.linalg.norm(u1)
+            k[_K_U : _K_U + 6] = np.concatenate([u1, np.cross(m, u1)])  # an orthonormal basis of the plane normal to m
         k[_K_G] = config.gravity
         k[_K_GATE] = math.inf if gate_probability >= 1.0 else float(chi2.ppf(gate_probability, 3))
         self._k = k
@@ -535,7 +618,7 @@ class Estimator:
         ring = int(math.ceil(latency * imu.rate)) + 4
         self._E = np.zeros((n, _E_SIZE))
         self._P = np.zeros((n, ERROR_SIZE, ERROR_SIZE))
-        self._G, self._Q, self._T, self._Tp = np.zeros((n, 9, 6)), np.zeros((n, 9, 9)), np.zeros(n), np.zeros(n)
+        self._tc = np.zeros(n)  # IMU time since the covariance's chunk began (s)
         self._tf, self._cum = np.zeros(n), np.zeros((n, 3))
         self._ring_t, self._ring_c = np.full((n, ring), -np.inf), np.zeros((n, ring, 3))
         self._head = np.zeros(n, np.int64)
@@ -543,8 +626,8 @@ class Estimator:
         """Per vehicle (N, 6), in :data:`COUNTERS` order: updates made by each sensor this episode."""
         self.state = np.zeros((n, 18))
         """The estimate (N, 18), laid out as the simulator's state: b, R (row-major), nu, Omega."""
-        self._scratch = np.zeros((5, 15, 15))
-        self._W = np.zeros((15, 15))
+        self._scratch = np.zeros((12, 15))
+        self._W = np.zeros((4, 15, 15))
 
     def reset(self, index, X_true, errors, t: float = 0.0) -> None:
         """Start the vehicles ``index`` (k,): the estimate X_hat = exp(-eps) X with eps = ``errors``
@@ -573,7 +656,7 @@ class Estimator:
         rows[:, _E_P : _E_P + 3] = np.einsum("nij,nj->ni", e, X[:, 0:3]) - np.einsum("nij,nj->ni", J, eps[:, 6:9])
         self._E[index] = rows
         self._P[index] = self._P0
-        self._G[index], self._Q[index], self._T[index], self._Tp[index] = 0.0, 0.0, 0.0, 0.0
+        self._tc[index] = 0.0
         self._tf[index], self._cum[index] = t, 0.0
         self._ring_t[index], self._ring_c[index], self._head[index] = -np.inf, 0.0, 0
         self.counts[index] = 0
@@ -584,16 +667,20 @@ class Estimator:
         (every vehicle; those with nothing fresh are left as they are), then refresh :attr:`state`."""
         if suite.n != self.n:
             raise ValueError(f"suite has {suite.n} vehicles, the estimator {self.n}")
-        _update_all(self._E, self._P, self._G, self._Q, self._T, self._Tp, self._tf, self._cum, self._ring_t,
-                    self._ring_c, self._head, self.counts, self._k, suite.readings, suite.fresh, suite.stamps,
-                    self._scratch, self._W)  # fmt: skip
+        _update_all(*self.kernel_parts(), suite.readings, suite.fresh, suite.stamps, self._scratch, self._W)
         _state_rows(self._E, self.state)
+
+    def kernel_parts(self) -> tuple:
+        """The filter's arrays as :func:`_update_all` takes them before the readings, and its two scratch
+        arrays (for a compiled caller: :func:`estimated_steps`)."""
+        return (self._E, self._P, self._tc, self._tf, self._cum, self._ring_t, self._ring_c, self._head, self.counts,
+                self._k)  # fmt: skip
 
     def covariance(self) -> np.ndarray:
         """The error covariance P (N, 15, 15) at the filter's time (each vehicle's accumulated
         propagation applied first), in :data:`ERROR_SIZE` order: rotation, velocity, position (world
         frame), gyro bias, accelerometer bias (a copy)."""
-        _flush_all(self._E, self._P, self._G, self._Q, self._T, self._Tp, self._k, self._W)
+        _flush_all(self._E, self._P, self._tc, self._k, self._W)
         return self._P.copy()
 
     @property

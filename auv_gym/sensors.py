@@ -37,7 +37,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .disturbances import _LOW8, _LOW52, _U1, _U8, _U9, _ZIG_K, _ZIG_W, _finish_normal, _next_double, _next_raw
+from .disturbances import (
+    _LOW8,
+    _LOW52,
+    _TO_DOUBLE,
+    _U1,
+    _U8,
+    _U9,
+    _U11,
+    _ZIG_K,
+    _ZIG_W,
+    _finish_normal,
+    _xoshiro,
+    fill_normals,
+)
 from .params import ODIN
 from .so3 import log3
 from .validation import nonnegative_number, positive_int, positive_number, real_array
@@ -261,26 +274,62 @@ _V_R, _V_V, _V_T, _V_BIAS, _V_LOCK, _V_FIX, _V_FIX_T, _V_PENDING, _V_DUE, _V_STA
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _normal(S, j):
-    """One standard normal from stream j of the block S (4, n): the ziggurat's fast path inline, its
-    rare slow path (about 1 draw in 100) by :mod:`auv_gym.disturbances`' own code."""
-    r = _next_raw(S, j)
+def _raw(S, s, i):
+    """The next 64-bit output of vehicle i's stream s, S (streams, 4, N) of xoshiro256++ states."""
+    out, S[s, 0, i], S[s, 1, i], S[s, 2, i], S[s, 3, i] = _xoshiro(S[s, 0, i], S[s, 1, i], S[s, 2, i], S[s, 3, i])
+    return out
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _uniform(S, s, i):
+    """A uniform double in [0, 1) from vehicle i's stream s (53 bits)."""
+    return np.float64(_raw(S, s, i) >> _U11) * _TO_DOUBLE
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _normal(S, s, i):
+    """One standard normal from vehicle i's stream s: the ziggurat's fast path inline, its rare slow
+    path (about 1 draw in 100) by :mod:`auv_gym.disturbances`' own code."""
+    r = _raw(S, s, i)
     idx = r & _LOW8
     rabs = (r >> _U9) & _LOW52
     if rabs < _ZIG_K[idx]:
         x = np.float64(rabs) * _ZIG_W[idx]
         return -x if (r >> _U8) & _U1 else x
-    return _finish_normal(S, j, r)
+    return _finish_normal(S[s], i, r)
 
 
 @njit(cache=True, error_model="numpy")
-def _seed(S, words, col):
-    """Stream ``col`` of S from four seed words (an all-zero state, which xoshiro cannot leave, is
+def _imu_normals_one(S, i, Z, raw):
+    """Vehicle i's IMU normals of one sample into Z[:, i] (12,), drawn as
+    :func:`auv_gym.disturbances.fill_normals` draws a column: one 64-bit number per normal, in order,
+    then the ziggurat's rare misses finished in order with further draws (so a vehicle's numbers are
+    the same whether it draws alone or with the whole batch)."""
+    missed = False
+    for j in range(Z.shape[0]):
+        r = _raw(S, IMU_SLOT, i)
+        idx = r & _LOW8
+        rabs = (r >> _U9) & _LOW52
+        x = np.float64(rabs) * _ZIG_W[idx]
+        x = -x if (r >> _U8) & _U1 else x
+        hit = rabs < _ZIG_K[idx]
+        Z[j, i] = x if hit else np.nan
+        raw[j, i] = r
+        missed |= not hit
+    if missed:
+        for j in range(Z.shape[0]):
+            if Z[j, i] != Z[j, i]:
+                Z[j, i] = _finish_normal(S[IMU_SLOT], i, raw[j, i])
+
+
+@njit(cache=True, error_model="numpy")
+def _seed(S, words, s, i):
+    """Vehicle i's stream s from four seed words (an all-zero state, which xoshiro cannot leave, is
     replaced)."""
     for k in range(4):
-        S[k, col] = words[k]
-    if S[0, col] == 0 and S[1, col] == 0 and S[2, col] == 0 and S[3, col] == 0:
-        S[0, col] = np.uint64(1)
+        S[s, k, i] = words[k]
+    if S[s, 0, i] == 0 and S[s, 1, i] == 0 and S[s, 2, i] == 0 and S[s, 3, i] == 0:
+        S[s, 0, i] = np.uint64(1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -291,21 +340,21 @@ def _reset_vehicles(V, S, c, words, index):
     for j in range(index.shape[0]):
         i = index[j]
         for s in range(6):
-            _seed(S, words[j, 4 * s : 4 * s + 4], 6 * i + s)
+            _seed(S, words[j, 4 * s : 4 * s + 4], s, i)
         V[i, :] = 0.0
         for k in range(3):
-            V[i, _V_BIAS + k] = c[_C_GYRO_B0] * _normal(S, 6 * i + IMU_SLOT)
+            V[i, _V_BIAS + k] = c[_C_GYRO_B0] * _normal(S, IMU_SLOT, i)
         for k in range(3):
-            V[i, _V_BIAS + 3 + k] = c[_C_ACC_B0] * _normal(S, 6 * i + IMU_SLOT)
+            V[i, _V_BIAS + 3 + k] = c[_C_ACC_B0] * _normal(S, IMU_SLOT, i)
         V[i, _V_LOCK] = 1.0
         V[i, _V_DUE + IMU_SLOT] = 1.0 / c[_C_RATE] if c[_C_RATE] > 0 else math.inf
         for s in range(1, _SLOTS):
             rate = c[_C_RATE + s]
-            u = _next_double(S, 6 * i + s)
+            u = _uniform(S, s, i)
             V[i, _V_DUE + s] = u / rate if rate > 0 else math.inf
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _in_outage(outages, t):
     for k in range(outages.shape[0]):
         if outages[k, 0] <= t < outages[k, 1]:
@@ -313,7 +362,7 @@ def _in_outage(outages, t):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _due(V, i, slot, t, rate):
     """Whether sensor ``slot`` of vehicle i samples at t; if so its next due time moves on by whole
     periods past t (one sample per call)."""
@@ -327,36 +376,105 @@ def _due(V, i, slot, t, rate):
     return True
 
 
-@njit(cache=True, error_model="numpy")
-def _sample_imu(V, S, c, X, Y, stamp, i, t, g, M, log_out, v1):
-    """The IMU's interval means since its anchor (see the module docstring), plus bias and noise; the
-    bias walks first, then the anchor moves to now."""
-    col = 6 * i + IMU_SLOT
+@njit(cache=True, error_model="numpy", inline="always")
+def _imu_turn(V, X, i):
+    """R0^T R1 of vehicle i's IMU interval (its anchor's attitude, the attitude now), row-major."""
+    R0 = _V_R
+    return (V[i, R0] * X[i, 3] + V[i, R0 + 3] * X[i, 6] + V[i, R0 + 6] * X[i, 9],
+            V[i, R0] * X[i, 4] + V[i, R0 + 3] * X[i, 7] + V[i, R0 + 6] * X[i, 10],
+            V[i, R0] * X[i, 5] + V[i, R0 + 3] * X[i, 8] + V[i, R0 + 6] * X[i, 11],
+            V[i, R0 + 1] * X[i, 3] + V[i, R0 + 4] * X[i, 6] + V[i, R0 + 7] * X[i, 9],
+            V[i, R0 + 1] * X[i, 4] + V[i, R0 + 4] * X[i, 7] + V[i, R0 + 7] * X[i, 10],
+            V[i, R0 + 1] * X[i, 5] + V[i, R0 + 4] * X[i, 8] + V[i, R0 + 7] * X[i, 11],
+            V[i, R0 + 2] * X[i, 3] + V[i, R0 + 5] * X[i, 6] + V[i, R0 + 8] * X[i, 9],
+            V[i, R0 + 2] * X[i, 4] + V[i, R0 + 5] * X[i, 7] + V[i, R0 + 8] * X[i, 10],
+            V[i, R0 + 2] * X[i, 5] + V[i, R0 + 5] * X[i, 8] + V[i, R0 + 8] * X[i, 11])  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _turn_in_series_range(m):
+    """Whether the rotation m (row-major) is below 0.05 rad, where :func:`_log_series` holds: its
+    sin(angle)^2 = |vee(m - m^T) / 2|^2 below 0.0025 and its trace above 1 (the angle below 90 deg, so
+    that it is asin of that sine)."""
+    w0, w1, w2 = 0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])
+    return w0 * w0 + w1 * w1 + w2 * w2 < 0.0025 and m[0] + m[4] + m[8] > 1.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _log_series(m):
+    """log(m) for a rotation m (row-major) below 0.05 rad: vee(m - m^T) / 2 = sin(angle) n scaled by
+    asin(s) / s, its series in s to s^6 (truncation below 4e-13, relative). Branch-free, so that the
+    loop over vehicles vectorises."""
+    w0, w1, w2 = 0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])
+    s2 = w0 * w0 + w1 * w1 + w2 * w2
+    k = 1.0 + s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0)))
+    return k * w0, k * w1, k * w2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _imu_readings(V, c, X, Y, stamp, i, t, g, Z, w0, w1, w2):
+    """Vehicle i's IMU sample at t from the interval's rotation vector w (log R0^T R1): the interval
+    means (see the module docstring) plus bias and noise (the sample's normals Z[:, i]: the bias walks
+    first, then the white noise); then the anchor moves to now. No calls and no divisions but one."""
     dt = t - V[i, _V_T]
-    # R0^T R1 and its log: the mean body rate over the interval.
-    for a in range(3):
-        for b in range(3):
-            M[a, b] = (V[i, _V_R + a] * X[i, 3 + b] + V[i, _V_R + 3 + a] * X[i, 6 + b]
-                       + V[i, _V_R + 6 + a] * X[i, 9 + b])  # fmt: skip
-    log3(M, log_out)
-    for a in range(3):  # inertial velocity now: R nu
-        v1[a] = X[i, 3 + 3 * a] * X[i, 12] + X[i, 4 + 3 * a] * X[i, 13] + X[i, 5 + 3 * a] * X[i, 14]
-    dv0, dv1, dv2 = v1[0] - V[i, _V_V], v1[1] - V[i, _V_V + 1], v1[2] - V[i, _V_V + 2] - g * dt
+    inv_dt = 1.0 / dt
     sq = math.sqrt(dt)
-    for a in range(3):
-        V[i, _V_BIAS + a] += c[_C_GYRO_W] * sq * _normal(S, col)
-    for a in range(3):
-        V[i, _V_BIAS + 3 + a] += c[_C_ACC_W] * sq * _normal(S, col)
-    for a in range(3):
-        Y[i, GYRO + a] = log_out[a] / dt + V[i, _V_BIAS + a] + c[_C_GYRO_N] / sq * _normal(S, col)
-    for a in range(3):
-        f = (V[i, _V_R + a] * dv0 + V[i, _V_R + 3 + a] * dv1 + V[i, _V_R + 6 + a] * dv2) / dt  # R0^T dv / dt
-        Y[i, ACCEL + a] = f + V[i, _V_BIAS + 3 + a] + c[_C_ACC_N] / sq * _normal(S, col)
-    _anchor(V, X, i, t, v1)
+    inv_sq = 1.0 / sq
+    R0 = _V_R
+    u0 = X[i, 3] * X[i, 12] + X[i, 4] * X[i, 13] + X[i, 5] * X[i, 14]  # inertial velocity now: R nu
+    u1 = X[i, 6] * X[i, 12] + X[i, 7] * X[i, 13] + X[i, 8] * X[i, 14]
+    u2 = X[i, 9] * X[i, 12] + X[i, 10] * X[i, 13] + X[i, 11] * X[i, 14]
+    d0, d1, d2 = u0 - V[i, _V_V], u1 - V[i, _V_V + 1], u2 - V[i, _V_V + 2] - g * dt
+    B = _V_BIAS
+    gw, aw, gn, an = c[_C_GYRO_W] * sq, c[_C_ACC_W] * sq, c[_C_GYRO_N] * inv_sq, c[_C_ACC_N] * inv_sq
+    b0, b1, b2 = V[i, B] + gw * Z[0, i], V[i, B + 1] + gw * Z[1, i], V[i, B + 2] + gw * Z[2, i]
+    b3, b4, b5 = V[i, B + 3] + aw * Z[3, i], V[i, B + 4] + aw * Z[4, i], V[i, B + 5] + aw * Z[5, i]
+    V[i, B], V[i, B + 1], V[i, B + 2], V[i, B + 3], V[i, B + 4], V[i, B + 5] = b0, b1, b2, b3, b4, b5
+    Y[i, GYRO] = w0 * inv_dt + b0 + gn * Z[6, i]
+    Y[i, GYRO + 1] = w1 * inv_dt + b1 + gn * Z[7, i]
+    Y[i, GYRO + 2] = w2 * inv_dt + b2 + gn * Z[8, i]
+    Y[i, ACCEL] = (V[i, R0] * d0 + V[i, R0 + 3] * d1 + V[i, R0 + 6] * d2) * inv_dt + b3 + an * Z[9, i]  # R0^T dv / dt
+    Y[i, ACCEL + 1] = (V[i, R0 + 1] * d0 + V[i, R0 + 4] * d1 + V[i, R0 + 7] * d2) * inv_dt + b4 + an * Z[10, i]
+    Y[i, ACCEL + 2] = (V[i, R0 + 2] * d0 + V[i, R0 + 5] * d1 + V[i, R0 + 8] * d2) * inv_dt + b5 + an * Z[11, i]
+    for q in range(9):  # the anchor moves to now
+        V[i, R0 + q] = X[i, 3 + q]
+    V[i, _V_V], V[i, _V_V + 1], V[i, _V_V + 2] = u0, u1, u2
+    V[i, _V_T] = t
     stamp[i, IMU_SLOT] = t
 
 
 @njit(cache=True, error_model="numpy")
+def _sample_imus(V, c, X, Y, stamp, t, g, fresh, every, Z):
+    """The IMU samples of the vehicles whose IMU is due (``fresh``; ``every``: all of them) at their
+    times t. When every vehicle samples and every interval's rotation is inside the log's series range
+    (the rule), one branch-free loop that vectorises across vehicles; otherwise vehicle by vehicle,
+    with :func:`auv_gym.so3.log3` beyond the series' range (the same numbers inside it)."""
+    n = X.shape[0]
+    series = every
+    if every:
+        for i in range(n):
+            series &= _turn_in_series_range(_imu_turn(V, X, i))
+    if series:
+        for i in range(n):
+            w0, w1, w2 = _log_series(_imu_turn(V, X, i))
+            _imu_readings(V, c, X, Y, stamp, i, t[i], g, Z, w0, w1, w2)
+        return
+    M, out = np.empty((3, 3)), np.empty(3)
+    for i in range(n):
+        if fresh[i, IMU_SLOT]:
+            m = _imu_turn(V, X, i)
+            if _turn_in_series_range(m):
+                w0, w1, w2 = _log_series(m)
+            else:
+                for a in range(3):
+                    for b in range(3):
+                        M[a, b] = m[3 * a + b]
+                log3(M, out)
+                w0, w1, w2 = out[0], out[1], out[2]
+            _imu_readings(V, c, X, Y, stamp, i, t[i], g, Z, w0, w1, w2)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _anchor(V, X, i, t, v):
     for k in range(9):
         V[i, _V_R + k] = X[i, 3 + k]
@@ -366,13 +484,17 @@ def _anchor(V, X, i, t, v):
 
 
 @njit(cache=True, error_model="numpy")
-def _sample(V, S, c, outages, t, X, Y, fresh, stamp):
+def _sample(V, S, c, outages, t, X, Y, fresh, stamp, Z, raw):
     """Every vehicle's sensors at its episode time t[i] with its true state X[i] (N, 18): readings
     into Y (N, 16), fresh[i, slot] = 1 for a new reading, its time into stamp (the ping time for a
-    fix)."""
+    fix). Z (12, N) and raw (12, N) uint64 are scratch: the IMU's normals, drawn first for every
+    vehicle whose IMU samples now (in one pass that vectorises across vehicles when all do, as at
+    every step of an env whose sim_dt is the IMU's period; vehicle by vehicle otherwise, the same
+    numbers)."""
     n = X.shape[0]
     g = c[_C_G]
-    log_out, v, v1, M = np.empty(3), np.empty(3), np.empty(3), np.empty((3, 3))
+    v = np.empty(3)
+    every = True
     for i in range(n):
         ti = t[i]
         for s in range(_SLOTS):
@@ -385,13 +507,22 @@ def _sample(V, S, c, outages, t, X, Y, fresh, stamp):
             for s in range(_SLOTS):  # due times are relative to this first call
                 V[i, _V_DUE + s] += ti
         if c[_C_RATE] > 0 and _due(V, i, IMU_SLOT, ti, c[_C_RATE]) and ti > V[i, _V_T]:
-            _sample_imu(V, S, c, X, Y, stamp, i, ti, g, M, log_out, v1)
             fresh[i, IMU_SLOT] = 1
+        else:
+            every = False
+    if every:
+        fill_normals(S[IMU_SLOT], Z, raw)
+    else:
+        for i in range(n):
+            if fresh[i, IMU_SLOT]:
+                _imu_normals_one(S, i, Z, raw)
+    _sample_imus(V, c, X, Y, stamp, t, g, fresh, every, Z)
+    for i in range(n):
+        ti = t[i]
         rate = c[_C_RATE + DVL_SLOT]
         if rate > 0 and _due(V, i, DVL_SLOT, ti, rate):
-            col = 6 * i + DVL_SLOT
-            u = _next_double(S, col)  # the lock chain's draw, then the noise: fixed counts per sample
-            z0, z1, z2 = _normal(S, col), _normal(S, col), _normal(S, col)
+            u = _uniform(S, DVL_SLOT, i)  # the lock chain's draw, then the noise: fixed counts per sample
+            z0, z1, z2 = _normal(S, DVL_SLOT, i), _normal(S, DVL_SLOT, i), _normal(S, DVL_SLOT, i)
             if V[i, _V_LOCK] > 0:
                 if u < 1.0 / (rate * c[_C_DVL_LOCK]):
                     V[i, _V_LOCK] = 0.0
@@ -405,7 +536,7 @@ def _sample(V, S, c, outages, t, X, Y, fresh, stamp):
                 stamp[i, DVL_SLOT] = ti
         rate = c[_C_RATE + DEPTH_SLOT]
         if rate > 0 and _due(V, i, DEPTH_SLOT, ti, rate):
-            Y[i, DEPTH_AT] = X[i, 2] + c[_C_DEPTH_N] * _normal(S, 6 * i + DEPTH_SLOT)
+            Y[i, DEPTH_AT] = X[i, 2] + c[_C_DEPTH_N] * _normal(S, DEPTH_SLOT, i)
             fresh[i, DEPTH_SLOT] = 1
             stamp[i, DEPTH_SLOT] = ti
         rate = c[_C_RATE + FIX_SLOT]
@@ -417,11 +548,10 @@ def _sample(V, S, c, outages, t, X, Y, fresh, stamp):
                 stamp[i, FIX_SLOT] = V[i, _V_FIX_T]
                 V[i, _V_PENDING] = 0.0
             if _due(V, i, FIX_SLOT, ti, rate):
-                col = 6 * i + FIX_SLOT
-                u = _next_double(S, col)
+                u = _uniform(S, FIX_SLOT, i)
                 sd = c[_C_FIX_OUT] if u < c[_C_FIX_P] else c[_C_FIX_N]
                 for a in range(3):
-                    V[i, _V_FIX + a] = X[i, a] + sd * _normal(S, col)
+                    V[i, _V_FIX + a] = X[i, a] + sd * _normal(S, FIX_SLOT, i)
                 V[i, _V_FIX_T] = ti
                 V[i, _V_PENDING] = 1.0
                 if c[_C_FIX_LAT] <= 1e-12:  # no latency: delivered at once
@@ -432,11 +562,10 @@ def _sample(V, S, c, outages, t, X, Y, fresh, stamp):
                     V[i, _V_PENDING] = 0.0
         rate = c[_C_RATE + MAG_SLOT]
         if rate > 0 and _due(V, i, MAG_SLOT, ti, rate):
-            col = 6 * i + MAG_SLOT
             sd = c[_C_MAG_N]
             for a in range(3):  # R^T m
                 m = X[i, 3 + a] * c[_C_MAG_M] + X[i, 6 + a] * c[_C_MAG_M + 1] + X[i, 9 + a] * c[_C_MAG_M + 2]
-                Y[i, MAG_AT + a] = m + sd * _normal(S, col)
+                Y[i, MAG_AT + a] = m + sd * _normal(S, MAG_SLOT, i)
             fresh[i, MAG_SLOT] = 1
             stamp[i, MAG_SLOT] = ti
 
@@ -446,9 +575,8 @@ def _initial_errors(S, c0, index, out):
     """Vehicle index[j]'s initial estimation error into out[j] (9,): rotation (tilt, tilt, heading
     about e3), velocity, position, each sd c0[k] times a normal of its initial stream."""
     for j in range(index.shape[0]):
-        col = 6 * index[j] + _INIT_STREAM
         for k in range(9):
-            out[j, k] = c0[k] * _normal(S, col)
+            out[j, k] = c0[k] * _normal(S, _INIT_STREAM, index[j])
 
 
 class SensorSuite:
@@ -482,7 +610,8 @@ class SensorSuite:
         self._outages = np.asarray(dvl.outages if dvl is not None and dvl.outages else np.zeros((0, 2)), float)
         self._outages = self._outages.reshape(-1, 2)
         self._V = np.zeros((self.n, _V_SIZE))
-        self._S = np.zeros((4, 6 * self.n), np.uint64)
+        self._S = np.zeros((len(STREAMS), 4, self.n), np.uint64)  # stream, state word, vehicle
+        self._Z, self._raw = np.zeros((12, self.n)), np.zeros((12, self.n), np.uint64)
         self.readings = np.zeros((self.n, READINGS_SIZE))
         self.fresh = np.zeros((self.n, _SLOTS), np.uint8)
         self.stamps = np.zeros((self.n, _SLOTS))
@@ -567,8 +696,14 @@ class SensorSuite:
         t = np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,))
         if not np.isfinite(t).all():
             raise ValueError("t must be finite episode times (s)")
-        _sample(self._V, self._S, self._c, self._outages, np.ascontiguousarray(t), X, self.readings, self.fresh,
-                self.stamps)  # fmt: skip
+        _sample(*self.kernel_parts(), np.ascontiguousarray(t), X, self.readings, self.fresh, self.stamps, self._Z,
+                self._raw)  # fmt: skip
+
+    def kernel_parts(self) -> tuple:
+        """The suite's arrays as :func:`_sample` takes them before the clock (for a compiled caller:
+        :func:`auv_gym.estimator.estimated_steps`, which also takes :attr:`readings`, :attr:`fresh`,
+        :attr:`stamps` and the scratch ``_Z``, ``_raw``)."""
+        return self._V, self._S, self._c, self._outages
 
     @property
     def biases(self) -> np.ndarray:

@@ -644,9 +644,9 @@ class Estimator:
         e = so3.exp(w)
         t2 = np.einsum("ni,ni->n", w, w)
         small = t2 < 1e-8
-        t = np.sqrt(np.where(small, 1.0, t2))
-        b = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(t)) / np.where(small, 1.0, t2))
-        c = np.where(small, 1.0 / 6.0 - t2 / 120.0, (t - np.sin(t)) / (np.where(small, 1.0, t2) * t))
+        angle = np.sqrt(np.where(small, 1.0, t2))  # (not t: that is the filter's clock, set below)
+        b = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(angle)) / np.where(small, 1.0, t2))
+        c = np.where(small, 1.0 / 6.0 - t2 / 120.0, (angle - np.sin(angle)) / (np.where(small, 1.0, t2) * angle))
         W = so3.hat(w)
         J = np.eye(3) + b[:, None, None] * W + c[:, None, None] * (W @ W)  # the left Jacobian J(w)
         rows = np.zeros((k, _E_SIZE))
@@ -682,6 +682,18 @@ class Estimator:
         frame), gyro bias, accelerometer bias (a copy)."""
         _flush_all(self._E, self._P, self._tc, self._k, self._W)
         return self._P.copy()
+
+    def standard_deviations(self, index=None) -> np.ndarray:
+        """The filter's position and attitude standard deviations (k, 2) of the vehicles ``index`` (all
+        by default): sqrt(trace P_pp) (m) and sqrt(trace P_RR) (rad), the RMS of |b - b_hat| and of the
+        attitude angle for a consistent filter. Read from P as it is held, at each vehicle's latest chunk
+        end (:data:`CHUNK`; in the envs with the default control_dt of 0.05 s, the control step's end),
+        without propagating it, so reading it changes nothing."""
+        P = self._P if index is None else self._P[index]
+        out = np.empty((P.shape[0], 2))
+        out[:, 0] = np.sqrt(P[:, 6, 6] + P[:, 7, 7] + P[:, 8, 8])
+        out[:, 1] = np.sqrt(P[:, 0, 0] + P[:, 1, 1] + P[:, 2, 2])
+        return out
 
     @property
     def biases(self) -> np.ndarray:

@@ -84,7 +84,9 @@ def test_the_sensors_presets_under_the_true_observation_are_their_worlds_without
 def test_the_observation_reads_the_estimate_and_the_rest_the_truth():
     """The observation's position and velocity errors are those of the estimate (b_hat, nu_hat); the
     info's tracking errors, the reward and the termination those of the truth; the info's estimation
-    errors are |b - b_hat|, the angle between R and R_hat, |nu - nu_hat|, |Omega - Omega_hat|."""
+    errors are |b - b_hat|, the angle between R and R_hat, |nu - nu_hat|, |Omega - Omega_hat|, and its
+    standard deviations sqrt(trace P_pp), sqrt(trace P_RR) those of the filter's covariance at the step's
+    end (its chunks end with the control steps: reading the covariance propagates nothing more)."""
     kw = dict(observation="estimated", duration=2.0, max_episode_steps=40)
     env = gym.make("AUVSurvey-v0", **kw)
     true_env = gym.make("AUVSurvey-v0", duration=2.0, max_episode_steps=40)
@@ -107,7 +109,11 @@ def test_the_observation_reads_the_estimate_and_the_rest_the_truth():
     angle = np.arccos(np.clip((np.trace(R_hat.T @ R) - 1) / 2, -1, 1))
     expected = [np.linalg.norm(X[0:3] - X_hat[0:3]), angle, np.linalg.norm(X[12:15] - X_hat[12:15]),
                 np.linalg.norm(X[15:18] - X_hat[15:18])]  # fmt: skip
+    P = core.estimator.covariance()[0]
+    expected += [np.sqrt(np.trace(P[6:9, 6:9])), np.sqrt(np.trace(P[0:3, 0:3]))]
+    assert ESTIMATION_INFO_KEYS[4:] == ("position_estimation_sd", "attitude_estimation_sd")
     np.testing.assert_allclose([info[k] for k in ESTIMATION_INFO_KEYS], expected, rtol=1e-9, atol=1e-9)
+    assert 0.1 < info["position_estimation_sd"] < 3.0 and 1e-3 < info["attitude_estimation_sd"] < 0.2
 
 
 def test_info_columns_and_sb3_infos_carry_the_estimation_errors():

@@ -367,15 +367,18 @@ def thruster_world(disturbances, thruster_mode: bool):
 
 
 ESTIMATION_INFO_KEYS = ("position_estimation_error", "attitude_estimation_error", "velocity_estimation_error",
-                        "angular_velocity_estimation_error")  # fmt: skip
+                        "angular_velocity_estimation_error", "position_estimation_sd",
+                        "attitude_estimation_sd")  # fmt: skip
 """The info's further keys with ``observation="estimated"``: the estimate's errors |b - b_hat| (m), the
-angle of R_hat^T R (rad), |nu - nu_hat| (m/s), |Omega - Omega_hat| (rad/s)."""
+angle of R_hat^T R (rad), |nu - nu_hat| (m/s), |Omega - Omega_hat| (rad/s), and the filter's own
+standard deviations of the first two, sqrt(trace P_pp) (m) and sqrt(trace P_RR) (rad), the RMS values
+of those errors for a consistent filter (:meth:`auv_gym.estimator.Estimator.standard_deviations`)."""
 
 
 def info_dict(t: float, errors, control: np.ndarray, estimation=None) -> dict:
     """One vehicle's info (:data:`INFO_KEYS`) from its time ``t`` (s), its four error norms (position,
     attitude, velocity, angular velocity, as Python floats) and its applied ``control`` (6,); with
-    ``estimation`` (the four norms of :data:`ESTIMATION_INFO_KEYS`) those too."""
+    ``estimation`` (the six figures of :data:`ESTIMATION_INFO_KEYS`) those too."""
     p, a, v, w = errors
     info = {"t": t, "position_error": p, "attitude_error": a, "velocity_error": v, "angular_velocity_error": w,
             "control": control}  # fmt: skip
@@ -519,7 +522,7 @@ class TrackingCore:
         """The vehicles' sensors (:class:`auv_gym.sensors.SensorSuite`), with ``observation="estimated"``."""
         self.estimator = Estimator(config, self.num_envs)
         """Their navigation filter (:class:`auv_gym.estimator.Estimator`), with ``observation="estimated"``."""
-        self.estimation_err = np.zeros((self.num_envs, 4))
+        self.estimation_err = np.zeros((self.num_envs, len(ESTIMATION_INFO_KEYS)))
         """The estimate's errors (N, 4): |b - b_hat| m, the angle of R_hat^T R rad, |nu - nu_hat| m/s,
         |Omega - Omega_hat| rad/s (the info's ``*_estimation_error``), with ``observation="estimated"``."""
         self._clock = np.zeros(self.num_envs)
@@ -924,7 +927,7 @@ class TrackingCore:
         their references at t, ref (k, 24)."""
         if self.suite is not None:
             obs = np.empty((len(index), self.obs_dim), dtype=np.float32)
-            err, est = np.empty((len(index), 4)), np.empty((len(index), 4))
+            err, est = np.empty((len(index), 4)), np.empty((len(index), len(ESTIMATION_INFO_KEYS)))
             self._observe_estimate(t, X, ref, obs, err, est, index)
             self.obs[index], self.err[index], self._ref[index], self.estimation_err[index] = obs, err, ref, est
             return
@@ -951,7 +954,8 @@ class TrackingCore:
         _observe(X_hat, ref, phase, self._offsets, obs, np.empty_like(err))
         self._observe_preview(t, X_hat, obs, index)
         np.clip(obs, self.obs_low, self.obs_high, out=obs)
-        _estimation_errors(X, X_hat, est)
+        _estimation_errors(X, X_hat, est)  # columns 0:4
+        est[:, 4:6] = self.estimator.standard_deviations(index)
 
     # ------------------------------------------------------------------ views
 
@@ -1015,7 +1019,7 @@ class TrackingCore:
         return {"thrust": self.thrusters.delivered[index].copy(), "saturated": self.thrusters.saturated[index].copy()}
 
     def estimation_info(self, index: int):
-        """Vehicle ``index``'s estimate errors (the four norms of :data:`ESTIMATION_INFO_KEYS`, Python
+        """Vehicle ``index``'s estimate errors (the six figures of :data:`ESTIMATION_INFO_KEYS`, Python
         floats), or None with ``observation="true"``."""
         return None if self.estimator is None else self.estimation_err[index].tolist()
 

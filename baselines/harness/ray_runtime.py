@@ -55,10 +55,13 @@ def init_ray(address: str | None, num_cpus: int | None) -> bool:
 
 
 def limit_threads(cpus: float) -> None:
-    """One run's torch and numba threads to its CPU share (Ray reserves CPUs, it does not pin them)."""
+    """One run's torch and numba threads to its CPU share (Ray reserves CPUs, it does not pin them), and at one
+    CPU XLA's too, as scripts/bench_offpolicy.py measured SBX (only where JAX has not yet started its CPU backend)."""
     import numba
     import torch
 
     n = max(1, int(cpus))
     torch.set_num_threads(n)
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    if n == 1:  # SBX agents: read by XLA's CPU backend when JAX first computes in this process
+        os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")

@@ -1,4 +1,5 @@
-"""Training RL agents (stable-baselines3) on the batched envs, and loading them back as policies.
+"""Training RL agents (stable-baselines3, or SBX for ``sbx-sac`` and ``sbx-td3``) on the batched envs, and
+loading them back as policies.
 
 A training run writes into its output folder: ``model.zip`` and ``vecnormalize.pkl`` (final),
 ``best_model.zip`` and ``best_vecnormalize.pkl`` (best periodic evaluation), ``checkpoints/``,
@@ -23,7 +24,7 @@ import yaml
 from auv_gym.envs.registry import env_id_of
 
 from ..io import provenance, write_json_atomic
-from ..policies.rl import ENV_OPTION_KEYS, algo_class, parse_literal
+from ..policies.rl import ENV_OPTION_KEYS, SBX_ALGOS, algo_class, parse_literal
 
 
 def shipped_hyperparams(algo: str) -> str:
@@ -42,21 +43,42 @@ def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = No
     return dict(table[env_id])
 
 
-def model_kwargs(hp: dict, action_dim: int) -> dict:
+def model_kwargs(hp: dict, action_dim: int, algo: str | None = None) -> dict:
     """Constructor keyword arguments from an rl-zoo3 entry (policy_kwargs string, noise keys). A string
     ``policy_kwargs`` is parsed as a literal (:func:`~baselines.policies.rl.parse_literal`): anything but
-    literals, ``dict(...)`` and the ``nn.`` activations raises ``ValueError`` naming the key."""
+    literals, ``dict(...)`` and the ``nn.`` activations raises ``ValueError`` naming the key. For an SBX
+    ``algo`` (:data:`~baselines.policies.rl.SBX_ALGOS`), an ``nn.X`` activation becomes flax's function of
+    the same name (SBX's networks are flax modules, which take a function, not a torch class)."""
     kwargs = {k: v for k, v in hp.items() if k not in ("n_envs", "n_timesteps", "policy", "normalize")}
     if isinstance(kwargs.get("policy_kwargs"), str):
         kwargs["policy_kwargs"] = parse_literal(kwargs["policy_kwargs"], "policy_kwargs")
     if not isinstance(kwargs.get("policy_kwargs", {}), dict):
         raise ValueError(f"policy_kwargs: expected a dict, got {kwargs['policy_kwargs']!r}")
+    if algo in SBX_ALGOS and "activation_fn" in kwargs.get("policy_kwargs", {}):
+        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "activation_fn": _flax_activation(kwargs)}
     noise_type, noise_std = kwargs.pop("noise_type", None), kwargs.pop("noise_std", None)
     if noise_type == "normal":
         from stable_baselines3.common.noise import NormalActionNoise
 
         kwargs["action_noise"] = NormalActionNoise(np.zeros(action_dim), noise_std * np.ones(action_dim))
     return kwargs
+
+
+_FLAX_ACTIVATIONS = {"Tanh": "tanh", "ReLU": "relu", "ELU": "elu", "LeakyReLU": "leaky_relu", "SiLU": "silu",
+                     "GELU": "gelu"}  # fmt: skip
+"""flax.linen's function for each torch activation class of :data:`~baselines.policies.rl.ACTIVATIONS`."""
+
+
+def _flax_activation(kwargs: dict):
+    """flax's function for the torch activation class in ``kwargs["policy_kwargs"]["activation_fn"]``."""
+    activation = kwargs["policy_kwargs"]["activation_fn"]
+    name = getattr(activation, "__name__", None)
+    if name not in _FLAX_ACTIVATIONS:
+        raise ValueError(f"policy_kwargs: activation_fn {activation!r} for SBX; allowed: nn."
+                         + "/nn.".join(_FLAX_ACTIVATIONS))  # fmt: skip
+    import flax.linen
+
+    return getattr(flax.linen, _FLAX_ACTIVATIONS[name])
 
 
 def normalize_kwargs(hp: dict) -> dict | None:
@@ -144,7 +166,7 @@ def train(
     if unknown:
         raise ValueError(f"unknown env options {sorted(unknown)}; allowed {list(ENV_OPTION_KEYS)}")
     norm_kwargs = normalize_kwargs(hp)
-    model_kwargs(hp, 1)  # the hyperparameters checked before any file is written
+    model_kwargs(hp, 1, algo)  # the hyperparameters checked before any file is written
     if tensorboard:
         import importlib.util
 
@@ -182,7 +204,7 @@ def train(
                            save_vecnormalize=normalize),
         *(callbacks or []),
     ])  # fmt: skip
-    kwargs = model_kwargs(hp, venv.action_space.shape[0])
+    kwargs = model_kwargs(hp, venv.action_space.shape[0], algo)
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
                 tensorboard_log=str(out / "tensorboard") if tensorboard else None, **kwargs)  # fmt: skip
     start = time.time()

@@ -33,7 +33,7 @@ from auv_gym.envs.registry import env_id_of
 from auv_gym.validation import positive_int, positive_number
 
 from ..io import write_atomic, write_json_atomic
-from ..policies.rl import ALGOS, parse_literal
+from ..policies.rl import ALGOS, base_algo, parse_literal
 from .evaluation import run_episodes
 from .sweep_spec import MODES
 from .worlds import NOMINAL_NAMES, disturbance_options
@@ -61,6 +61,7 @@ def search_space(algo: str) -> dict:
     # searched: PPO picks between the small and medium nets; SAC and TD3 keep their files' network size and
     # update-to-data ratio (n_envs, train_freq, gradient_steps; docs/results.md states them).
     common = {"gamma": tune.choice([0.98, 0.99, 0.995, 0.999])}
+    algo = base_algo(algo)  # SBX's SAC and TD3 (sbx-sac, sbx-td3) search SB3's spaces
     if algo == "ppo":
         return {
             **common,
@@ -104,7 +105,7 @@ def first_update(algo: str, n_envs: int) -> int:
     gradient step: PPO after its longest rollout (n_steps x n_envs), SAC and TD3 after their latest
     ``learning_starts`` plus one ``train_freq`` of the vectorised env."""
     space = search_space(algo)
-    if algo == "ppo":
+    if base_algo(algo) == "ppo":
         return max(space["n_steps"].categories) * n_envs
     return max(space["learning_starts"].categories) + n_envs
 

@@ -1,4 +1,4 @@
-"""Trained RL agents (stable-baselines3) as policies on raw observations.
+"""Trained RL agents (stable-baselines3, and SBX: stable-baselines3 in JAX) as policies on raw observations.
 
 :class:`TrainedPolicy` loads the run folders of both trainers a user has:
 
@@ -31,8 +31,14 @@ import numpy as np
 from auv_gym.envs.options import OPTION_NAMES, WORLD_OPTION_NAMES
 from auv_gym.envs.time_limits import episode_steps
 
-ALGOS = ("ppo", "sac", "td3")
-"""The stable-baselines3 algorithms auv-gym trains and loads."""
+ALGOS = ("ppo", "sac", "td3", "sbx-sac", "sbx-td3")
+"""The algorithms auv-gym trains and loads: stable-baselines3's PPO, SAC and TD3 (PyTorch), and SBX's
+SAC and TD3 (stable-baselines3 in JAX, the ``sbx-rl`` package: ``pip install 'auv-gym[sbx]'``)."""
+
+SBX_ALGOS = {"sbx-sac": "SAC", "sbx-td3": "TD3"}
+"""The SBX algorithms of :data:`ALGOS` and their class names in ``sbx``. Same algorithm and hyperparameters
+as SB3's, same run-folder format (``model.zip``, ``vecnormalize.pkl``); the networks are flax modules, the
+update a jitted JAX function (docs/edition2.md, "Off-policy backend", measures the speed)."""
 
 ENV_OPTION_KEYS = OPTION_NAMES
 """The env constructor options a trained run may record (and evaluation then reuses): every env option
@@ -60,12 +66,26 @@ _UNSUPPORTED_ZOO_KEYS = ("env_wrapper", "frame_stack", "vec_env_wrapper")
 
 
 def algo_class(algo: str):
-    """The stable-baselines3 class of ``algo`` (one of :data:`ALGOS`)."""
-    import stable_baselines3 as sb3
-
+    """The stable-baselines3 (or SBX) class of ``algo`` (one of :data:`ALGOS`). ``ValueError`` for an unknown
+    name, or for an SBX algorithm when ``sbx-rl`` is not installed."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+    if algo in SBX_ALGOS:
+        try:
+            import sbx
+        except ImportError as exc:
+            raise ValueError(f"{algo} needs the sbx-rl package (pip install 'auv-gym[sbx]'): {exc}") from None
+        return getattr(sbx, SBX_ALGOS[algo])
+    import stable_baselines3 as sb3
+
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def base_algo(algo: str) -> str:
+    """The algorithm ``algo`` runs, whatever its library: ``sbx-sac`` is ``sac``, ``ppo`` is ``ppo``."""
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+    return algo.removeprefix("sbx-")
 
 
 # --------------------------------------------------------------------------- hyperparameter strings
@@ -233,7 +253,7 @@ def _zoo_run(path: Path, params: Path, algo: str | None) -> tuple[Path, dict, Pa
 
 
 class TrainedPolicy:
-    """A saved SB3 agent with its observation normalisation, with the ``predict`` API on raw observations.
+    """A saved SB3 (or SBX) agent with its observation normalisation, with ``predict`` on raw observations.
 
     Args:
         path: an ``auv-gym train`` run folder or one of its model files (checkpoints included), or an

@@ -7,11 +7,15 @@ b) and the IMU biases (b_g, b_a). The error is right-invariant, X = exp(eps) X_h
 eps = (eps_R, eps_v, eps_p) in the world frame, and beta = b - b_hat: 15 numbers with covariance P.
 Between aiding measurements the error obeys eps' = A eps - Ad(X_hat) beta + noise, whose A does
 not depend on the trajectory (gravity alone couples its blocks): the transition over many IMU
-samples is exp(A T) plus a bias block accumulated sample by sample, so P itself is propagated only
-when a measurement arrives or is read (:meth:`Estimator.covariance`), once for the whole interval.
+samples is exp(A T) in closed form plus a bias block. P is propagated once per chunk of
+:data:`CHUNK` s of IMU time, at its end; a measurement inside a chunk is fused on the chunk-start
+covariance through exp(A tau) (exact) and its correction moved to now the same way, the chunk's bias
+coupling and noise so far left to the chunk's end (docs/sensors.md, "Propagation", argues why that
+is small and the NEES test measures it).
 
-Measurements: the DVL (body velocity, H = [0, R_hat^T, 0 | 0]), depth (a row of the position),
-the magnetometer (R^T m) and acoustic fixes of a past position. A fix taken at the ping time s and
+Measurements, each fused as sequential rank-one rows (independent noises): the DVL (body velocity,
+read in the world frame: H = [0, I, 0 | 0]), depth (a row of the position), the magnetometer (R^T m,
+two rows normal to m in the world frame) and acoustic fixes of a past position. A fix taken at the ping time s and
 received at t is compared with p_hat(t) - D, D the displacement the filter propagated between s and
 t (a ring of past propagation sums), with the Jacobian mapped back to s to first order; fixes whose
 innovation fails a chi-square gate are rejected.
@@ -44,10 +48,9 @@ _E_R, _E_V, _E_P, _E_BG, _E_BA, _E_W, _E_SIZE = 0, 9, 12, 15, 18, 21, 24
 # Counters per vehicle (N, 6): DVL, depth, magnetometer updates, fixes accepted, fixes rejected,
 # IMU samples.
 CHUNK = 0.05
-"""The longest IMU time (s) whose error transition is composed as one step, with the estimate at
-its last sample: the bias coupling Ad(X_hat) and the noise it spreads change by a fraction of a
-percent over it for ODIN's motions, and the composition runs once per chunk instead of once per
-sample."""
+"""The IMU time (s) over which the covariance moves as one step, at its end, with the estimate there:
+the bias coupling Ad(X_hat) and the noise it spreads change by a fraction of a percent over it for
+ODIN's motions. The envs' default control step, so that in an env every chunk ends with a step."""
 COUNTERS = ("dvl", "depth", "magnetometer", "fix_accepted", "fix_rejected", "imu")
 
 

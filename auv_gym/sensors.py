@@ -26,7 +26,8 @@ Random numbers. Each vehicle has one xoshiro256++ stream per sensor and one for 
 draws them from the env's ``np_random``, as :mod:`auv_gym.disturbances` does), and a sensor draws a
 fixed number of numbers per sample. So a vehicle's readings depend only on its seed and its own true
 state: not on N, its position in the batch, or which other sensors are on. Normals are numpy's
-ziggurat, from :func:`auv_gym.disturbances.fill_normals`' scalar path.
+ziggurat, from :func:`auv_gym.disturbances.fill_normals`' code (the IMU's 12 per sample in its order:
+one number per normal, then the rare misses; so every vehicle's are drawn in one vectorised pass).
 """
 
 from __future__ import annotations

@@ -59,7 +59,7 @@ def test_nees_within_its_95_percent_band_over_100_runs():
     times 100 is chi-square(1500) for a consistent filter, inside [13.93, 16.09] with probability
     0.95. Consecutive seconds are correlated (the errors' time constants are seconds to minutes), so
     a run of them can leave the band together: the share of seconds inside is checked at >= 0.75
-    rather than 0.95 (measured: 0.83, time-mean 15.57, range 14.1-17.0), and the time-mean must lie
+    rather than 0.95 (measured: 0.80, time-mean 15.49, range 14.6-16.6), and the time-mean must lie
     inside the band. Also no run diverges: a run's NEES exceeds the chi-square(15) 0.9999 quantile
     in under 1 % of its seconds."""
     res = simulate(Sensors(), 100, 60.0, seed=1)
@@ -77,7 +77,7 @@ def test_converges_from_a_wrong_initial_heading():
     sigma): after 120 s every heading error is within 3 sigma and below 8 deg (their mean below 4
     deg), and every heading sigma below 8 deg. How far each falls depends on how far its vehicle
     travels against 1 m fixes (a vehicle that wanders 5 m keeps about 5 deg; one that covers 30 m
-    reaches 1 deg), so the bounds are the slowest of eight vehicles, measured: 5.9 deg and 5.6 deg
+    reaches 1 deg), so the bounds are the slowest of eight vehicles, measured: 5.5 deg and 5.6 deg
     sigma. An EKF linearised at a 90 deg error is the case where the invariant error's
     trajectory-independent A pays (docs/sensors.md)."""
     config = Sensors(magnetometer=None, initial=InitialUncertainty(heading=np.radians(60)))

@@ -17,10 +17,11 @@ steps before ``learning_starts`` (so it can be negative where nothing compiles).
 ``(600 s - fixed cost) * rate``, using the median of the rounds, at the measured wall rate and, in CPU
 seconds, at the rate per CPU second (``steps_in_10_min_of_a_free_core``: a core not shared; the load the other
 users of this machine put on it shows as CPU seconds per wall second below 1); it leaves out the harness' periodic
-evaluations and checkpoints (about 1 % of a run; ``auv-gym train`` records a run's whole wall time).
+evaluations and checkpoints (a few seconds, estimated; ``auv-gym train`` records a run's whole wall time).
 
 Usage: python scripts/bench_offpolicy.py [--rounds 3] [--timesteps 6000] [--out docs/results/edition2/offpolicy.json]
-(about 15 minutes on this machine; needs the sbx extra). Results are rewritten atomically after every run.
+(40 minutes here at a load average of 8 on 2 cores; needs the sbx extra). Results are rewritten atomically
+after every run; ``--summarise`` recomputes the summary of a results file.
 """
 
 from __future__ import annotations

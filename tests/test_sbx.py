@@ -53,6 +53,16 @@ def test_every_env_of_the_sb3_files_has_an_sbx_entry_at_utd_at_least_half():
             assert hp["buffer_size"] >= hp["n_timesteps"], (algo, env)  # the budget's data all kept
 
 
+def test_tune_rl_searches_sb3s_space_for_sbx():
+    """An SBX search draws SB3's algorithm's space (SAC: the entropy coefficient's start, not TD3's noise)."""
+    pytest.importorskip("ray")
+    from baselines.harness.tune_rl import search_space
+
+    for algo in SBX_ALGOS:
+        assert set(search_space(algo)) == set(search_space(base_algo(algo))), algo
+    assert "ent_coef" in search_space("sbx-sac") and "noise_std" in search_space("sbx-td3")
+
+
 def test_torch_activation_names_become_flax_functions():
     import flax.linen as fnn
 

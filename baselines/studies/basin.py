@@ -25,6 +25,7 @@ Usage (a single run: ``auv-gym basin --policy geometric --env AUVAttitudeGlobal-
 from __future__ import annotations
 
 import argparse
+import glob
 import json
 import sys
 import time
@@ -66,16 +67,23 @@ STUDY = {env: _CONTROLLERS + _STRESS for env in ("AUVAttitudeGlobal-v0", "AUVHea
 """Each task's (policy spec, action mode) pairs: the controllers (limits on and off) and the stress
 residuals in the plain residual and the certified modes."""
 
+_GLOBAL = "ppo:agents/edition2/global/ppo/{}/{}/nominal/seed*"
 AGENTS = {
-    "AUVAttitudeGlobal-v0": ((f"ppo={_DIRECT.format('AUVAttitude-v0')}", None),),
+    "AUVAttitudeGlobal-v0": (
+        (f"ppo={_DIRECT.format('AUVAttitude-v0')}", None),
+        (f"ppo-global={_GLOBAL.format('direct', 'AUVAttitudeGlobal-v0')}", None),
+    ),
     "AUVHeaveGlobal-v0": (
         (f"ppo={_DIRECT.format('AUVHeave-v0')}", None),
         (f"ppo-residual={_RESIDUAL.format('AUVHeave-v0')}", None),
         (f"ppo-residual={_RESIDUAL.format('AUVHeave-v0')}", "certified"),
+        (f"ppo-global={_GLOBAL.format('direct', 'AUVHeaveGlobal-v0')}", None),
     ),
 }
-"""With ``--agents``: the shipped PPO agents (trained on the thesis env's default starts, 5 seeds
-pooled; the residual ones also in certified mode)."""
+"""With ``--agents``: the shipped PPO agents, 5 seeds pooled: ``ppo`` and ``ppo-residual`` trained on the
+thesis env's default starts (the residual ones also in certified mode), ``ppo-global`` on the
+almost-global task itself (the second edition's, ``agents/edition2/global``; left out where none is
+shipped yet)."""
 
 SAMPLING = {"AUVAttitudeGlobal-v0": (("geometric", 0.01, None), ("geometric", None, 600.0))}
 """Runs at another control interval or episode (limits on): the thesis' gains at its 100 Hz, and at
@@ -260,9 +268,10 @@ def basin(spec: str, env: str, starts: int = 1000, first_seed: int = FIRST_SEED,
             core.action_scale = np.full(core.action_dim, INPUT_LIMIT)
         runs.append(fly(make(core), core, seeds, int(round(episode / core.control_dt))))
     per_start = {k: np.concatenate([r[k] for r in runs]) for k in runs[0]}
+    per_model = [float(np.mean(r["converged"])) for r in runs]  # (pooled agents: one fraction per seed)
     return {"label": label, "spec": spec, "env": env_id, "limits": bool(limits),
             "action_mode": options.get("action_mode", "direct"), "models": len(runs), "control_dt": core.control_dt,
-            "episode_s": episode, "per_start": per_start,
+            "episode_s": episode, "per_start": per_start, "per_model_converged_fraction": per_model,
             "summary": summarise(per_start)}  # fmt: skip
 
 
@@ -305,6 +314,32 @@ def to_json(result: dict) -> dict:
 # --------------------------------------------------------------------------- the study and its page
 
 
+def _shipped(spec: str) -> bool:
+    """Whether the models a ``[LABEL=]ALGO:GLOB`` agent spec names exist (a built-in: always)."""
+    body = spec.split("=", 1)[-1]
+    return body in BUILTIN or body in STRESS_RESIDUALS or bool(glob.glob(body.split(":", 1)[-1]))
+
+
+def add_runs(env: str, specs, out_dir=OUT_DIR, progress=print) -> dict:
+    """Fly the agent or controller ``specs`` (``LABEL=SPEC``, limits on) on ``env`` from the study's
+    starts and merge them into its saved payload (replacing runs of the same label), rewriting its JSON
+    and figure; returns the payload. For agents trained after the study ran."""
+    path = Path(out_dir) / f"{env}.json"
+    if not path.exists():
+        raise ValueError(f"--add: no study of {env} in {out_dir}; run the study first")
+    payload = json.loads(path.read_text())
+    for spec in specs:
+        started = time.time()
+        result = to_json(basin(spec, env, payload["starts"], payload["first_seed"]))
+        payload["results"] = [r for r in payload["results"] if (r["label"], r["limits"]) != (result["label"], True)]
+        payload["results"].append(result)
+        progress(f"{env} {result['label']}: {100 * result['summary']['converged_fraction']:.1f} % in "
+                 f"{time.time() - started:.0f} s")  # fmt: skip
+    write_json_atomic(path, payload)
+    plot(payload, Path(out_dir) / f"{env}_basin.png")
+    return payload
+
+
 def run_study(envs=ENVS, starts=None, out_dir=OUT_DIR, agents=False, progress=print) -> dict:
     """Every (policy, mode) of :data:`STUDY` (and with ``agents`` of :data:`AGENTS`) on each env, the
     controllers with the limits on and off; each env's results written to ``out_dir`` when it
@@ -314,7 +349,8 @@ def run_study(envs=ENVS, starts=None, out_dir=OUT_DIR, agents=False, progress=pr
     for env in envs:
         n = starts or STARTS[env]
         results = []
-        runs = [(spec, mode, limits, None, None) for spec, mode in STUDY[env] + (AGENTS[env] if agents else ())
+        trained = tuple((spec, mode) for spec, mode in AGENTS[env] if _shipped(spec)) if agents else ()
+        runs = [(spec, mode, limits, None, None) for spec, mode in STUDY[env] + trained
                 for limits in ((True, False) if spec in BUILTIN else (True,))]  # fmt: skip
         runs += [(spec, None, True, dt, seconds) for spec, dt, seconds in SAMPLING.get(env, ())]
         for spec, mode, limits, dt, seconds in runs:
@@ -473,9 +509,27 @@ def reading(payloads: list[dict]) -> str:
                           for label in CONTROLLERS if _find(heave, label) is not None)  # fmt: skip
         out.append(f"- *SE(3), Mission 1 for 40 s:* {lines}, with the limits. The SE(3) gains damp the attitude "
                    "heavily (L_Omega = 5 diag(4.4, 5.5, 6.6)), far from the hold's k h/2.")  # fmt: skip
-    out += ["", "Trained agents are not in these tables yet: none is trained on the global tasks (the shipped "
-            "agents trained on the default starts run with `--agents`)."]  # fmt: skip
+    out += _agents_reading(payloads)
     return "\n".join(out) + "\n"
+
+
+def _agents_reading(payloads: list[dict]) -> list[str]:
+    """The reading's lines on the trained agents in ``payloads`` (pooled seeds: each seed's fraction)."""
+    lines = []
+    for p in payloads:
+        for r in p["results"]:
+            seeds = r.get("per_model_converged_fraction")
+            if r["spec"] in BUILTIN or r["spec"] in STRESS_RESIDUALS or not seeds:
+                continue
+            each = ", ".join(f"{100 * f:.0f}" for f in seeds)
+            lines.append(f"- *{r['label']} on {p['env']}* ({len(seeds)} training seeds pooled): "
+                         f"{_pct(r['summary'])} of the starts converge, median settling {_median(r['summary'])}; "
+                         f"by seed {each} %.")  # fmt: skip
+    if not lines:
+        return ["", "Trained agents are not in these tables yet (`--agents`, or `--add SPEC` for one)."]
+    return ["", "**Trained agents.** A seed's fraction that is 0 or 100 whatever the initial angle says the "
+            "basin is the seed's, not the angle's: such a seed either learned the global task or did not.", "",
+            *lines]  # fmt: skip
 
 
 def generated_block(payloads: list[dict]) -> str:
@@ -506,8 +560,17 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=str(OUT_DIR), help="output folder (default docs/results/basin)")
     parser.add_argument("--agents", action="store_true", help="also the shipped PPO agents (slow: 5 seeds each)")
     parser.add_argument("--page-only", action="store_true", help="only rewrite docs/results.md's section")
+    parser.add_argument(
+        "--add",
+        nargs="+",
+        metavar="SPEC",
+        help="only fly these policies (LABEL=SPEC) and merge them into the saved study of --envs",
+    )
     args = parser.parse_args(argv)
-    if not args.page_only:
+    if args.add:
+        for env in args.envs.split(","):
+            add_runs(env, args.add, args.out, progress=lambda s: print(s, flush=True))
+    elif not args.page_only:
         run_study(args.envs.split(","), args.starts, args.out, args.agents, progress=lambda s: print(s, flush=True))
     payloads = load(args.out)
     for payload in payloads:  # (the figures again: cheap, and a page-only run gets them too)

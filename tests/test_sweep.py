@@ -338,6 +338,54 @@ def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
     assert not list(out.rglob("*.partial"))
 
 
+def test_the_second_editions_publisher_ships_refreshes_and_restores(smoke_out, tmp_path, monkeypatch):
+    """scripts/publish_edition2.py on the smoke sweep, in a scratch repository: every finished agent is
+    shipped acting-only under agents/edition2/NAME/, an evaluation that lacks the final-window metrics
+    is re-evaluated to exactly what the sweep records today, the page's block and the summary are
+    written, and --restore gives an empty runs folder the shipped runs as done."""
+    import shutil
+
+    from baselines.studies import publish_benchmark, publish_edition2
+
+    root = tmp_path / "repo"
+    for where, value in (("SPECS", root / "sweeps" / "edition2"), ("RUNS", root / "runs" / "edition2"),
+                         ("RESULTS", root / "docs" / "results" / "edition2"), ("PAGE", root / "docs" / "edition2.md"),
+                         ("REPO_ROOT", root)):  # fmt: skip
+        monkeypatch.setattr(publish_edition2, where, value)
+    monkeypatch.setattr(publish_benchmark, "REPO_ROOT", root)
+    (root / "sweeps" / "edition2").mkdir(parents=True)
+    shutil.copy2(SMOKE, root / "sweeps" / "edition2" / "smoke.yml")
+    runs = root / "runs" / "edition2" / "smoke"
+    shutil.copytree(smoke_out, runs)
+    page = root / "docs" / "edition2.md"
+    page.parent.mkdir(parents=True)
+    page.write_text(f"# page\n\n{publish_edition2.BEGIN}\n{publish_edition2.END}\n")
+    evaluation = runs / "controllers/geometric-tuned/AUVHeave-v0/evaluation.json"
+    recorded = json.loads(evaluation.read_text())
+    stale = json.loads(evaluation.read_text())
+    for world in stale["worlds"].values():
+        world["episodes"] = {
+            k: v for k, v in world["episodes"].items() if not k.startswith(("success_window", "window_"))
+        }
+    evaluation.write_text(json.dumps(stale))
+
+    publish_edition2.main(["smoke"])
+    assert json.loads(evaluation.read_text()) == recorded  # the refresh is the evaluation the sweep makes
+    for run in SMOKE_RUNS:
+        shipped = root / "agents" / "edition2" / "smoke" / run
+        assert {p.name for p in shipped.iterdir()} == set(publish_benchmark.AGENT_FILES)
+    summary = json.loads((root / "docs/results/edition2/smoke/summary.json").read_text())
+    assert summary["spec"] == "sweeps/edition2/smoke.yml" and summary["done"] == 5
+    assert all(a.startswith("agents/edition2/smoke/") for e in summary["entries"] for a in e["agents"] or [])
+    text = page.read_text()
+    assert "### smoke: smoke test" in text and "| geometric-tuned |" in text and text.startswith("# page")
+
+    shutil.rmtree(runs)
+    publish_edition2.main(["smoke", "--restore"])
+    statuses = {j.path: sw.job_status(runs, j) for j in sw.load_sweep(root / "sweeps" / "edition2" / "smoke.yml").jobs}
+    assert [p for p, status in statuses.items() if status == "done"] == SMOKE_RUNS  # controllers rerun in seconds
+
+
 # --------------------------------------------------------------------------- tune-rl
 
 

@@ -168,6 +168,26 @@ def test_performance_profiles_by_hand():
     np.testing.assert_allclose(rows["geometric-tuned"]["fraction"], [1, 1, 0.125, 0], atol=1e-12)
 
 
+def test_paired_aggregates_over_missions_by_hand():
+    rows = {r["policy"]: r for r in agg.paired_mission_aggregates(_entries(), reps=200)["rows"]}
+    ppo = rows["ppo"]
+    # Run means of the scores: A 1.25 and 0.75, B 1 and 1; P(> the tuned law): A 3.5 / 8 (below), B 0.5.
+    assert ppo["mean"] == pytest.approx(1.0, abs=1e-12) and ppo["iqm"] == pytest.approx(1.0, abs=1e-12)
+    assert ppo["p_improvement"] == pytest.approx((3.5 / 8 + 0.5) / 2, abs=1e-12)
+    tuned = rows["geometric-tuned"]
+    assert (tuned["mean"], tuned["p_improvement"]) == (1.0, 0.5)
+    low, high = tuned["ci95_mean"]
+    assert low < 1.0 < high  # a controller's interval: its seeds resample (A's returns 9-11)
+    assert rows["open-loop"]["mean"] == 0.0 and rows["open-loop"]["ci95_p_improvement"] == [0.0, 0.0]
+    for r in rows.values():
+        for name in ("mean", "iqm", "p_improvement"):
+            assert r[f"ci95_{name}"][0] - 1e-12 <= r[name] <= r[f"ci95_{name}"][1] + 1e-12
+    summary = {"paired_aggregates": agg.paired_mission_aggregates(_entries(), reps=50)}
+    text = agg.second_edition_aggregate_tables(summary)
+    assert "### Aggregates over 2 missions, evaluation world `nominal` (paired, two-stage bootstrap)" in text
+    assert "| ppo | 2 | 1.00 [" in text
+
+
 def test_paired_rows_tables_and_profile_figure(tmp_path):
     entries = _entries()
     for e in entries:
@@ -245,6 +265,9 @@ def test_a_sweeps_summary_gains_the_paired_keys_and_keeps_the_first_editions(tmp
     # Agents 40-43, 45-48, 50-53 against 50-53 seed by seed: run 0 loses, run 1 loses, run 2 ties.
     assert paired["nominal", "ppo"]["p_improvement"] == pytest.approx(0.5 / 3)
     assert summary["paired"]["reference"] == "geometric-tuned" and summary["profiles"]["rows"]
+    aggregated = {(r["world"], r["policy"]): r for r in summary["paired_aggregates"]["rows"]}
+    # Scores (R - 11.5) / (51.5 - 11.5) in the nominal world: the agents' mean return 46.5 scores 35 / 40.
+    assert aggregated["nominal", "ppo"]["mean"] == pytest.approx(35 / 40)
     assert all((out / f).exists() for f in summary["profile_figures"])
     assert not set(summary["profile_figures"]) & set(summary["figures"])  # the first edition's list unchanged
     text = (out / "results.md").read_text()

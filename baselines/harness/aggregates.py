@@ -42,6 +42,9 @@ therefore carry intervals of the same kind: over training runs and evaluation ep
   (``entry["two_stage"]``, beside ``entry["episode_returns"]`` and ``entry["episode_success_window"]``).
 - :func:`paired_probability_of_improvement`: P(X > Y) = the mean over seeds e and run pairs (i, j) of
   1[R_X(i, e) > R_Y(j, e)] + 0.5 1[tie], against :data:`REFERENCE` (``summary["paired"]``).
+- :func:`paired_mission_aggregates`: over missions, the mean and IQM normalised score and the mean over
+  missions of the paired P(> :data:`REFERENCE`), controllers included (``summary["paired_aggregates"]``,
+  :func:`second_edition_aggregate_tables`).
 - :func:`performance_profiles`: rliable's score distributions (the fraction of runs x episodes with a
   normalised score above tau) per evaluation world and mission set, stratified by mission
   (``summary["profiles"]``, figures in ``summary["profile_figures"]``).
@@ -699,6 +702,72 @@ def plot_performance_profiles(profiles: dict, out: Path) -> list[str]:
     return names
 
 
+def paired_mission_aggregates(entries: list[dict], reference: str = REFERENCE, reps: int = BOOTSTRAP_REPS) -> dict:
+    """The second edition's aggregates over missions, per evaluation world and mission set (as
+    :func:`mission_aggregates`'): over the normalised per-episode scores (:func:`episode_scores`), the mean
+    score, the IQM across runs x missions of each run's mean score, and the mean over the missions of the
+    paired P(policy > ``reference``), each with a 95 % two-stage bootstrap CI stratified by mission (each
+    mission's runs and seeds resampled apart, the seeds shared with the reference). Controllers get
+    intervals too (their seeds resample). The normalising controllers' means are held fixed, as in the
+    first edition."""
+    rows = []
+    for world in sorted({e["world"] for e in entries}):
+        for missions in mission_sets(entries, world):
+            scores = episode_scores(entries, world, missions)
+            if reference not in scores:
+                continue
+            for label, by_env in scores.items():
+                ref = scores[reference]
+                point = _mission_statistics([np.concatenate([by_env[env].mean(axis=-1), [paired_poi(by_env[env],
+                                             ref[env])]]) for env in missions])  # fmt: skip
+                replicates = _mission_statistics([two_stage_replicates(_run_means_and_poi, [by_env[env], ref[env]],
+                                                  reps, seed=k) for k, env in enumerate(missions)])  # fmt: skip
+                row = {"world": world, "missions": list(missions), "policy": label, "reference": reference,
+                       "runs": [len(by_env[env]) for env in missions]}  # fmt: skip
+                for i, name in enumerate(("mean", "iqm", "p_improvement")):
+                    row[name], row[f"ci95_{name}"] = float(point[i]), percentile_ci(replicates[:, i])
+                rows.append(row)
+    return {"reference": reference, "score": f"(R - R_{FLOOR}) / (R_{REFERENCE} - R_{FLOOR}), per episode",
+            "bootstrap": SECOND_EDITION_BOOTSTRAP, "rows": rows}  # fmt: skip
+
+
+def _run_means_and_poi(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(r, runs_x + 1): each resampled run's mean score, then the paired P(x > y)."""
+    return np.concatenate([x.mean(axis=-1), paired_poi(x, y)[:, None]], axis=-1)
+
+
+def _mission_statistics(per_mission: list[np.ndarray]) -> np.ndarray:
+    """(..., 3) mean, IQM and P(improvement) from each mission's (..., runs + 1) run means and P: the mean
+    and P averaged over missions (each weighs the same), the IQM over every run of every mission."""
+    means = [np.asarray(m)[..., :-1] for m in per_mission]
+    mean = np.mean([m.mean(axis=-1) for m in means], axis=0)
+    pooled = np.sort(np.concatenate(means, axis=-1), axis=-1)
+    cut = int(0.25 * pooled.shape[-1])
+    iqm_value = pooled[..., cut : pooled.shape[-1] - cut].mean(axis=-1)
+    poi = np.mean([np.asarray(m)[..., -1] for m in per_mission], axis=0)
+    return np.stack([mean, iqm_value, poi], axis=-1)
+
+
+def second_edition_aggregate_tables(summary: dict) -> str:
+    """Markdown tables of :func:`paired_mission_aggregates` (``summary["paired_aggregates"]``), one per
+    evaluation world and mission set."""
+    aggregates = summary.get("paired_aggregates", {"rows": []})
+    blocks, groups = [], []
+    for r in aggregates["rows"]:
+        if (r["world"], r["missions"]) not in groups:
+            groups.append((r["world"], r["missions"]))
+    for world, missions in groups:
+        lines = [f"### Aggregates over {len(missions)} missions, evaluation world `{world}` (paired, two-stage "
+                 "bootstrap)", "", f"Missions: {', '.join(missions)}. Normalised score {aggregates['score']}.", "",
+                 f"| policy | runs | mean [95% CI] | IQM [95% CI] | P(> {aggregates['reference']}) [95% CI] |",
+                 "|---|---|---|---|---|"]  # fmt: skip
+        for r in (r for r in aggregates["rows"] if (r["world"], r["missions"]) == (world, missions)):
+            cells = [format_ci(r[name], r[f"ci95_{name}"], 2) for name in ("mean", "iqm", "p_improvement")]
+            lines.append(f"| {r['policy']} | {max(r['runs'])} | " + " | ".join(cells) + " |")
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks) + "\n" if blocks else ""
+
+
 def second_edition_tables(summary: dict) -> str:
     """Markdown tables of the second edition, one per (env, evaluation world), from a summary
     (:func:`aggregate`'s): per policy the mean return, the success rate over the final window and the
@@ -748,6 +817,7 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     paired = {"reference": REFERENCE, "statistic": "P(X > reference) on paired per-episode returns",
               "bootstrap": SECOND_EDITION_BOOTSTRAP,
               "rows": paired_rows(entries, REFERENCE, BOOTSTRAP_REPS)}  # fmt: skip
+    paired_aggregates = paired_mission_aggregates(entries, REFERENCE, BOOTSTRAP_REPS)
     no_profiles = {"taus": list(PROFILE_TAUS), "rows": []}
     profiles = performance_profiles(entries, BOOTSTRAP_REPS) if aggregates["rows"] else no_profiles
     profile_figures = plot_performance_profiles(profiles, out) if profiles["rows"] else []
@@ -758,7 +828,8 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
         "bootstrap": {"reps": BOOTSTRAP_REPS, "method": "percentile", "confidence": 0.95, "library": "rliable"},
         "incomplete": incomplete, "entries": entries, "aggregates": aggregates, "curves": curves, "figures": figures,
         "provenance": provenance(),
-        "paired": paired, "profiles": profiles, "profile_figures": profile_figures,
+        "paired": paired, "paired_aggregates": paired_aggregates, "profiles": profiles,
+        "profile_figures": profile_figures,
     }  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
     wall = sum(job_times)
@@ -782,7 +853,7 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
         text += ["## Paired statistics (second edition)", "",
                  "Mean return, success over the final window and P(> reference) on paired episodes, each with a 95% "
                  "two-stage bootstrap CI (training runs and evaluation seeds resampled; docs/statistics.md).", "",
-                 second_edition_tables(summary)]  # fmt: skip
+                 second_edition_aggregate_tables(summary), second_edition_tables(summary)]  # fmt: skip
         text += [f"![{f}]({f})" for f in profile_figures] + [""]
     if curves:
         text += ["## Learning curves", "", "Periodic evaluation during training (the training world, seeds "

@@ -15,6 +15,7 @@ nav:
   - "AUVTrack-v0: unseen references": track.md
   - Using auv-gym from other RL libraries: other_libraries.md
   - Results: results.md
+  - "Statistics of the comparison: paired, two-stage, success": statistics.md
   - "Results, second edition (in progress)": edition2.md
   - "NMPC: the model-predictive baseline": nmpc.md
   - "auv_gym.jax: the differentiable twin": jax.md

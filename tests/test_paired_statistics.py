@@ -64,8 +64,9 @@ def test_two_stage_ci_covers_the_truth():
     """Over 200 synthetic data sets of 20 runs x 30 seeds (and one-run controllers, which resample their
     seeds only), the 95 % CIs of the mean and of the paired P(X > Y) cover the truth. Tolerance: the
     coverage of 200 sets has a binomial standard deviation of 1.5 points, and the percentile bootstrap
-    under-covers by a point or two at 20 runs (it sees the runs' spread with divisor n, not n - 1; 0.90 at
-    10 runs, docs/statistics.md), so every coverage must lie in [0.88, 1]. Deterministic (fixed seeds)."""
+    under-covers with few runs (it sees the runs' spread with divisor n, not n - 1; measured 0.89-0.90 at
+    5-10 runs, 0.94-0.95 at 20, docs/statistics.md), so every coverage must lie in [0.88, 1].
+    Deterministic (fixed seeds)."""
     rng = np.random.default_rng(2026)
     truth_poi = norm.cdf(1.0 / np.sqrt(4.0))  # X - Y = 1 + a_i - c_j + eps - eps': variance 1 + 1 + 2
     covered = {"mean": 0, "poi": 0, "controller": 0}

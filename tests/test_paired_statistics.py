@@ -400,3 +400,17 @@ def test_shared_seeds_give_every_policy_the_same_disturbances(monkeypatch):
     for a, b in zip(logs[0], logs[1], strict=True):
         for x, y in zip(a[1:], b[1:], strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+def test_allocated_controllers_stand_in_for_the_normalising_ones():
+    """A sweep that flies the controllers on thrusters (``NAME+alloc``) normalises by, and pairs with, the
+    allocated open loop and tuned law; a sweep with the wrench controllers keeps them."""
+    from baselines.harness.aggregates import controller_label
+
+    wrench = [{"policy": "geometric-tuned", "algo": None, "world": "nominal"},
+              {"policy": "geometric-tuned+alloc", "algo": None, "world": "nominal"}]  # fmt: skip
+    allocated = [{"policy": "geometric-tuned+alloc", "algo": None, "world": "nominal"},
+                 {"policy": "ppo", "algo": "ppo", "world": "nominal"}]  # fmt: skip
+    assert controller_label(wrench, "geometric-tuned") == "geometric-tuned"
+    assert controller_label(allocated, "geometric-tuned") == "geometric-tuned+alloc"
+    assert controller_label(allocated, "geometric-tuned", "ocean") == "geometric-tuned"  # none there: the name

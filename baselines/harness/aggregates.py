@@ -64,6 +64,7 @@ from auv_gym.envs.registry import mission_for
 from auv_gym.validation import positive_int
 
 from ..io import provenance, save_figure_atomic, write_atomic, write_json_atomic
+from .specs import ALLOCATED_SUFFIX
 from .sweep_spec import MARKER, Job, Sweep, config_hash, job_status
 
 BOOTSTRAP_REPS = 2000
@@ -218,8 +219,19 @@ def _curve(members) -> dict | None:
 # --------------------------------------------------------------------------- aggregates over missions
 
 
+def controller_label(entries: list[dict], name: str, world: str | None = None) -> str:
+    """The label under which the controller ``name`` (:data:`FLOOR`, :data:`REFERENCE`) stands in ``entries``
+    (in ``world``; None: any): ``name`` itself, or ``name+alloc`` in a sweep that flies the controllers on
+    thrusters through the allocator (and not the wrench controller itself)."""
+    labels = {e["policy"] for e in entries if e["algo"] is None and world in (None, e["world"])}
+    allocated = name + ALLOCATED_SUFFIX
+    return allocated if name not in labels and allocated in labels else name
+
+
 def _controller_returns(entries: list[dict], world: str, name: str) -> dict:
-    """{env: mean return over the evaluation episodes} of controller ``name`` in ``world``."""
+    """{env: mean return over the evaluation episodes} of controller ``name`` in ``world`` (or of its
+    allocated stand-in, :func:`controller_label`)."""
+    name = controller_label(entries, name, world)
     return {e["env"]: e["mean_return"] for e in entries if e["world"] == world and e["algo"] is None
             and e["policy"] == name}  # fmt: skip
 
@@ -597,12 +609,13 @@ def paired_rows(entries: list[dict], reference: str = REFERENCE, reps: int = BOO
     every (env, evaluation world) where ``reference`` was evaluated on the same seeds."""
     rows = []
     for e in entries:
-        ref = next((r for r in entries if (r["env"], r["world"], r["policy"]) == (e["env"], e["world"], reference)
+        label = controller_label(entries, reference, e["world"])
+        ref = next((r for r in entries if (r["env"], r["world"], r["policy"]) == (e["env"], e["world"], label)
                     and r["algo"] is None), None)  # fmt: skip
         if ref is None or ref["eval_seeds"] != e["eval_seeds"] or "episode_returns" not in e:
             continue
         point, ci = paired_probability_of_improvement(e["episode_returns"], ref["episode_returns"], reps)
-        rows.append({"env": e["env"], "world": e["world"], "policy": e["policy"], "reference": reference,
+        rows.append({"env": e["env"], "world": e["world"], "policy": e["policy"], "reference": label,
                      "p_improvement": point, "ci95_p_improvement": ci, "runs": len(e["episode_returns"]),
                      "reference_runs": len(ref["episode_returns"]), "episodes": len(e["eval_seeds"])})  # fmt: skip
     return rows
@@ -714,15 +727,16 @@ def paired_mission_aggregates(entries: list[dict], reference: str = REFERENCE, r
     for world in sorted({e["world"] for e in entries}):
         for missions in mission_sets(entries, world):
             scores = episode_scores(entries, world, missions)
-            if reference not in scores:
+            ref_label = controller_label(entries, reference, world)
+            if ref_label not in scores:
                 continue
             for label, by_env in scores.items():
-                ref = scores[reference]
+                ref = scores[ref_label]
                 point = _mission_statistics([np.concatenate([by_env[env].mean(axis=-1), [paired_poi(by_env[env],
                                              ref[env])]]) for env in missions])  # fmt: skip
                 replicates = _mission_statistics([two_stage_replicates(_run_means_and_poi, [by_env[env], ref[env]],
                                                   reps, seed=k) for k, env in enumerate(missions)])  # fmt: skip
-                row = {"world": world, "missions": list(missions), "policy": label, "reference": reference,
+                row = {"world": world, "missions": list(missions), "policy": label, "reference": ref_label,
                        "runs": [len(by_env[env]) for env in missions]}  # fmt: skip
                 for i, name in enumerate(("mean", "iqm", "p_improvement")):
                     row[name], row[f"ci95_{name}"] = float(point[i]), percentile_ci(replicates[:, i])
@@ -814,7 +828,8 @@ def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool =
     aggregates = mission_aggregates(entries, BOOTSTRAP_REPS)
     figures = (_plot_curves(curves, out, entries) if curves else []) + (plot_aggregates(aggregates, out)
                                                               if aggregates["rows"] else [])  # fmt: skip
-    paired = {"reference": REFERENCE, "statistic": "P(X > reference) on paired per-episode returns",
+    paired = {"reference": controller_label(entries, REFERENCE),
+              "statistic": "P(X > reference) on paired per-episode returns",
               "bootstrap": SECOND_EDITION_BOOTSTRAP,
               "rows": paired_rows(entries, REFERENCE, BOOTSTRAP_REPS)}  # fmt: skip
     paired_aggregates = paired_mission_aggregates(entries, REFERENCE, BOOTSTRAP_REPS)

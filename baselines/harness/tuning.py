@@ -108,6 +108,7 @@ def vector_to_pid(z: np.ndarray) -> PIDGains:
 
 
 def mean_return(policy, env_id, seeds, env_kwargs=None) -> float:
+    """The mean episode return of ``policy`` on ``env_id`` over ``seeds`` (one batched run)."""
     return float(run_episodes(policy, env_id, seeds, env_kwargs)["return"].mean())
 
 
@@ -283,7 +284,10 @@ def tune_mission(mission_name: str, controller: str, iterations=16, population=N
 
     def objective(z):
         try:
-            run = run_episodes(make_controller(controller, core, decode(z)), env_id, seeds, env_kwargs)
+            policy = make_controller(controller, core, decode(z))
+            if method == "cem":  # the first edition's scoring call, as it was
+                return mean_return(policy, env_id, seeds, env_kwargs)
+            run = run_episodes(policy, env_id, seeds, env_kwargs)
         except ValueError:  # a gain vector outside the valid set (e.g. overflow): worst score
             return -np.inf
         spent["episodes"] += len(seeds)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from baselines.harness.worlds import disturbance_options
 
-ALGO_CHOICES = ("ppo", "sac", "td3")
+ALGO_CHOICES = ("ppo", "sac", "td3", "sbx-sac", "sbx-td3")  # baselines.policies.rl.ALGOS
 MODE_CHOICES = ("direct", "residual", "certified", "thrusters", "residual-thrusters")  # sweep_spec.MODES (a test)
 
 USAGE = """\
@@ -151,7 +151,9 @@ def cmd_tune(args) -> None:
     from baselines.harness.tuning import tune_all
 
     controllers = (args.controllers or ("geometric" if args.method == "gradient" else "geometric,pid")).split(",")
-    tune_all(args.missions.split(","), controllers, args.iterations, args.population, args.out, method=args.method)
+    tune_all(args.missions.split(","), controllers, args.iterations, args.population, args.out, method=args.method,
+             trials=args.trials, seeds_per_trial=args.seeds_per_trial, vehicle=args.vehicle,
+             resume=args.resume)  # fmt: skip
     print(f"tuned gains in {args.out}")
 
 
@@ -296,22 +298,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("tune", help="tune the geometric and PID gains by the cross-entropy method",
+    p = sub.add_parser("tune", help="tune the controllers' gains (CEM, Optuna CMA-ES or the JAX gradient)",
                        description="Tune the geometric and PID gains on the missions (training seeds only) by "
-                       "the cross-entropy method of baselines/harness/tuning.py; about 7 minutes on 2 cores "
-                       "with the defaults.")  # fmt: skip
+                       "the cross-entropy method of baselines/harness/tuning.py (about 7 minutes on 2 cores "
+                       "with the defaults), Optuna's CMA-ES (--method optuna, TRIALS x SEEDS_PER_TRIAL episodes "
+                       "per mission; docs/tuning.md) or the JAX gradient.")  # fmt: skip
     p.add_argument("--missions", default="heave,surge,survey,attitude",
                    help="comma-separated (default heave,surge,survey,attitude)")  # fmt: skip
     p.add_argument("--controllers", default=None,
                    help="comma-separated, of geometric, pid, geometric-integral (default geometric,pid; "
                    "geometric with --method gradient)")  # fmt: skip
-    p.add_argument("--method", choices=("cem", "gradient"), default="cem",
-                   help="cem (default): the cross-entropy search; gradient: Adam on the differentiable return "
-                   "of the JAX twin (geometric gains, the env steps of the search; needs the jax extra)")  # fmt: skip
+    p.add_argument("--method", choices=("cem", "gradient", "optuna"), default="cem",
+                   help="cem (default): the cross-entropy search (the first edition's gains); optuna: Optuna's "
+                   "CMA-ES sampler, --trials x --seeds-per-trial (the second edition's; the ray extra); "
+                   "gradient: Adam on the differentiable return of the JAX twin (geometric gains, the env "
+                   "steps of the search; needs the jax extra)")  # fmt: skip
     p.add_argument("--iterations", type=_positive_int, default=16, help="CEM iterations (default 16)")
-    p.add_argument("--population", type=_positive_int, default=16, help="candidates per iteration (default 16)")
+    p.add_argument("--population", type=_positive_int, default=None,
+                   help="candidates per iteration (CEM: default 16; optuna: CMA-ES' population, default its "
+                   "own 4 + 3 ln(dimension))")  # fmt: skip
+    p.add_argument("--trials", type=_positive_int, default=32, help="optuna: gain sets tried (default 32)")
+    p.add_argument("--seeds-per-trial", type=_positive_int, default=3,
+                   help="optuna: training seeds (episodes) each gain set is scored on, the first of 0-7 "
+                   "(default 3)")  # fmt: skip
+    p.add_argument("--vehicle", default="odin",
+                   help="odin (default: the AUV* envs, the table's top level) or bluerov2-heavy (the BlueROV2 "
+                   "ids in thruster mode through the allocator; its own tables)")  # fmt: skip
+    p.add_argument("--resume", action="store_true",
+                   help="skip the entries --out already holds from this method at this budget")  # fmt: skip
     p.add_argument("--out", default=TUNE_OUT,
-                   help=f"gains file to write or update (default {TUNE_OUT}; it starts from the shipped table). "
+                   help=f"gains file to write or update (default {TUNE_OUT}; a new one starts from the "
+                   "shipped table, by optuna empty). "
                    "The envs and geometric-tuned read the shipped auv_gym/tuned_gains.json: a maintainer "
                    "updates it by naming it, --out auv_gym/tuned_gains.json in a source checkout")  # fmt: skip
     p.set_defaults(func=cmd_tune)

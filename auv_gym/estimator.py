@@ -23,9 +23,7 @@ innovation fails a chi-square gate are rejected.
 
 from __future__ import annotations
 
-import functools
 import math
-import types
 
 import numpy as np
 from numba import njit
@@ -532,49 +530,6 @@ def _errors(E, X, biases, out):
             out[i, 9 + a] = biases[i, a] - E[i, _E_BG + a]
 
 
-# --------------------------------------------------------------------------- one control step, compiled
-
-
-def _estimated_steps(X, force, torque, current, params, method_args, n_sub, first, sim_dt, clock, suite_parts, readings,
-                     fresh, stamps, Z, raw, filter_parts, scratch, W, state):  # fmt: skip
-    """The code of :func:`estimated_steps` (which binds ``_advance``)."""
-    for j in range(1, n_sub + 1):
-        if not _advance(X, force, torque, current, params, *method_args, 1, 1):
-            return False
-        for i in range(X.shape[0]):
-            clock[i] = (first[i] + j) * sim_dt
-        sn._sample(*suite_parts, clock, X, readings, fresh, stamps, Z, raw)
-        _update_all(*filter_parts, readings, fresh, stamps, scratch, W)
-    _state_rows(filter_parts[0], state)
-    return True
-
-
-_advance = None  # bound, in each compiled copy of _estimated_steps, by estimated_steps
-
-
-@functools.cache
-def estimated_steps(advance):
-    """One control interval of an env with ``observation="estimated"`` as one compiled call, for the
-    physics kernel ``advance`` (see :meth:`auv_gym.Simulator.kernel_parts`; serial layout only).
-
-    ``run(X, force, torque, current, params, method_args, n_sub, first, sim_dt, clock, suite_parts,
-    readings, fresh, stamps, Z, raw, filter_parts, scratch, W, state)`` does ``n_sub`` times: one
-    physics step, the sensors sampled at each vehicle's episode time (first[i] + j) * sim_dt
-    (:meth:`auv_gym.sensors.SensorSuite.sample`), the filter updated (:meth:`Estimator.update`); then
-    the estimate's rows into ``state``. The very kernels of the step-by-step loop, in its order, on the
-    same arrays: the results are that loop's bit for bit. It returns False, with nothing changed, if
-    the physics refused its input (call :meth:`~auv_gym.Simulator.step` then: it names it). The caller
-    advances the simulator's t.
-
-    Each copy is :func:`_estimated_steps`' code with ``advance`` as its global and a name of its own,
-    so numba caches it (as the envs' fused single-vehicle step, :func:`auv_gym.envs.core.fused_step`).
-    """
-    scope = dict(globals(), _advance=advance)
-    run = types.FunctionType(_estimated_steps.__code__, scope, _estimated_steps.__name__)
-    run.__qualname__ = f"estimated_steps_{advance.py_func.__qualname__}"
-    return njit(cache=True, error_model="numpy")(run)
-
-
 class Estimator:
     """The invariant EKF of N vehicles (see the module docstring and docs/sensors.md).
 
@@ -674,8 +629,8 @@ class Estimator:
         _state_rows(self._E, self.state)
 
     def kernel_parts(self) -> tuple:
-        """The filter's arrays as :func:`_update_all` takes them before the readings, and its two scratch
-        arrays (for a compiled caller: :func:`estimated_steps`)."""
+        """The filter's arrays as :func:`_update_all` takes them before the readings (for a compiled
+        caller of its own)."""
         return (self._E, self._P, self._tc, self._tf, self._cum, self._ring_t, self._ring_c, self._head, self.counts,
                 self._k)  # fmt: skip
 

@@ -694,16 +694,16 @@ class SensorSuite:
         Call at every clock instant, t = 0 first (the IMU anchors there)."""
         if X.__class__ is not np.ndarray or X.shape != (self.n, 18) or X.dtype != np.float64:
             X = real_array(X, "X", (self.n, 18))
-        t = np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,))
+        if t.__class__ is not np.ndarray or t.shape != (self.n,) or t.dtype != np.float64 or not t.flags.c_contiguous:
+            t = np.ascontiguousarray(np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,)))
         if not np.isfinite(t).all():
             raise ValueError("t must be finite episode times (s)")
-        _sample(*self.kernel_parts(), np.ascontiguousarray(t), X, self.readings, self.fresh, self.stamps, self._Z,
-                self._raw)  # fmt: skip
+        _sample(*self.kernel_parts(), t, X, self.readings, self.fresh, self.stamps, self._Z, self._raw)
 
     def kernel_parts(self) -> tuple:
-        """The suite's arrays as :func:`_sample` takes them before the clock (for a compiled caller:
-        :func:`auv_gym.estimator.estimated_steps`, which also takes :attr:`readings`, :attr:`fresh`,
-        :attr:`stamps` and the scratch ``_Z``, ``_raw``)."""
+        """The suite's arrays as :func:`_sample` takes them before the clock (for a compiled caller of its
+        own, which also passes :attr:`readings`, :attr:`fresh`, :attr:`stamps` and the scratch ``_Z``,
+        ``_raw``)."""
         return self._V, self._S, self._c, self._outages
 
     @property

@@ -859,20 +859,6 @@ class TrackingCore:
             self.sim.step(force, torque, n_steps=self.n_sub)
             return
         first = self.steps * self.n_sub  # each vehicle's physics steps so far this episode
-        shape = (self.num_envs, 3)
-        if (self.sim.n_chunks == 1 and force.__class__ is np.ndarray and force.shape == shape and torque.shape == shape
-                and force.dtype == torque.dtype == np.float64):  # fmt: skip
-            from ..estimator import estimated_steps  # one compiled call: physics, sensors, filter
-
-            advance, X, current, params, method_args = self.sim.kernel_parts()
-            suite, est = self.suite, self.estimator
-            if estimated_steps(advance)(X, np.ascontiguousarray(force), np.ascontiguousarray(torque), current, params,
-                                        method_args, self.n_sub, first, self.sim_dt, self._clock, suite.kernel_parts(),
-                                        suite.readings, suite.fresh, suite.stamps, suite._Z, suite._raw,
-                                        est.kernel_parts(), est._scratch, est._W, est.state):  # fmt: skip
-                for _ in range(self.n_sub):  # (Simulator.step's clock, one step at a time)
-                    self.sim.t += self.sim.dt
-                return
         for j in range(1, self.n_sub + 1):
             self.sim.step(force, torque)
             np.multiply(first + j, self.sim_dt, out=self._clock)

@@ -294,13 +294,16 @@ def parse_initial_errors(value, mission: Mission, batched: bool = False) -> dict
     """
     if isinstance(value, str):
         if value != "thesis":
-            raise ValueError(f"initial_error must be 'random', 'global', 'thesis' or a dict of x, Q, v, omega; got {value!r}")
+            raise ValueError(
+                f"initial_error must be 'random', 'global', 'thesis' or a dict of x, Q, v, omega; got {value!r}"
+            )
         value = mission.thesis_errors
     if isinstance(value, InitialErrors):
         value = value.as_dict()
     if not isinstance(value, dict):
         raise ValueError(
-            f"initial_error must be 'random', 'global', 'thesis' or a dict of x, Q, v, omega; got {type(value).__name__}"
+            "initial_error must be 'random', 'global', 'thesis' or a dict of x, Q, v, omega; got "
+            f"{type(value).__name__}"
         )
     allowed = ("x", "Q", "v", "omega")
     unknown = sorted(set(value) - set(allowed), key=str)

@@ -407,8 +407,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hyperparams", help="rl-zoo3 YAML the search starts from (default: the shipped one)")
     p.add_argument("--train-seed", type=_nonnegative_int, default=0, help="training seed of every trial (default 0)")
     p.add_argument("--reports", type=_positive_int, default=5, help="validation scores per trial, ASHA's rungs (5)")
-    p.add_argument("--seeds-per-trial", type=_positive_int, default=1,
-                   help="training runs per configuration, scored by their mean; above 1 no early stopping (1)")
+    p.add_argument(
+        "--seeds-per-trial",
+        type=_positive_int,
+        default=1,
+        help="training runs per configuration, scored by their mean; above 1 no early stopping (1)",
+    )
     p.add_argument("--max-concurrent", type=_positive_int, help="trials at once (default: as CPUs allow)")
     p.add_argument("--cpus", type=float, default=1.0, help="CPUs per trial (default 1)")
     p.add_argument("--num-cpus", type=_positive_int, help="CPUs of the local Ray (default: this machine's)")

@@ -317,3 +317,19 @@ def test_fault_options_and_errors():
     ocean = TrackingCore("heave", action_mode="thrusters", disturbances="ocean")
     assert ocean.disturbances.actuators is None and ocean.disturbances.current is not None
     assert isinstance(VehicleParams, type)
+
+
+def test_the_bluerov2s_residual_base_law_and_its_sweep_record_are_its_own_tuned_gains():
+    """Residual modes on the BlueROV2 add to the geometric law with the BlueROV2's tuned gains (ODIN's keep
+    ODIN's), and a sweep job records those gains as its input; the NMPC falls back to the same law."""
+    from auv_gym.control import load_gains
+    from auv_gym.envs.registry import make_core
+    from baselines.harness.sweep_spec import job_inputs
+
+    for env_id, vehicle in (("BlueROV2Heave-v0", "bluerov2-heavy"), ("AUVHeave-v0", "odin")):
+        core = make_core(env_id, action_mode="residual-thrusters")
+        tuned = load_gains(core.mission.gains, "tuned", vehicle)
+        assert core.residual_gains.to_dict() == tuned.to_dict()
+        config = {"kind": "train", "env": env_id, "mode": "residual-thrusters", "env_options": {}}
+        assert job_inputs(config) == {"residual_gains": tuned.to_dict()}
+    assert load_gains("heave", "tuned", "bluerov2-heavy").to_dict() != load_gains("heave", "tuned", "odin").to_dict()

@@ -390,6 +390,9 @@ def info_dict(t: float, errors, control: np.ndarray, estimation=None) -> dict:
 RESET_OPTIONS = ("initial_error",)
 """The keys ``reset(options=...)`` accepts."""
 
+RESIDUAL_MODES = ("residual", "certified", "residual-thrusters")
+"""The action modes whose action adds to the geometric law (the base law: ``residual_gains``)."""
+
 
 class TrackingCore:
     """N vehicles tracking one mission's reference, advanced together.
@@ -475,8 +478,7 @@ class TrackingCore:
         self.residual_scale = positive_number(residual_scale, "residual_scale")
         if self.residual_scale > 2:
             raise ValueError(f"residual_scale must be a number in (0, 2], got {residual_scale!r}")
-        residual = ("residual", "certified", "residual-thrusters")
-        self.residual_gains = self._residual_gains(residual_gains) if action_mode in residual else None
+        self.residual_gains = self._residual_gains(residual_gains) if action_mode in RESIDUAL_MODES else None
         self.force = np.zeros((self.num_envs, 3))
         self.torque = np.zeros((self.num_envs, 3))
         self.severity = nonnegative_number(severity, "severity")
@@ -551,13 +553,14 @@ class TrackingCore:
     def _residual_gains(self, residual_gains):
         from ..control import GeometricGains, has_tuned_gains, load_gains
 
+        vehicle = self.options["vehicle"]  # the base law's tuned gains are the vehicle's own
         if residual_gains is None:
-            residual_gains = "tuned" if has_tuned_gains(self.mission.gains) else "thesis"
+            residual_gains = "tuned" if has_tuned_gains(self.mission.gains, vehicle) else "thesis"
         if isinstance(residual_gains, dict):
             return GeometricGains(**residual_gains)
         if isinstance(residual_gains, GeometricGains):
             return residual_gains
-        return load_gains(self.mission.gains, residual_gains)
+        return load_gains(self.mission.gains, residual_gains, vehicle)
 
     def _check_reference_bounds(self) -> None:
         """Reject a mission whose reference leaves the observation bounds at some control step (the

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from auv_gym.disturbances import PRESETS
+from auv_gym.envs.core import RESIDUAL_MODES
 from auv_gym.envs.options import OPTION_NAMES, WORLD_OPTION_NAMES
 from auv_gym.envs.registry import env_id_of
 from auv_gym.validation import positive_int, positive_number
@@ -113,7 +114,7 @@ def job_inputs(config: dict) -> dict:
     (the tuned geometric gains, or the thesis' where none ship, unless the spec's env options name the
     gains), else none. A job whose marker recorded other inputs is stale, so re-tuning the gains reruns
     exactly the jobs that use them (a spec's hash cannot see them: they are the package's, not the spec's)."""
-    from auv_gym.control import DEFAULT_VEHICLE, GeometricGains, tuned_entry
+    from auv_gym.control import GeometricGains, tuned_entry
 
     mission = _mission_of(config["env"], (config.get("env_options") or {}).get("vehicle"))
     if config["kind"] == "controller":
@@ -124,14 +125,23 @@ def job_inputs(config: dict) -> dict:
         return {"tuned_gains": {table: entry["gains"] if entry else None}}
     if not _reads_package_base_law(config):
         return {}
-    entry = tuned_entry("geometric", mission, DEFAULT_VEHICLE)  # the core's base law reads ODIN's table
+    vehicle = (config.get("env_options") or {}).get("vehicle") or _vehicle_of(config["env"])
+    entry = tuned_entry("geometric", mission, vehicle)  # the core's base law: the vehicle's own tuned gains
     return {"residual_gains": entry["gains"] if entry else GeometricGains.thesis(mission.gains).to_dict()}
+
+
+@functools.cache
+def _vehicle_of(env_id: str) -> str:
+    """The vehicle ``env_id`` flies by default (its registered ``vehicle`` option, else ODIN)."""
+    from auv_gym.envs.registry import make_core
+
+    return make_core(env_id).options["vehicle"]
 
 
 def _reads_package_base_law(config: dict) -> bool:
     """Whether a training job's agent adds to the package's geometric law (residual mode, gains not
-    named by the spec)."""
-    return config["mode"] == "residual" and config["env_options"].get("residual_gains") is None
+    named by the spec): residual, certified and residual-thrusters modes."""
+    return config["mode"] in RESIDUAL_MODES and config["env_options"].get("residual_gains") is None
 
 
 def trained_inputs(folder: Path, config: dict) -> dict:

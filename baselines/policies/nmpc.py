@@ -285,6 +285,9 @@ class NMPCController(ObservationPolicy):
             raise ValueError("the nmpc controller needs the mission's reference; AUVTrack-v0 draws one per "
                              "episode (known only through the preview), which it does not read")  # fmt: skip
         kwargs.setdefault("duration", core.duration)
+        vehicle, gains = core.options["vehicle"], core.mission.gains  # the fallback: the vehicle's own tuned law
+        which = "tuned" if has_tuned_gains(gains, vehicle) else "thesis"
+        kwargs.setdefault("fallback_gains", load_gains(gains, which, vehicle))
         return super().for_env(core, **kwargs)
 
     # --- the problem -------------------------------------------------------------------------------

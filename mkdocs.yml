@@ -21,6 +21,7 @@ nav:
   - "auv_gym.jax: the differentiable twin": jax.md
   - Performance: performance.md
   - Sweeps on Ray: sweeps.md
+  - "Tuning: one machine for controllers and RL": tuning.md
   - Thesis reproduction: thesis_reproduction.md
   - API reference:
       - Overview: api/index.md

@@ -159,6 +159,6 @@ def test_shipped_tables_odin_unchanged_and_bluerov2_read_by_its_ids():
         assert recorded == {"tuned_gains": {key: rov[key]["survey"]["gains"]}}
     odin = job_inputs({"kind": "controller", "env": "AUVSurvey-v0", "env_options": {}, "policy": "pid"})
     assert odin == {"tuned_gains": {"pid": table["pid"]["survey"]["gains"]}}
-    # A residual agent's base law is read by the core from ODIN's table on every vehicle (auv_gym/envs/core.py).
+    # A residual agent's base law is the vehicle's own tuned law (auv_gym/envs/core.py), and so is its record.
     residual = {"kind": "train", "env": "BlueROV2Survey-v0", "env_options": {}, "mode": "residual"}
-    assert job_inputs(residual) == {"residual_gains": table["geometric"]["survey"]["gains"]}
+    assert job_inputs(residual) == {"residual_gains": rov["geometric"]["survey"]["gains"]}

@@ -24,7 +24,7 @@ import yaml
 from auv_gym.envs.registry import env_id_of
 
 from ..io import provenance, write_json_atomic
-from ..policies.rl import ENV_OPTION_KEYS, SBX_ALGOS, algo_class, parse_literal
+from ..policies.rl import ENV_OPTION_KEYS, SBX_ALGOS, algo_class, float32_jax, parse_literal
 
 
 def shipped_hyperparams(algo: str) -> str:
@@ -205,12 +205,13 @@ def train(
         *(callbacks or []),
     ])  # fmt: skip
     kwargs = model_kwargs(hp, venv.action_space.shape[0], algo)
-    model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
-                tensorboard_log=str(out / "tensorboard") if tensorboard else None, **kwargs)  # fmt: skip
-    start = time.time()
-    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=progress_bar)
-    wall = time.time() - start
-    _save_atomic(model, out / "model.zip")
+    with float32_jax(algo):  # (SBX: JAX in float32 whatever the process set)
+        model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
+                    tensorboard_log=str(out / "tensorboard") if tensorboard else None, **kwargs)  # fmt: skip
+        start = time.time()
+        model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=progress_bar)
+        wall = time.time() - start
+        _save_atomic(model, out / "model.zip")
     if normalize:
         _save_atomic(venv, out / "vecnormalize.pkl")
     config = {

@@ -40,6 +40,20 @@ SBX_ALGOS = {"sbx-sac": "SAC", "sbx-td3": "TD3"}
 as SB3's, same run-folder format (``model.zip``, ``vecnormalize.pkl``); the networks are flax modules, the
 update a jitted JAX function (docs/edition2.md, "Off-policy backend", measures the speed)."""
 
+
+def float32_jax(algo: str):
+    """A context in which an SBX algorithm builds, trains and acts: JAX in float32. A process that switched
+    JAX to float64 (``auv_gym.jax``'s users, the twin's tests) would otherwise leak it into SBX's jitted
+    update, whose ``lax.cond`` branches then differ in dtype (a TypeError). For other algorithms: nothing."""
+    import contextlib
+
+    if algo not in SBX_ALGOS:
+        return contextlib.nullcontext()
+    import jax
+
+    return jax.enable_x64(False)
+
+
 ENV_OPTION_KEYS = OPTION_NAMES
 """The env constructor options a trained run may record (and evaluation then reuses): every env option
 (:mod:`auv_gym.envs.options`)."""
@@ -295,7 +309,8 @@ class TrainedPolicy:
         if unknown:
             raise ValueError(f"{folder}: unknown env options {unknown}; auv-gym evaluates with {list(ENV_OPTION_KEYS)}")
         try:
-            self.model = algo_class(self.algo).load(str(model_file), device="cpu")
+            with float32_jax(self.algo):
+                self.model = algo_class(self.algo).load(str(model_file), device="cpu")
         except Exception as exc:  # corrupt zip or pickle: one clear message
             raise ValueError(f"cannot load model {model_file}: {type(exc).__name__}: {exc}") from None
         self.obs_rms, self.clip_obs, self.epsilon = None, 10.0, 1e-8
@@ -412,7 +427,8 @@ class TrainedPolicy:
         if observation.shape[-len(expected) :] != expected:
             raise ValueError(f"{self.model_file}: observations of shape {observation.shape}, but the agent acts "
                              f"on {expected} (one {self.env} observation) or a batch of them")  # fmt: skip
-        return self.model.predict(self.normalize(observation), state, episode_start, deterministic)
+        with float32_jax(self.algo):
+            return self.model.predict(self.normalize(observation), state, episode_start, deterministic)
 
 
 def load_agent(path: str | os.PathLike, env=None, algo: str | None = None) -> TrainedPolicy:

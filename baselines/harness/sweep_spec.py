@@ -37,7 +37,7 @@ MARKER = "complete.json"
 
 SPEC_KEYS = {
     "description": "free text, shown on the results page",
-    "algos": "list of RL algorithms (ppo, sac, td3)",
+    "algos": "list of RL algorithms (ppo, sac, td3, sbx-sac, sbx-td3)",
     "envs": "list of env ids (or mission names)",
     "modes": "list of action modes: direct, residual, certified, thrusters, residual-thrusters (default [direct]; "
     "direct: the env's registered action mode, the wrench, or the BlueROV2 ids' thruster commands)",

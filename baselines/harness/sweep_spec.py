@@ -125,17 +125,8 @@ def job_inputs(config: dict) -> dict:
         return {"tuned_gains": {table: entry["gains"] if entry else None}}
     if not _reads_package_base_law(config):
         return {}
-    vehicle = (config.get("env_options") or {}).get("vehicle") or _vehicle_of(config["env"])
-    entry = tuned_entry("geometric", mission, vehicle)  # the core's base law: the vehicle's own tuned gains
+    entry = tuned_entry("geometric", mission)  # the core's base law: the flying vehicle's own tuned gains
     return {"residual_gains": entry["gains"] if entry else GeometricGains.thesis(mission.gains).to_dict()}
-
-
-@functools.cache
-def _vehicle_of(env_id: str) -> str:
-    """The vehicle ``env_id`` flies by default (its registered ``vehicle`` option, else ODIN)."""
-    from auv_gym.envs.registry import make_core
-
-    return make_core(env_id).options["vehicle"]
 
 
 def _reads_package_base_law(config: dict) -> bool:

@@ -194,6 +194,14 @@ class ThrusterSet:
         safe = np.where(tau > 0, tau, 1.0)
         return np.where(tau > 0, np.exp(-dt / safe), 0.0)
 
+    def mean_lag_factors(self, dt: float) -> np.ndarray:
+        """(tau / dt)(1 - exp(-dt / tau)) per thruster (0 where tau = 0): the thrust error averaged over a
+        step of length dt, as a fraction of the error at the step's start (see :func:`mean_thrust`)."""
+        dt = positive_number(dt, "dt", "s")
+        tau = self._packed[:, T_TAU]
+        safe = np.where(tau > 0, tau, 1.0)
+        return np.where(tau > 0, (safe / dt) * -np.expm1(-dt / safe), 0.0)
+
 
 def allocation_matrix(positions, directions) -> np.ndarray:
     """B (6, n) from thruster positions r_i (n, 3) and unit directions d_i (n, 3): force rows d_i,
@@ -279,6 +287,13 @@ def advance_thrust(thrust, target, factors) -> np.ndarray:
         raise ValueError(f"thrust and target must share a shape (N, n) and factors be (n,); got "
                          f"{t.shape}, {g.shape}, {np.shape(factors)}")  # fmt: skip
     return g + (t - g) * np.asarray(factors, dtype=np.float64)
+
+
+def mean_thrust(thrust, target, mean_factors) -> np.ndarray:
+    """The thrust (N, n) averaged over one step of the lag that starts at ``thrust``, the target held:
+    exact, target + (thrust - target)(tau / dt)(1 - exp(-dt / tau)); ``mean_factors`` =
+    mean_lag_factors(dt). Held over the step, it gives the physics the lagged thrust's exact impulse."""
+    return advance_thrust(thrust, target, mean_factors)
 
 
 def wrench(thrusters: ThrusterSet, thrust) -> np.ndarray:

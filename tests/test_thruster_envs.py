@@ -79,8 +79,10 @@ def test_linear_drag_terminal_speed():
 
 
 def test_thruster_mode_spaces_lag_and_info():
-    """ODIN's linear thrusters: a held command u reaches u * 53.03 N through the exact lag, after k control
-    steps T (1 - exp(-k dt / tau)) (to 1e-12 N); the wrench is B t; the info reports thrust and saturation."""
+    """ODIN's linear thrusters: a held command u's steady thrust T = u * 53.03 N is approached through the
+    exact lag; what control step k delivers is the lag's mean over it, T (1 - m f^(k-1)) with
+    f = exp(-dt / tau) and m = (tau / dt)(1 - f) (to 1e-12 N); the wrench is B t; the info reports thrust and
+    saturation."""
     core = TrackingCore("heave", num_envs=2, action_mode="thrusters")
     assert core.action_dim == 8 and core.thrusters is not None
     core.reset_vehicles(np.arange(2), initial_error="thesis")
@@ -88,7 +90,8 @@ def test_thruster_mode_spaces_lag_and_info():
     target = steady_thrust(ODIN_THRUSTERS, u)
     for k in range(1, 4):
         core.step(u)
-        expected = target * (1.0 - math.exp(-k * 0.05 / 0.1))
+        f = math.exp(-0.05 / 0.1)
+        expected = target * (1.0 - (0.1 / 0.05) * (1.0 - f) * f ** (k - 1))
         assert np.abs(core.thrusters.delivered - expected).max() < 1e-12
     wrench = np.concatenate([core.force, core.torque], axis=1)
     assert np.abs(wrench - core.thrusters.delivered @ ODIN_THRUSTERS.B.T).max() < 1e-12

@@ -142,6 +142,24 @@ def test_lag_reaches_63_percent_at_one_time_constant():
     np.testing.assert_array_equal(T.advance_thrust(np.zeros((1, 8)), target, instant.lag_factors(0.01)), target)
 
 
+def test_mean_thrust_is_the_lag_trajectory_average():
+    """The thrust held over a step is the exact lag's mean over it: the average of the closed-form
+    trajectory T + (t0 - T) exp(-s / tau) at 20,000 midpoints of a 0.05 s step equals mean_thrust to
+    1e-8 N (the midpoint rule's error, (dt/n)^2 / 24 times the curvature: ~1e-9 N here), for the BlueROV2
+    (tau = 0.03 s, shorter than the step) and ODIN (tau = 0.1 s); tau = 0 holds the target itself."""
+    dt, n = 0.05, 20_000
+    s = (np.arange(n) + 0.5) * dt / n
+    t0 = np.linspace(-20.0, 30.0, 8)[None, :]
+    target = np.full((1, 8), 12.0)
+    for thrusters in (ROV, ODIN_T):
+        tau = thrusters.packed()[:, T.T_TAU]
+        trajectory = target + (t0 - target) * np.exp(-s[:, None] / tau[None, :])
+        mean = T.mean_thrust(t0, target, thrusters.mean_lag_factors(dt))
+        np.testing.assert_allclose(mean[0], trajectory.mean(axis=0), rtol=0, atol=1e-8)
+    instant = ThrusterSet(ROV.positions, ROV.directions, T.T200_16V_FORWARD, T.T200_16V_REVERSE, time_constant=0.0)
+    np.testing.assert_array_equal(T.mean_thrust(t0, target, instant.mean_lag_factors(dt)), target)
+
+
 def test_deadband():
     """|u| <= 0.075 gives no thrust; the curve starts from 0 at the deadband's edge (a thrust of
     a s, s = (u - d)/(1 - d), just beyond it) and the inverse maps a tiny thrust just outside it."""

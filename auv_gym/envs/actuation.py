@@ -5,10 +5,13 @@ Per control step, for every vehicle at once (:func:`thruster_inputs`, one compil
 1. each command clipped to [-1, 1] (the action space);
 2. its steady thrust from the thruster's curve, deadband and limit, and whether it saturates
    (:func:`auv_gym.thrusters.steady_thrust_kernel`);
-3. the delivered thrust t follows it through the exact first-order lag over the control interval,
-   t <- T + (t - T) exp(-control_dt / tau) (:func:`auv_gym.thrusters.advance_thrust_kernel`), and the
-   value reached is held over the interval, as the ``Actuators`` disturbance holds its lagged wrench;
-4. a failed or weakened thruster delivers its health factor times that thrust
+3. the thrust t follows it through the exact first-order lag; what is held over the control interval
+   is the lagged thrust's mean over it, T + (t - T)(tau / dt)(1 - exp(-dt / tau))
+   (:func:`auv_gym.thrusters.mean_thrust`), so the physics receives the lag's exact impulse whatever
+   tau / control_dt (the BlueROV2's tau = 0.03 s is shorter than the 0.05 s interval: the end value
+   would hide most of the lag); then the state advances, t <- T + (t - T) exp(-control_dt / tau)
+   (:func:`auv_gym.thrusters.advance_thrust_kernel`);
+4. a failed or weakened thruster delivers its health factor times that mean thrust
    (:func:`auv_gym.thrusters.health_kernel`, the ``thruster_failure`` disturbance's per-vehicle table);
 5. the body wrench B (health t) (:func:`auv_gym.thrusters.wrench_kernel`) is the physics' input.
 
@@ -27,10 +30,11 @@ from ..thrusters import ThrusterSet, advance_thrust_kernel, health_kernel, stead
 
 
 @njit(cache=True, error_model="numpy")
-def thruster_inputs(a, table, factors, B, t, onset, factor, commands, target, health, thrust, delivered, sat,
-                    wrench, attitude_only, force, torque):  # fmt: skip
+def thruster_inputs(a, table, factors, mean_factors, B, t, onset, factor, commands, target, health, thrust,
+                    delivered, sat, wrench, attitude_only, force, torque):  # fmt: skip
     """One control step of thruster actions ``a`` (N, n) for every vehicle (see the module docstring):
-    updates ``thrust`` (N, n, the lag's state), ``delivered`` (N, n, health times thrust), ``sat`` (N, n)
+    updates ``thrust`` (N, n, the lag's state), ``delivered`` (N, n, health times the step's mean thrust),
+    ``sat`` (N, n)
     and the applied ``force`` and ``torque`` (N, 3) (the attitude-only plant: the torque only). The times
     ``t`` (N,) are the step's start; ``commands``, ``target``, ``health`` (N, n) and ``wrench`` (N, 6) are
     scratch. Returns False, changing nothing, if an action is not finite."""
@@ -43,11 +47,12 @@ def thruster_inputs(a, table, factors, B, t, onset, factor, commands, target, he
         for j in range(n):
             commands[i, j] = min(max(a[i, j], -1.0), 1.0)
     steady_thrust_kernel(table, commands, target, sat)
-    advance_thrust_kernel(thrust, target, factors)
     health_kernel(t, onset, factor, health)
     for i in range(N):
         for j in range(n):
-            delivered[i, j] = health[i, j] * thrust[i, j]
+            mean = target[i, j] + (thrust[i, j] - target[i, j]) * mean_factors[j]
+            delivered[i, j] = health[i, j] * mean
+    advance_thrust_kernel(thrust, target, factors)
     wrench_kernel(B, delivered, wrench)
     for i in range(N):
         for k in range(3):
@@ -74,11 +79,12 @@ class ThrusterState:
         self.table = np.ascontiguousarray(thrusters.packed())
         self.B = np.ascontiguousarray(thrusters.B)
         self.factors = thrusters.lag_factors(control_dt)
+        self.mean_factors = thrusters.mean_lag_factors(control_dt)
         self.attitude_only = bool(attitude_only)
         self.thrust = np.zeros((num_envs, n))
         """The lag's state: each thruster's thrust (N), before the failure factor."""
         self.delivered = np.zeros((num_envs, n))
-        """What each thruster delivered over the latest control step (N): health times thrust."""
+        """What each thruster delivered over the latest control step (N): health times the mean thrust."""
         self.saturated = np.zeros((num_envs, n), dtype=bool)
         """Whether each thruster's latest command asked for at least its limit."""
         self.onset = np.full((num_envs, n), np.inf)
@@ -98,6 +104,6 @@ class ThrusterState:
         """Commands ``a`` (N, n) over one control step starting at times ``t`` (N,): the applied wrench into
         ``force`` and ``torque`` (N, 3). False, changing nothing, for a non-finite command."""
         commands, target, health, wrench = self._scratch
-        return thruster_inputs(a, self.table, self.factors, self.B, t, self.onset, self.factor, commands, target,
-                               health, self.thrust, self.delivered, self.saturated, wrench, self.attitude_only,
-                               force, torque)  # fmt: skip
+        return thruster_inputs(a, self.table, self.factors, self.mean_factors, self.B, t, self.onset, self.factor,
+                               commands, target, health, self.thrust, self.delivered, self.saturated, wrench,
+                               self.attitude_only, force, torque)  # fmt: skip

@@ -185,3 +185,37 @@ def test_reset_applies_the_drawn_errors_exactly():
     back = est.errors(sim.state_array, biases)
     assert np.abs(back[:, :9] - errors).max() < 1e-12
     assert np.array_equal(back[:, 9:], biases)
+
+
+def test_filter_matches_its_reference_trace():
+    """The filter equals the one the PPO agents were trained on (tests/data/estimator_reference.npz,
+    written by scripts/estimator_reference_trace.py from the filter as committed before its
+    lane-blocked rewrite): a 60 s run of the estimated vector env at N = 64 under random actions
+    (autoresets included) and a 60 s run of 16 vehicles through the API with delayed outliers and a
+    DVL outage. The sensors' readings and the counters (every gate decision) must match exactly. The
+    estimates and covariances may differ by round-off only where the arithmetic was reordered:
+    within 1e-9 relative (a covariance entry relative to its vehicle's largest variance, an estimate's
+    entry to max(|entry|, 1)). A changed equation moves them by far more: a Kalman step's effect is
+    of the order of the estimate's uncertainty, 1e-3 to 1 relative."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location(
+        "estimator_reference_trace", root / "scripts/estimator_reference_trace.py"
+    )
+    trace = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(trace)
+    ref = np.load(root / "tests/data/estimator_reference.npz")
+    got = {**trace.env_trace(), **trace.api_trace()}
+    assert set(got) == set(ref.files)
+    for key in ref.files:
+        a, b = got[key], ref[key]
+        assert a.shape == b.shape, key
+        if key.endswith(("counts", "readings", "true_biases")):
+            assert np.array_equal(a, b), key
+        elif "cov" in key:
+            scale = np.abs(b).max(axis=-1, keepdims=True)
+            assert np.all(np.abs(a - b) <= 1e-9 * scale), (key, np.abs(a - b).max())
+        else:
+            assert np.all(np.abs(a - b) <= 1e-9 * np.maximum(np.abs(b), 1.0)), (key, np.abs(a - b).max())

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -204,10 +205,35 @@ VEHICLE_TABLES = "vehicles"
 the layout of the top level (one table per controller, ``procedure``, ``provenance``)."""
 
 
+_TABLE_IN_USE: list[dict] = []
+"""The tables :func:`using_tuned_table` put in force, innermost last (empty: the shipped file)."""
+
+
 def tuned_table() -> dict:
-    """The shipped tuning results (empty if none): ODIN's tables at the top level, other vehicles' under
+    """The tuning results in force: the shipped ones (``auv_gym/tuned_gains.json``; empty if none), or the
+    table of an enclosing :func:`using_tuned_table`. ODIN's tables at the top level, other vehicles' under
     :data:`VEHICLE_TABLES` (:func:`vehicle_table` picks one)."""
+    if _TABLE_IN_USE:
+        return _TABLE_IN_USE[-1]
     return json.loads(TUNED_GAINS_FILE.read_text()) if TUNED_GAINS_FILE.exists() else {}
+
+
+@contextmanager
+def using_tuned_table(table: dict | None):
+    """Within the block, every reader of tuned gains (:func:`tuned_entry`, :func:`load_gains`,
+    :func:`has_tuned_gains`, hence the tuned controllers and a residual agent's base law) reads ``table``
+    (the layout of ``auv_gym/tuned_gains.json``) instead of the shipped file; None changes nothing. A sweep
+    spec's ``tuned_gains`` key runs its jobs this way (the second edition's equal-budget gains)."""
+    if table is None:
+        yield
+        return
+    if not isinstance(table, dict):
+        raise ValueError(f"a tuned-gains table is a mapping {{controller: {{key: entry}}}}, got {type(table).__name__}")
+    _TABLE_IN_USE.append(table)
+    try:
+        yield
+    finally:
+        _TABLE_IN_USE.pop()
 
 
 def vehicle_table(table: dict, vehicle: str = DEFAULT_VEHICLE) -> dict:

@@ -79,14 +79,23 @@ def _evaluate_worlds(spec: str, env: str, evaluate: dict, env_options: dict) -> 
 
 
 def execute_job(config: dict, attempt: int = 0, cpus: float = 1.0, keep_checkpoints: bool = False,
-                inject: dict | None = None, command: str | None = None) -> dict:  # fmt: skip
+                inject: dict | None = None, command: str | None = None,
+                tuned_gains: dict | None = None) -> dict:  # fmt: skip
     """Run one job (the body of its Ray task) in a scratch folder and return ``{"files": {relative path:
     bytes}, "wall_time_s": float, "inputs": the tuned gains it read (see job_inputs)}``; ``attempt``
     counts the driver's retries (0 first), ``inject`` the test-only failures of the spec, ``command``
-    the sweep command a trained agent's provenance records (the worker's own argv says nothing)."""
+    the sweep command a trained agent's provenance records (the worker's own argv says nothing),
+    ``tuned_gains`` the spec's tuned-gains table (None: the shipped one), which every reader of tuned gains
+    in the job then reads (:func:`auv_gym.control.using_tuned_table`)."""
+    from auv_gym.control import using_tuned_table
+
+    with using_tuned_table(tuned_gains):
+        return _execute(config, attempt, cpus, keep_checkpoints, inject or {}, command)
+
+
+def _execute(config: dict, attempt: int, cpus: float, keep_checkpoints: bool, inject: dict, command) -> dict:
     import yaml
 
-    inject = inject or {}
     if inject.get("fail_once") and attempt == 0:
         raise RuntimeError("injected failure (_fail_once) on the first attempt")
     if inject.get("crash_once"):
@@ -256,7 +265,7 @@ def _drive(sweep: Sweep, todo: list[Job], out: Path, max_concurrent, report: dic
             inject["crash_once"] = str((out / f".crash_once-{job.hash[:16]}").resolve())
         cpus = sweep.cpus if job.kind == "train" else min(sweep.cpus, 1.0)
         ref = remote.options(num_cpus=cpus, max_retries=sweep.retries, retry_exceptions=False).remote(
-            job.config, attempt, cpus, sweep.keep_checkpoints, inject, _job_command(sweep, out, job)
+            job.config, attempt, cpus, sweep.keep_checkpoints, inject, _job_command(sweep, out, job), job.tuned_gains
         )
         pending[ref] = (job, attempt)
 

@@ -56,6 +56,8 @@ SPEC_KEYS = {
     "retries": "retries of a failing run (default 2)",
     "n_evals": "periodic evaluations during training, the learning curve's points (default 10)",
     "checkpoints": "keep the training checkpoints in the run folders (default false)",
+    "tuned_gains": "a tuned-gains JSON (auv_gym/tuned_gains.json's layout, path relative to the spec) that the tuned "
+    "controllers and the residual modes' base law read instead of the shipped table (default: the shipped one)",
     "_fail_once": "tests only: true or job-folder patterns: those jobs raise on their first attempt",
     "_crash_once": "tests only: true or patterns: those jobs kill their worker once (needs a shared file system)",
 }
@@ -87,11 +89,14 @@ def config_hash(config: dict) -> str:
 class Job:
     """One point of the grid: ``kind`` (``"train"`` or ``"controller"``), its folder ``path`` (relative
     to the output directory) and its ``config`` (everything of the spec that determines its result;
-    hashed). What it reads from the package besides, the tuned gains, is :func:`job_inputs`."""
+    hashed). What it reads besides, the tuned gains, is :func:`job_inputs`: the shipped table's, or
+    ``tuned_gains``, the table its spec names (not hashed, as the shipped table is not: the gains it read
+    are recorded, so other gains make the job stale)."""
 
     kind: str
     path: str
     config: dict
+    tuned_gains: dict | None = None
 
     @property
     def hash(self) -> str:
@@ -108,12 +113,19 @@ def _mission_of(env_id: str, vehicle: str | None = None):
     return make_core(env_id, **({} if vehicle is None else {"vehicle": vehicle})).mission
 
 
-def job_inputs(config: dict) -> dict:
-    """The shipped tuned gains (``auv_gym/tuned_gains.json``) a job's result depends on, as they are now:
-    a tuned controller's own entry for the env's mission (None: none ships), a residual agent's base law
-    (the tuned geometric gains, or the thesis' where none ship, unless the spec's env options name the
-    gains), else none. A job whose marker recorded other inputs is stale, so re-tuning the gains reruns
-    exactly the jobs that use them (a spec's hash cannot see them: they are the package's, not the spec's)."""
+def job_inputs(config: dict, tuned_gains: dict | None = None) -> dict:
+    """The tuned gains a job's result depends on, as they are now (the shipped ``auv_gym/tuned_gains.json``,
+    or the spec's ``tuned_gains`` table): a tuned controller's own entry for the env's mission (None: none
+    ships), a residual agent's base law (the tuned geometric gains, or the thesis' where none ship, unless
+    the spec's env options name the gains), else none. A job whose marker recorded other inputs is stale,
+    so re-tuning the gains reruns exactly the jobs that use them (a spec's hash cannot see them)."""
+    from auv_gym.control import using_tuned_table
+
+    with using_tuned_table(tuned_gains):
+        return _inputs(config)
+
+
+def _inputs(config: dict) -> dict:
     from auv_gym.control import GeometricGains, tuned_entry
 
     mission = _mission_of(config["env"], (config.get("env_options") or {}).get("vehicle"))
@@ -143,6 +155,38 @@ def trained_inputs(folder: Path, config: dict) -> dict:
     return {"residual_gains": json.loads((folder / "config.json").read_text())["env_options"]["residual_gains"]}
 
 
+def _tuned_gains_file(spec: dict, base_dir: Path, controllers: list[str], envs: list[str], modes: list[str],
+                      env_options: dict) -> dict | None:  # fmt: skip
+    """The spec's ``tuned_gains`` table (None: the shipped one), checked: a JSON mapping that holds an entry
+    for every tuned controller on every env it flies, and the geometric law's where a residual mode adds to
+    it (a spec that names its gains never falls back to other gains unseen)."""
+    from auv_gym.control import TUNED_TABLES, tuned_entry, using_tuned_table
+
+    if "tuned_gains" not in spec:
+        return None
+    name = spec["tuned_gains"]
+    if not isinstance(name, str) or not name:
+        raise SpecError(f"tuned_gains must be the path of a tuned-gains JSON file, got {name!r}")
+    path = (base_dir / name) if not Path(name).is_absolute() else Path(name)
+    try:
+        table = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise SpecError(f"tuned_gains: cannot read {path} as JSON ({exc})") from None
+    if not isinstance(table, dict):
+        raise SpecError(f"tuned_gains: {path} must hold a mapping (auv_gym/tuned_gains.json's layout)")
+    needed = {BUILTIN_TUNED_TABLE[c.removesuffix(ALLOCATED_SUFFIX)] for c in controllers
+              if c.removesuffix(ALLOCATED_SUFFIX) in BUILTIN_TUNED_TABLE}  # fmt: skip
+    if set(modes) & set(RESIDUAL_MODES):
+        needed.add("geometric")
+    with using_tuned_table(table):
+        for env, table_name in itertools.product(envs, sorted(needed)):
+            mission = _mission_of(env, env_options.get(env, {}).get("vehicle"))
+            if table_name in TUNED_TABLES and tuned_entry(table_name, mission) is None:
+                raise SpecError(f"tuned_gains: {path} has no {table_name!r} entry for {env} (mission "
+                                f"{mission.name!r}); every tuned law needs one")  # fmt: skip
+    return table
+
+
 def _recorded_inputs(out: Path, job: Job, record: dict) -> dict | None:
     """The inputs a finished job read: its marker's; for a marker from before markers recorded them, a
     training run's from its ``config.json`` and a controller's none if it reads no tuned gains, else
@@ -151,7 +195,7 @@ def _recorded_inputs(out: Path, job: Job, record: dict) -> dict | None:
         return record["inputs"]
     if job.kind == "train":
         return trained_inputs(out / job.path, job.config)
-    return {} if not job_inputs(job.config) else None
+    return {} if not job_inputs(job.config, job.tuned_gains) else None
 
 
 @dataclass
@@ -372,6 +416,7 @@ def build_sweep(spec: dict, spec_path: str = "<spec>", base_dir: str | os.PathLi
     _check_timesteps_keys(spec, algos, envs)
     hyperparams = _hyperparams(spec, algos, modes, envs, Path(base_dir)) if algos else {}
     exclude = _exclude_rules(spec)
+    tuned_gains = _tuned_gains_file(spec, Path(base_dir), controllers, envs, modes, env_options)
 
     # Controllers first (seconds each; the aggregates normalise by them), then training world outermost:
     # a sweep cut short has whole worlds done, not a few seeds of each.
@@ -381,7 +426,7 @@ def build_sweep(spec: dict, spec_path: str = "<spec>", base_dir: str | os.PathLi
             continue
         config = {"kind": "controller", "policy": name, "env": env, "env_options": env_options.get(env, {}),
                   "evaluate": evaluation}  # fmt: skip
-        jobs.append(Job("controller", f"controllers/{name}/{env}", config))
+        jobs.append(Job("controller", f"controllers/{name}/{env}", config, tuned_gains))
     for world, algo, mode, env, seed in itertools.product(worlds, algos, modes, envs, seeds):
         point = {"algo": algo, "env": env, "mode": mode, "world": world, "seed": seed}
         if _excluded(exclude, point):
@@ -396,7 +441,7 @@ def build_sweep(spec: dict, spec_path: str = "<spec>", base_dir: str | os.PathLi
             "n_evals": n_evals,
             "evaluate": evaluation,
         }  # fmt: skip
-        jobs.append(Job("train", f"{algo}/{mode}/{env}/{world}/seed{seed}", config))
+        jobs.append(Job("train", f"{algo}/{mode}/{env}/{world}/seed{seed}", config, tuned_gains))
     if not jobs:
         raise SpecError("the grid is empty: exclude removes every run and no controllers are named")
     inject = {}
@@ -438,6 +483,6 @@ def job_status(out: Path, job: Job) -> str:
         record = json.loads(marker.read_text())
         if record.get("config_hash") != job.hash:
             return "stale"
-        return "done" if _recorded_inputs(out, job, record) == job_inputs(job.config) else "stale"
+        return "done" if _recorded_inputs(out, job, record) == job_inputs(job.config, job.tuned_gains) else "stale"
     except (OSError, ValueError, AttributeError, KeyError):
         return "stale"

@@ -53,6 +53,8 @@ def refresh_evaluations(sweep, out: Path, echo=print) -> int:
     metrics (:data:`WINDOW_KEY`): the same policy (its final model, or the controller) on the same seeds and
     worlds; the file is rewritten atomically with the new keys, the marker left as it is (the job's
     configuration did not change). Returns the number refreshed."""
+    from auv_gym.control import using_tuned_table
+
     from ..harness.sweep import _evaluate_worlds
 
     refreshed = 0
@@ -65,7 +67,8 @@ def refresh_evaluations(sweep, out: Path, echo=print) -> int:
             continue
         config = job.config
         spec = f"{config['algo']}:{folder}" if job.kind == "train" else config["policy"]
-        record["worlds"] = _evaluate_worlds(spec, config["env"], config["evaluate"], dict(config["env_options"]))
+        with using_tuned_table(job.tuned_gains):  # the spec's gains, where it names them
+            record["worlds"] = _evaluate_worlds(spec, config["env"], config["evaluate"], dict(config["env_options"]))
         write_json_atomic(folder / "evaluation.json", record)
         refreshed += 1
         echo(f"  re-evaluated {job.path}")

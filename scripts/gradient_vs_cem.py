@@ -7,8 +7,12 @@ thesis', evaluated on the 20 fixed evaluation seeds (never seen by either) in th
 (numba physics). Writes runs/jax/gradient_vs_cem.json (atomically, after each mission) and prints a
 Markdown table, with the machine's load.
 
-Usage: python scripts/gradient_vs_cem.py [--missions heave] [--iterations 16] [--population 16]
-(heave: about 30 s for the search and 3-6 minutes for the gradient on 2 shared cores; needs the jax extra)
+Resumable: a mission already in the output at the same budget is skipped (``--force`` reruns it), and
+the search's result is written before the gradient tuner starts, so a run stopped there resumes from it.
+
+Usage: python scripts/gradient_vs_cem.py [--missions heave] [--iterations 16] [--population 16] [--force]
+(heave: about 2 minutes for the search and 3-6 minutes for the gradient on 2 shared cores; the other
+missions' episodes are 4-8 times longer; needs the jax extra)
 """
 
 from __future__ import annotations
@@ -33,13 +37,27 @@ def main(argv=None) -> None:
     parser.add_argument("--iterations", type=int, default=16, help="CEM iterations (default 16)")
     parser.add_argument("--population", type=int, default=16, help="CEM candidates per iteration (default 16)")
     parser.add_argument("--out", default="runs/jax/gradient_vs_cem.json")
+    parser.add_argument("--force", action="store_true", help="rerun missions already in the output")
     args = parser.parse_args(argv)
     out = Path(args.out)
     table = json.loads(out.read_text()) if out.exists() else {}
+    partial_path = out.with_name(out.stem + "_partial.json")  # the searches whose gradient run is not done yet
+    partial = json.loads(partial_path.read_text()) if partial_path.exists() else {}
+    budget = {"iterations": args.iterations, "population": args.population}
     rows = []
     for mission in args.missions.split(","):
+        done = table.get(mission)
+        if done is not None and not args.force and done.get("budget", DEFAULT_BUDGET) == budget:
+            print(f"{mission}: already in {out} at this budget (--force reruns it)", flush=True)
+            rows.append((mission, done))
+            continue
         load_before = os.getloadavg()
-        cem = tune_mission(mission, "geometric", iterations=args.iterations, population=args.population)
+        cem = partial.get(mission) if not args.force else None
+        if cem is None or cem["budget"] != budget:
+            cem = tune_mission(mission, "geometric", iterations=args.iterations, population=args.population)
+            cem = {k: cem[k] for k in CEM_KEYS} | {"budget": budget}
+            partial[mission] = cem
+            write_atomic(partial_path, json.dumps(partial, indent=2) + "\n")
         gradient = tune_gradient(mission, cem_iterations=args.iterations, cem_population=args.population)
         entry = {
             "cem": {k: cem[k] for k in ("gains", "train_mean_return", "start_mean_return", "evaluations", "seconds")},
@@ -62,11 +80,13 @@ def main(argv=None) -> None:
                 "gradient": evaluate(mission, GeometricGains(**gradient["gains"])),
             },  # fmt: skip
             "load_average": {"before": load_before, "after": os.getloadavg()},
+            "budget": budget,
         }
         entry["cem"]["episodes"] = cem["evaluations"] * len(cem["train_seeds"])
         entry["cem"]["env_steps"] = entry["cem"]["episodes"] * cem["episode_steps"]
         table[mission] = entry
         write_atomic(out, json.dumps(table, indent=2) + "\n")
+        print(f"{mission}: written to {out}", flush=True)
         rows.append((mission, entry))
     print("| mission | method | episodes | env steps | train return | eval return (20 seeds) | seconds |")
     print("|---|---|---|---|---|---|---|")
@@ -78,6 +98,14 @@ def main(argv=None) -> None:
             print(f"| {mission} | {method} | {m['episodes']} | {m['env_steps']:,} | {m['train_mean_return']:.2f} | "
                   f"{e['eval_mean_return'][method]:.2f} | {m['seconds']:.0f} |")  # fmt: skip
         print(f"load average (1, 5, 15 min) before {e['load_average']['before']}, after {e['load_average']['after']}")
+
+
+DEFAULT_BUDGET = {"iterations": 16, "population": 16}
+"""The budget of an entry written before entries recorded theirs (heave's first run)."""
+
+CEM_KEYS = ("gains", "train_mean_return", "start_mean_return", "evaluations", "seconds", "train_seeds",
+            "episode_steps")  # fmt: skip
+"""The fields of the search's result that the table reads (kept in the partial file)."""
 
 
 def evaluate(mission: str, gains: GeometricGains) -> float:

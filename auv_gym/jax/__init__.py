@@ -8,7 +8,9 @@ Use float64 (``jax.config.update("jax_enable_x64", True)``) to match the numba k
 in JAX's default float32 the same code runs at float32's precision.
 """
 
-from .envs import EnvParams, EnvState, TrackingEnv, make
+from .envs import DrawnReference, EnvParams, EnvState, TrackEnv, TrackingEnv, make
 from .physics import Vehicle, accelerations, so3_exp, step
+from .thrusters import Thrusters, step_thrusters, thruster_wrench
 
-__all__ = ["EnvParams", "EnvState", "TrackingEnv", "Vehicle", "accelerations", "make", "so3_exp", "step"]
+__all__ = ["DrawnReference", "EnvParams", "EnvState", "TrackEnv", "TrackingEnv", "Thrusters", "Vehicle",
+           "accelerations", "make", "so3_exp", "step", "step_thrusters", "thruster_wrench"]  # fmt: skip

@@ -52,7 +52,7 @@ NET_ARCH["td3"] = NET_ARCH["sac"]
 
 def search_space(algo: str) -> dict:
     """The Ray Tune search space of ``algo``: SB3 constructor arguments, plus ``net_arch`` (PPO: a size
-    name of :data:`NET_ARCH`) and ``log_std_init`` (PPO, SAC), which go into ``policy_kwargs``."""
+    name of :data:`NET_ARCH`) and ``log_std_init`` (PPO), which go into ``policy_kwargs``."""
     from ray import tune
 
     if algo not in ALGOS:
@@ -85,8 +85,10 @@ def search_space(algo: str) -> dict:
     if algo == "sac":
         # the entropy coefficient's start: rewards lie in [0, 1] per step, so SB3's default start of 1 lets
         # the entropy bonus outweigh the task for most of a short run (measured: returns fall as it learns)
+        # No log_std_init: without gSDE SAC never reads it (its log std is an output of the actor's network;
+        # SB3 and SBX alike), so the first edition's search over it was a dimension without effect.
         ent = tune.choice(["auto_0.001", "auto_0.01", "auto_0.1"])
-        return {**off_policy, "log_std_init": tune.uniform(-3.0, -0.5), "ent_coef": ent}
+        return {**off_policy, "ent_coef": ent}
     return {**off_policy, "noise_std": tune.uniform(0.05, 0.5)}
 
 

@@ -70,6 +70,21 @@ DRAG_SMOOTHING = 1e-3
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 """IPOPT's return statuses whose solution is applied; any other falls back."""
 
+RTI_SUCCESS_STATUSES = ("Solve_Succeeded", "Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Small")
+"""sqpmethod's return statuses whose iterate the RTI applies: converged, the planned ``sqp_iterations`` done
+(RTI's normal end), or a step below its minimum size (at a solution). Any other (a QP that failed) falls back."""
+
+
+HESSIAN_REGULARISATION = 1e-6
+"""Added to the Gauss-Newton Hessian's diagonal, so that the QP is strictly convex (node 0's state, fixed by
+its equality constraint, has no cost of its own)."""
+
+SOLVERS = ("rti", "ipopt")
+"""The NMPC's solvers (:attr:`NMPCSettings.solver`)."""
+
+HESSIANS = ("reweighted", "gauss-newton", "exact")
+"""The Hessians of the RTI's QPs (:attr:`NMPCSettings.hessian`)."""
+
 
 @dataclass(frozen=True)
 class NMPCSettings:
@@ -87,6 +102,15 @@ class NMPCSettings:
         max_wall_time: an optional wall-clock deadline (s) per solve; a solve over it falls back
             (None: no deadline, so the actions never depend on the machine's speed).
         tol: IPOPT's convergence tolerance.
+        jit: compile the problem's functions with the system C compiler (CasADi's JIT; IPOPT only).
+        mu_init, acceptable_tol: IPOPT's initial barrier parameter and "acceptable" tolerance.
+        solver: ``"rti"`` (the default: real-time iteration, CasADi's ``sqpmethod``, a few SQP iterations per
+            control step from the shifted warm start) or ``"ipopt"`` (solved to convergence).
+        sqp_iterations: SQP iterations per control step for ``"rti"`` when warm (>= 1; 1 is RTI proper).
+        hessian: ``"gauss-newton"`` (the generalised Gauss-Newton Hessian of the cost, positive semidefinite,
+            no second derivatives of the dynamics) or ``"exact"`` (the Lagrangian's, regularised to convexity
+            for the QP; ``"rti"`` only, IPOPT always uses the exact one).
+        qp_solver: the QP solver of ``"rti"`` (a CasADi ``conic`` plugin: ``"qrqp"``, ``"osqp"``, ``"qpoases"``).
     """
 
     horizon: int = 8
@@ -101,6 +125,10 @@ class NMPCSettings:
     jit: bool = False
     mu_init: float = 1e-3
     acceptable_tol: float = 1e-3
+    solver: str = "rti"
+    sqp_iterations: int = 1
+    hessian: str = "reweighted"
+    qp_solver: str = "osqp"
 
     def __post_init__(self):
         positive_int(self.horizon, "horizon")
@@ -113,6 +141,12 @@ class NMPCSettings:
         if self.max_wall_time is not None:
             positive_number(self.max_wall_time, "max_wall_time", "s")
         positive_number(self.tol, "tol")
+        positive_int(self.sqp_iterations, "sqp_iterations")
+        for name, allowed in (("solver", SOLVERS), ("hessian", HESSIANS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if self.jit and self.solver != "ipopt":
+            raise ValueError("jit: CasADi's JIT is wired for solver='ipopt' only")
 
     def to_dict(self) -> dict:
         """Plain form (for JSON); ``NMPCSettings(**d)`` rebuilds it."""
@@ -297,8 +331,10 @@ class NMPCController(ObservationPolicy):
         weights, scales = reward.arrays()
         return weights, scales, reward.effort * self.settings.effort_scale
 
-    def _error_cost(self, ca, s, ref):
-        """Sum_j w_j rho(e_j / s_j) of state ``s`` against the node's reference parameters ``ref``."""
+    def _residuals(self, ca, s, ref) -> list:
+        """The reward's error terms of state ``s`` against the node's reference parameters ``ref``, as
+        (w_j, r_j) pairs with |r_j| = e_j / s_j (the normalised error vector; the attitude's is
+        vec(R - R_r) / (sqrt(2) s_att), whose squared norm is e_att^2 / s_att^2)."""
         weights, scales, _ = self._cost_terms()
         b, R, nu, Om = self.model.split(s)
         b_r, R_r, nu_r, Om_r = ref[0:3], ca.reshape(ref[3:12], 3, 3).T, ref[12:15], ref[15:18]
@@ -307,10 +343,8 @@ class NMPCController(ObservationPolicy):
         nu_t = nu_r + _cross(ca, Om_r, x)
         v = nu - Q.T @ nu_t
         omega = Om - Q.T @ Om_r
-        squares = (ca.sumsqr(x), ca.sumsqr(R - R_r) / 2, ca.sumsqr(v), ca.sumsqr(omega))
-        delta = self.settings.huber_delta
-        terms = zip(weights, scales, squares, strict=True)
-        return sum(w * _pseudo_huber(ca, sq / sc**2, delta) for w, sc, sq in terms if w > 0)
+        errors = (x, ca.reshape(R - R_r, 9, 1) / np.sqrt(2.0), v, omega)
+        return [(w, e / sc) for w, sc, e in zip(weights, scales, errors, strict=True) if w > 0]
 
     def _build(self, steps):
         ca = _import_casadi()
@@ -323,19 +357,24 @@ class NMPCController(ObservationPolicy):
         P = ca.SX.sym("p", nx + REF_PARAMS * (N + 1))
         s0 = P[0:nx]
         refs = [P[nx + REF_PARAMS * k : nx + REF_PARAMS * (k + 1)] for k in range(N + 1)]
-        cost = 0
+        # The error cost is sum_b c_b w_b rho(|r_b|^2) over residual blocks r_b (the nodes' normalised errors).
+        blocks = []  # (c_b * w_b, r_b)
+        effort_cost = 0
         constraints = [S[0] - s0]
         for k in range(N):
             c_k = steps[k] / self.control_dt
-            cost += c_k * effort * ca.sumsqr(U[k]) / nu
-            cost += c_k * self._error_cost(ca, S[k + 1], refs[k + 1])
+            effort_cost += c_k * effort * ca.sumsqr(U[k]) / nu
+            blocks += [(c_k * w, r) for w, r in self._residuals(ca, S[k + 1], refs[k + 1])]
             constraints.append(S[k + 1] - F(S[k], U[k]))
-        cost += self.settings.terminal_weight * self._error_cost(ca, S[N], refs[N])
+        blocks += [(self.settings.terminal_weight * w, r) for w, r in self._residuals(ca, S[N], refs[N])]
+        delta = self.settings.huber_delta
+        cost = effort_cost + sum(c * _pseudo_huber(ca, ca.sumsqr(r), delta) for c, r in blocks)
         # Decision vector: s_0, u_0, s_1, u_1, ..., s_N (the banded order sparse solvers like).
         w = []
         for k in range(N):
             w += [S[k], U[k]]
         w.append(S[N])
+        W = ca.vertcat(*w)
         self._nw = N * (nx + nu) + nx
         self._ng = (N + 1) * nx
         self._u_index = np.array([k * (nx + nu) + nx + j for k in range(N) for j in range(nu)]).reshape(N, nu)
@@ -344,12 +383,24 @@ class NMPCController(ObservationPolicy):
         ubw = np.full(self._nw, np.inf)
         lbw[self._u_index.ravel()] = -1.0
         ubw[self._u_index.ravel()] = 1.0
-        # Loose boxes on the predicted states keep IPOPT's trial points where RK4 stays finite (an unbounded
+        # Loose boxes on the predicted states keep the solver's trial points where RK4 stays finite (an unbounded
         # trial step overflowed to NaN); the env terminates far inside them (docs/nmpc.md).
         for k in range(1, N + 1):
             index = self._s_index[k]
             lbw[index], ubw[index] = -STATE_BOX[self.attitude_only], STATE_BOX[self.attitude_only]
         self._bounds = dict(lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0)
+        nlp = {"x": W, "p": P, "f": cost, "g": ca.vertcat(*constraints)}
+        # IPOPT solves the cold starts in either mode: full SQP steps from a guess far from the optimum diverged
+        # (NaN within 10 iterations from the thesis' initial error); RTI then tracks the converged solution.
+        self._cold_solver = ca.nlpsol("nmpc_ipopt", "ipopt", nlp, self._ipopt_options())
+        if self.settings.solver == "ipopt":
+            self._solver = self._cold_solver
+        else:
+            hess = self._gauss_newton_hessian(ca, W, P, nlp["g"], blocks, effort_cost)
+            self._solver = ca.nlpsol("nmpc_rti", "sqpmethod", nlp, self._sqp_options(hess))
+        self._step = F
+
+    def _ipopt_options(self) -> dict:
         opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                 "ipopt.max_iter": self.settings.max_iter, "ipopt.tol": self.settings.tol,
                 "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": self.settings.mu_init,
@@ -358,9 +409,53 @@ class NMPCController(ObservationPolicy):
             opts.update(jit=True, compiler="shell", jit_options={"flags": ["-O1"], "verbose": False})
         if self.settings.max_wall_time is not None:
             opts["ipopt.max_wall_time"] = self.settings.max_wall_time
-        nlp = {"x": ca.vertcat(*w), "p": P, "f": cost, "g": ca.vertcat(*constraints)}
-        self._solver = ca.nlpsol("nmpc", "ipopt", nlp, opts)
-        self._step = F
+        return opts
+
+    def _sqp_options(self, hess) -> dict:
+        """sqpmethod's options: ``sqp_iterations`` full steps (no line search, as RTI takes them), quiet."""
+        qp_options = {"error_on_fail": False}
+        if self.settings.qp_solver == "qrqp":
+            qp_options["print_iter"] = False
+            qp_options["print_header"] = False
+        elif self.settings.qp_solver == "osqp":
+            qp_options["osqp"] = {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True}
+        elif self.settings.qp_solver == "qpoases":
+            qp_options["printLevel"] = "none"
+        opts = {"qpsol": self.settings.qp_solver, "qpsol_options": qp_options, "max_iter_ls": 0,
+                "max_iter": self.settings.sqp_iterations, "tol_pr": self.settings.tol, "tol_du": self.settings.tol,
+                "print_time": False, "print_header": False, "print_iteration": False, "print_status": False,
+                "error_on_fail": False}  # fmt: skip
+        if hess is not None:
+            opts["hess_lag"] = hess
+        else:
+            opts["convexify_strategy"] = "regularize"
+        return opts
+
+    def _gauss_newton_hessian(self, ca, W, P, g, blocks, effort_cost):
+        """A positive semidefinite Hessian of the cost alone, as sqpmethod's ``hess_lag`` (None for
+        ``hessian="exact"``): the dynamics' second derivatives, the bulk of the exact Hessian's cost, are
+        left out. Per residual block r_b (cost c_b rho(|r_b|^2)):
+
+        - ``"reweighted"``: 2 c_b rho'(|r_b|^2) J_b^T J_b, the Hessian of the quadratic that majorises rho
+          at the current |r_b|^2 (rho is concave in |r|^2), as iteratively reweighted least squares uses;
+        - ``"gauss-newton"``: J_b^T (d^2 rho(|r|^2) / dr^2) J_b, the generalised Gauss-Newton Hessian, whose
+          curvature along r_b is rho'' (near zero in the tracking regime, where rho is nearly linear).
+        """
+        hessian = self.settings.hessian
+        if hessian == "exact":
+            return None
+        delta = self.settings.huber_delta
+        H = ca.hessian(effort_cost, W)[0] + HESSIAN_REGULARISATION * ca.SX.eye(W.numel())
+        for c, rb in blocks:
+            J = ca.jacobian(rb, W)
+            if hessian == "reweighted":
+                H += (c / ca.sqrt(delta**2 + ca.sumsqr(rb))) * (J.T @ J)  # 2 rho'(z2) = 1 / sqrt(delta^2 + z2)
+            else:
+                z = ca.SX.sym("r", rb.numel())
+                curvature = ca.Function("rho_rr", [z], [ca.hessian(_pseudo_huber(ca, ca.sumsqr(z), delta), z)[0]])
+                H += c * (J.T @ curvature(rb) @ J)
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+        return ca.Function("nmpc_hessian", [W, P, lam_f, lam_g], [lam_f * H])
 
     # --- one control step --------------------------------------------------------------------------
 
@@ -419,18 +514,20 @@ class NMPCController(ObservationPolicy):
         guess["lam_g0"] = self._shift_nodes(lam_g_prev.reshape(-1, nx)).ravel()
         return guess
 
-    def solve(self, s0: np.ndarray, t: float, guess: dict) -> tuple[np.ndarray, dict]:
+    def solve(self, s0: np.ndarray, t: float, guess: dict, cold: bool = False) -> tuple[np.ndarray, dict]:
         """One solve from the packed state ``s0`` at time ``t`` with the initial guess ``guess`` (``x0``
         and optionally the multipliers ``lam_x0``, ``lam_g0``): (the solution and its multipliers
         concatenated as the recurrent memory, {"success", "status", "iterations", "solve_time", "cpu_time"})."""
         p = np.concatenate([s0, self.reference_rows(t).ravel()])
         start, cpu = time.perf_counter(), time.process_time()
-        result = self._solver(p=p, **guess, **self._bounds)
+        solver = self._cold_solver if cold else self._solver
+        result = solver(p=p, **guess, **self._bounds)
         elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
-        stats = self._solver.stats()
+        stats = self.last_stats = solver.stats()
         status = stats.get("return_status", "unknown")
         memory = np.concatenate([np.asarray(result[k]).ravel() for k in ("x", "lam_x", "lam_g")])
-        success = status in SUCCESS_STATUSES and bool(np.all(np.isfinite(memory)))
+        accepted = SUCCESS_STATUSES if solver is self._cold_solver else RTI_SUCCESS_STATUSES
+        success = status in accepted and bool(np.all(np.isfinite(memory)))
         if self.settings.max_wall_time is not None and elapsed > self.settings.max_wall_time:
             success = False
         return memory, {"success": success, "status": status, "iterations": int(stats.get("iter_count", -1)),
@@ -458,7 +555,7 @@ class NMPCController(ObservationPolicy):
             s0 = self.model.pack(state_from_errors(ref0, x[i : i + 1], Q, v[i : i + 1], f["omega"][i : i + 1]))[0]
             valid = memory[i, 0] == 1.0
             guess = self._shifted(memory[i, 1:], s0) if valid else {"x0": self._cold_start(s0, actions[i])}
-            solution, report = self.solve(s0, t[i], guess)
+            solution, report = self.solve(s0, t[i], guess, cold=not valid)
             info["nmpc_status"].append(report["status"])
             info["nmpc_iterations"][i] = report["iterations"]
             info["nmpc_solve_time"][i] = report["solve_time"]

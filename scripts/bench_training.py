@@ -7,13 +7,17 @@ Usage: python scripts/bench_training.py [--timesteps 131072]   (about 10 minutes
 With ``--jax``: instead, SB3 PPO on AUVHeave-v0 (its rl-zoo3 settings, VecEnv of 16 envs) beside the PPO
 compiled with the JAX twin of the env (auv_gym.jax.ppo: same network, rollout length, minibatch count,
 epochs and normalisation), the latter also at more parallel envs (``--jax-envs``, the minibatch size
-scaled with them); env-steps/s of wall-clock time after compilation (reported apart), on whatever
-device JAX finds (the same command runs on a GPU). Needs the jax extra.
+scaled with them); env-steps/s of wall-clock time after compilation (reported apart), and per second of
+this process's CPU time (all its threads), which other jobs on a shared machine disturb far less, on
+whatever device JAX finds (the same command runs on a GPU). ``--out FILE`` writes the rows as JSON
+(atomically). Needs the jax extra.
 """
 
 import argparse
+import json
 import os
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -62,8 +66,9 @@ def timed_learn(venv, timesteps, hp, cpu=False):
 
 
 def jax_ppo(hp, n_envs, timesteps, env_id="AUVHeave-v0"):
-    """(env-steps/s after compilation, compile seconds, steps run, last update's mean episode return) of the
-    compiled PPO with ``hp``'s settings at ``n_envs`` parallel envs (the minibatch size scaled with them)."""
+    """(env-steps/s after compilation, compile seconds, steps run, last update's mean episode return,
+    env-steps per CPU second) of the compiled PPO with ``hp``'s settings at ``n_envs`` parallel envs (the
+    minibatch size scaled with them)."""
     import jax
 
     from auv_gym import jax as aj
@@ -81,13 +86,13 @@ def jax_ppo(hp, n_envs, timesteps, env_id="AUVHeave-v0"):
     start = time.perf_counter()
     train = jax.jit(make_train(env, params, config)).lower(key).compile()
     compile_s = time.perf_counter() - start
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     out = jax.block_until_ready(train(key))
     steps = config.num_updates * config.n_envs * config.n_steps
-    rate = steps / (time.perf_counter() - start)
+    rate, cpu_rate = steps / (time.perf_counter() - start), steps / (time.process_time() - start_cpu)
     returns = np.asarray(out["returns"])
     finite = returns[np.isfinite(returns)]
-    return rate, compile_s, steps, float(finite[-1]) if finite.size else float("nan")
+    return rate, compile_s, steps, float(finite[-1]) if finite.size else float("nan"), cpu_rate
 
 
 def compare_jax(args, hp):
@@ -96,20 +101,36 @@ def compare_jax(args, hp):
 
     auv = AUVSB3VecEnv("AUVHeave-v0", hp["n_envs"])
     timed_learn(auv, 4096, hp)  # warm-up (numba compilation, torch)
-    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    rate_sb3 = timed_learn(auv, args.timesteps, hp)
-    rows = [("SB3 PPO, AUVSB3VecEnv (numba)", "cpu (torch)", hp["n_envs"], args.timesteps, "-", rate_sb3)]
-    print(f"SB3 PPO: {rate_sb3:,.0f} env-steps/s", flush=True)
+    load = os.getloadavg()
+    rate_sb3, cpu_sb3 = timed_learn(auv, args.timesteps, hp, cpu=True)
+    rows = [("SB3 PPO, AUVSB3VecEnv (numba)", "cpu (torch)", hp["n_envs"], args.timesteps, "-", rate_sb3, cpu_sb3,
+             os.getloadavg())]  # fmt: skip
+    print(f"SB3 PPO: {rate_sb3:,.0f} env-steps/s, {cpu_sb3:,.0f} per CPU second", flush=True)
     for n_envs in (int(n) for n in args.jax_envs.split(",")):
-        rate, compile_s, steps, _ = jax_ppo(hp, n_envs, max(args.timesteps, n_envs * hp["n_steps"]))
+        rate, compile_s, steps, _, cpu_rate = jax_ppo(hp, n_envs, max(args.timesteps, n_envs * hp["n_steps"]))
         device = jax.devices()[0].platform
-        rows.append(("PPO in XLA (auv_gym.jax.ppo)", device, n_envs, steps, f"{compile_s:.0f}", rate))
-        print(f"compiled PPO, {n_envs} envs: {rate:,.0f} env-steps/s (compiled in {compile_s:.0f} s)", flush=True)
+        rows.append(("PPO in XLA (auv_gym.jax.ppo)", device, n_envs, steps, f"{compile_s:.0f}", rate, cpu_rate,
+                     os.getloadavg()))  # fmt: skip
+        print(f"compiled PPO, {n_envs} envs: {rate:,.0f} env-steps/s, {cpu_rate:,.0f} per CPU second (compiled in "
+              f"{compile_s:.0f} s)", flush=True)  # fmt: skip
+    after = os.getloadavg()
+    loads = [", ".join(f"{x:.2f}" for x in row) for row in (load, after)]
     print(f"torch threads: {torch.get_num_threads()}, jax {jax.__version__} on {jax.devices()[0]}, "
-          f"load average before: {load}, after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")  # fmt: skip
-    print("| learner | device | envs | env steps | compile (s) | env-steps/s |\n|---|---|---|---|---|---|")
-    for name, device, n_envs, steps, compile_s, rate in rows:
-        print(f"| {name} | {device} | {n_envs} | {steps:,} | {compile_s} | {rate:,.0f} |")
+          f"load average before: {loads[0]}, after: {loads[1]}")  # fmt: skip
+    print("| learner | device | envs | env steps | compile (s) | env-steps/s | per CPU second | load after (1 min) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, device, n_envs, steps, compile_s, rate, cpu_rate, row_load in rows:
+        print(f"| {name} | {device} | {n_envs} | {steps:,} | {compile_s} | {rate:,.0f} | {cpu_rate:,.0f} | "
+              f"{row_load[0]:.1f} |")  # fmt: skip
+    if args.out:
+        from baselines.io import write_atomic
+
+        keys = ("learner", "device", "envs", "env_steps", "compile_s", "env_steps_per_s", "env_steps_per_cpu_s",
+                "load_after")  # fmt: skip
+        record = {"rows": [dict(zip(keys, row, strict=True)) for row in rows], "load_before": load,
+                  "load_after": after, "torch_threads": torch.get_num_threads(), "jax": jax.__version__,
+                  "device": str(jax.devices()[0]), "timesteps": args.timesteps, "env_id": "AUVHeave-v0"}  # fmt: skip
+        write_atomic(Path(args.out), json.dumps(record, indent=2) + "\n")
 
 
 def main():
@@ -117,6 +138,7 @@ def main():
     parser.add_argument("--timesteps", type=int, default=131_072)
     parser.add_argument("--jax", action="store_true", help="SB3 PPO against the PPO compiled with the JAX twin")
     parser.add_argument("--jax-envs", default="16,128,1024", help="compiled PPO's parallel envs (default 16,128,1024)")
+    parser.add_argument("--out", default=None, help="with --jax: write the rows as JSON to this file")
     args = parser.parse_args()
     hp = load_hyperparams("ppo", "AUVHeave-v0")
     if args.jax:

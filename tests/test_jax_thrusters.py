@@ -147,6 +147,7 @@ def test_thruster_env_matches_gymnasium(env_id, options, steps):
     assert k == steps - 1
 
 
+@pytest.mark.slow  # ~10 s of CPU (XLA compiles the forward and reverse passes of a control step)
 def test_jit_vmap_grad_through_thrusters():
     """Reverse-mode gradients of the wrench (thrust and the mean over the interval, through the curve and the lag)
     with respect to the commands, a curve coefficient and the time constant equal central differences, and one

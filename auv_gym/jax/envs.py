@@ -508,14 +508,14 @@ class TrackEnv(TrackingEnv):
         preview_horizons: the preview's horizons (s), default (0.5, 1, 2).
         bank_size: references in the default bank (>= 1; 10 ms of numpy each).
         bank_seed: the bank's seed.
-        **kwargs: :class:`TrackingEnv`'s (control_dt, sim_dt, integrator, vehicle, action_mode);
+        **kwargs (object): :class:`TrackingEnv`'s (control_dt, sim_dt, integrator, vehicle, action_mode);
             ``duration`` is refused, as in the Gymnasium env (each reference brings its own).
 
     An episode is truncated at the first control step at or after its reference's end (or at the
     TimeLimit's 1200 steps, 60 s, whichever is first), and its phase is t / the reference's duration.
     """
 
-    def __init__(self, env_id: str = "AUVTrack-v0", difficulty: str = "mixed", preview_horizons=None,
+    def __init__(self, env_id: str = "AUVTrack-v0", difficulty: str = "mixed", preview_horizons: tuple | None = None,
                  bank_size: int = 256, bank_seed: int = 0, **kwargs):  # fmt: skip
         from ..envs.track import DEFAULT_PREVIEW, _preview_horizons
         from ..trajectories import DIFFICULTIES

@@ -162,12 +162,17 @@ def step_thrusters(x, thrust, commands, dt, thrusters, integrator: str = DEFAULT
         x (jax.Array): packed states (..., 18).
         thrust (jax.Array): the thrusters' lag state (..., n), N (zero at an episode's start).
         commands (jax.Array): thruster commands (..., n), clipped to [-1, 1].
-        dt, integrator, params, current, attitude_only, n_steps: as :func:`auv_gym.jax.step`.
+        dt (float): the physics step (s), as :func:`auv_gym.jax.step`'s.
         thrusters (ThrusterSet | Thrusters): the vehicle's thrusters (a :class:`Thrusters` pytree is
             traced and differentiable).
-        t: the interval's start time (s), read by the failure table only.
-        control_dt: the interval the lag advances over (s; default n_steps * dt; the envs pass their
-            ``control_dt``, which n_steps * dt may miss by a rounding).
+        integrator (str): as :func:`auv_gym.jax.step`'s.
+        params (VehicleParams | Vehicle): as :func:`auv_gym.jax.step`'s.
+        current (jax.Array | None): as :func:`auv_gym.jax.step`'s.
+        attitude_only (bool | None): as :func:`auv_gym.jax.step`'s (the attitude-only plant applies the torque only).
+        n_steps (int): physics steps in the control interval.
+        t (float): the interval's start time (s), read by the failure table only.
+        control_dt (float | None): the interval the lag advances over (s; default n_steps * dt; the envs
+            pass their ``control_dt``, which n_steps * dt may miss by a rounding).
 
     Returns (new packed states, :class:`ThrusterOutput`).
     """

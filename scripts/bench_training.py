@@ -139,7 +139,10 @@ def main():
     parser.add_argument("--jax", action="store_true", help="SB3 PPO against the PPO compiled with the JAX twin")
     parser.add_argument("--jax-envs", default="16,128,1024", help="compiled PPO's parallel envs (default 16,128,1024)")
     parser.add_argument("--out", default=None, help="with --jax: write the rows as JSON to this file")
+    parser.add_argument("--torch-threads", type=int, default=None, help="torch's threads (default: torch's own)")
     args = parser.parse_args()
+    if args.torch_threads is not None:
+        torch.set_num_threads(args.torch_threads)
     hp = load_hyperparams("ppo", "AUVHeave-v0")
     if args.jax:
         compare_jax(args, hp)

@@ -72,6 +72,9 @@ def geometric_action(env: TrackingEnv, state, gains: Gains, vehicle: Vehicle | N
     """The law's normalised, saturated action at ``state`` (the baseline ``GeometricController``'s,
     computed from the float64 errors instead of the float32 observation). ``vehicle``: the nominal
     model (default: the mission's)."""
+    if env.action_mode != "direct":
+        raise ValueError(f"env: the geometric law acts with a wrench; make the env with action_mode='direct', "
+                         f"not {env.action_mode!r}")  # fmt: skip
     vehicle = Vehicle.from_params(env.mission.params) if vehicle is None else vehicle
     _, ref, err = env._evaluate(state)
     force, torque = geometric_control(err, ref, vehicle, gains, env.attitude_only)

@@ -349,12 +349,10 @@ def _kalman(E, P, i, H, r, noise, m, gate, tau, g, scratch):
         for a in range(15):
             scratch[9, a] *= scale
             scratch[10, a] += scratch[9, a] * e
-        for a in range(15):
+        for a in range(15):  # whole rows (contiguous, they vectorise); P stays exactly symmetric: w_a w_c = w_c w_a
             wa = scratch[9, a]
-            for c in range(a, 15):
-                q = P[i, a, c] - wa * scratch[9, c]
-                P[i, a, c] = q
-                P[i, c, a] = q
+            for c in range(15):
+                P[i, a, c] -= wa * scratch[9, c]
     if tau > 0.0:  # d[0:9] <- F(tau) d[0:9]
         q0, q1 = scratch[10, 0], scratch[10, 1]
         for a in range(3):
@@ -626,6 +624,31 @@ class Estimator:
         if suite.n != self.n:
             raise ValueError(f"suite has {suite.n} vehicles, the estimator {self.n}")
         _update_all(*self.kernel_parts(), suite.readings, suite.fresh, suite.stamps, self._scratch, self._W)
+        _state_rows(self._E, self.state)
+
+    def sense_and_update(self, suite: sn.SensorSuite, states: np.ndarray, clocks: np.ndarray) -> None:
+        """For each of k clock instants j in turn, ``suite.sample(clocks[j], states[j])`` then
+        :meth:`update`: the same numbers, bit for bit, with the arguments checked once and :attr:`state`
+        refreshed once, at the end (what an env does over a control step, after its k physics steps).
+        ``states`` (k, N, 18): the true packed states at the instants, read-only C-contiguous float64
+        (as :attr:`auv_gym.simulator.Simulator.state_array`: one compiled specialisation for both);
+        ``clocks`` (k, N): the vehicles' episode times (s), C-contiguous float64."""
+        k = clocks.shape[0] if clocks.__class__ is np.ndarray and clocks.ndim == 2 else -1
+        for name, a, shape in (("states", states, (k, self.n, 18)), ("clocks", clocks, (k, self.n))):
+            if not (a.__class__ is np.ndarray and a.shape == shape and a.dtype == np.float64 and a.flags.c_contiguous):
+                raise ValueError(f"{name} must be a C-contiguous float64 array of shape {shape} (k instants), got "
+                                 f"{getattr(a, 'shape', a)!r}")  # fmt: skip
+        if states.flags.writeable:
+            raise ValueError("states must be a read-only view (see Estimator.sense_and_update)")
+        if suite.n != self.n:
+            raise ValueError(f"suite has {suite.n} vehicles, the estimator {self.n}")
+        if not np.isfinite(clocks).all():
+            raise ValueError("clocks must be finite episode times (s)")
+        sensors, filter_parts = suite.kernel_parts(), self.kernel_parts()
+        readings = (suite.readings, suite.fresh, suite.stamps)
+        for j in range(k):
+            sn._sample(*sensors, clocks[j], states[j], *readings, suite._Z, suite._raw)
+            _update_all(*filter_parts, *readings, self._scratch, self._W)
         _state_rows(self._E, self.state)
 
     def kernel_parts(self) -> tuple:

@@ -165,6 +165,14 @@ def test_bad_input():
         est.update(suite)
     with pytest.raises(ValueError, match="errors"):
         est.reset([0, 1], np.zeros((2, 18)), np.zeros((2, 8)))
+    suite2, states = SensorSuite(Sensors(), 2, DT), np.zeros((3, 2, 18))
+    with pytest.raises(ValueError, match="read-only"):
+        est.sense_and_update(suite2, states, np.zeros((3, 2)))
+    states.flags.writeable = False
+    with pytest.raises(ValueError, match="C-contiguous float64 array of shape"):
+        est.sense_and_update(suite2, states, np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="finite"):
+        est.sense_and_update(suite2, states, np.full((3, 2), np.nan))
 
 
 def test_reset_applies_the_drawn_errors_exactly():

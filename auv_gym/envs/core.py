@@ -527,7 +527,11 @@ class TrackingCore:
         self.estimation_err = np.zeros((self.num_envs, len(ESTIMATION_INFO_KEYS)))
         """The estimate's errors (N, 4): |b - b_hat| m, the angle of R_hat^T R rad, |nu - nu_hat| m/s,
         |Omega - Omega_hat| rad/s (the info's ``*_estimation_error``), with ``observation="estimated"``."""
-        self._clock = np.zeros(self.num_envs)
+        self._clocks = np.zeros((self.n_sub, self.num_envs))  # each physics step's episode times and true states
+        self._states = np.zeros((self.n_sub, self.num_envs, 18))
+        self._states_read = self._states.view()  # (read-only, as Simulator.state_array: one compiled signature)
+        self._states_read.flags.writeable = False
+        self._substeps = np.arange(1, self.n_sub + 1)[:, None]
 
     @property
     def observed_state(self) -> np.ndarray:
@@ -861,12 +865,11 @@ class TrackingCore:
         if self.suite is None:
             self.sim.step(force, torque, n_steps=self.n_sub)
             return
-        first = self.steps * self.n_sub  # each vehicle's physics steps so far this episode
-        for j in range(1, self.n_sub + 1):
+        for j in range(self.n_sub):  # the physics first, keeping each step's state; then sensors and filter
             self.sim.step(force, torque)
-            np.multiply(first + j, self.sim_dt, out=self._clock)
-            self.suite.sample(self._clock, self.sim.state_array)
-            self.estimator.update(self.suite)
+            self._states[j] = self.sim.state_array
+        np.multiply(self.steps * self.n_sub + self._substeps, self.sim_dt, out=self._clocks)  # the steps' times
+        self.estimator.sense_and_update(self.suite, self._states_read, self._clocks)
 
     def geometric_actions(self) -> np.ndarray:
         """The geometric law's normalised, saturated output at the observed state (N, dim) (residual mode:

@@ -865,9 +865,14 @@ class TrackingCore:
         if self.suite is None:
             self.sim.step(force, torque, n_steps=self.n_sub)
             return
+        advance, X, current, P, method_args = self.sim.kernel_parts()
+        serial = self.sim.n_chunks == 1
         for j in range(self.n_sub):  # the physics first, keeping each step's state; then sensors and filter
-            self.sim.step(force, torque)
-            self._states[j] = self.sim.state_array
+            if serial and advance(X, force, torque, current, P, *method_args, 1, 1):  # Simulator.step's kernel call
+                self.sim.t += self.sim.dt
+            else:  # (threaded kernel; or an input it refuses: step names it)
+                self.sim.step(force, torque)
+            self._states[j] = X
         np.multiply(self.steps * self.n_sub + self._substeps, self.sim_dt, out=self._clocks)  # the steps' times
         self.estimator.sense_and_update(self.suite, self._states_read, self._clocks)
 

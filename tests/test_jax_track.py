@@ -53,21 +53,21 @@ def _play(track, reset_kwargs):
     raise AssertionError("the Gymnasium episode did not end")
 
 
-@pytest.mark.parametrize("reset_kwargs", [{"seed": 0}, {"seed": 1, "options": {"split": "test", "test_episode": 2}}])
-def test_matches_gymnasium_track_env(track, reset_kwargs):
-    """A train-split episode (seed 0) and a test-split episode, played to their truncation at the reference's end;
-    between them both families are covered (checked)."""
+@pytest.mark.parametrize(
+    ("reset_kwargs", "kind"),
+    [({"seed": 0}, "smooth"), ({"seed": 1, "options": {"split": "test", "test_episode": 2}}, "segments")],
+)
+def test_matches_gymnasium_track_env(track, reset_kwargs, kind):
+    """A train-split episode (seed 0: a smooth curve) and a test-split episode (2: a segment chain), so that both
+    reference evaluations are compared, played to their truncation at the reference's end."""
     reference, last, truncated = _play(track, reset_kwargs)
+    assert reference["kind"] == kind
     assert truncated and last + 1 == int(np.ceil(reference["duration"] / 0.05 - 1e-9))
 
 
-def test_both_families_are_covered(track):
-    """Seed 0 and the test episode 2 above draw one segment chain and one smooth curve (so both evaluations are
-    compared); and a bank reset draws the bank's references, vmapped, with observations inside the bounds."""
-    kinds = set()
-    for kwargs in ({"seed": 0}, {"seed": 1, "options": {"split": "test", "test_episode": 2}}):
-        kinds.add(gym.make("AUVTrack-v0").reset(**kwargs)[1]["reference"]["kind"])
-    assert kinds == {"segments", "smooth"}
+@pytest.mark.slow  # ~7 s of CPU: XLA compiles the vmapped reset (both reference families, the preview)
+def test_bank_resets(track):
+    """Resets draw the bank's references (vmapped over keys), with observations inside the bounds."""
     env, params, _ = track
     obs, state = jax.jit(jax.vmap(env.reset, in_axes=(0, None)))(jax.random.split(jax.random.PRNGKey(0), 16), params)
     assert obs.shape == (16, env.obs_dim) == (16, 70)

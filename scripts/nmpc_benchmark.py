@@ -4,6 +4,8 @@ tables' seeds (1000-1019; AUVAttitude-v0 on its benchmark episode, duration=60),
     python scripts/nmpc_benchmark.py                     # every mission and world (resumable: skips done files)
     python scripts/nmpc_benchmark.py --envs AUVHeave-v0 --worlds nominal
     python scripts/nmpc_benchmark.py --table             # only regenerate docs/results/nmpc/table.md
+    python scripts/nmpc_benchmark.py --settings '{"solver": "ipopt"}' --out docs/results/nmpc/ipopt --envs ...
+                                                         # other NMPCSettings, into their own folder
 
 Each (env, world) is written atomically as docs/results/nmpc/<env>_<world>.json as soon as it finishes: the
 harness's evaluation record (``auv-gym evaluate --json``'s) plus an ``nmpc`` block with the settings, the
@@ -62,10 +64,17 @@ def timed(policy, n_steps: int, label: str) -> list:
     return steps
 
 
-def run(env: str, world: str, seeds) -> dict:
-    """The evaluation record of ``nmpc`` on ``env`` in ``world``, with the timing block."""
+def run(env: str, world: str, seeds, settings: dict | None = None) -> dict:
+    """The evaluation record of ``nmpc`` on ``env`` in ``world`` (at the default settings, or those of
+    ``NMPCSettings(**settings)``), with the timing block."""
     options = {**ENV_OPTIONS.get(env, {}), **disturbance_options(world)}
     spec = resolve("nmpc", env, options.get("control_dt", 0.05), options.get("duration"))
+    if settings:  # the spec's controller, rebuilt on the same core options with other settings
+        from auv_gym.envs.registry import make_core
+        from baselines.policies import NMPCController, NMPCSettings
+
+        core = make_core(env, **{k: v for k, v in options.items() if k in ("duration", "control_dt")})
+        spec.policies[0] = NMPCController.for_env(core, settings=NMPCSettings(**settings))
     policy = spec.policies[0]
     n_steps = round((options.get("duration") or policy.mission.duration) / policy.control_dt)
     steps = timed(policy, n_steps, f"{env} {world}")
@@ -114,8 +123,8 @@ def _published(env: str, world: str) -> dict:
 
 
 def table(out: Path = OUT) -> str:
-    """The markdown tables of every result file in ``out``: written to ``out/table.md`` and into the
-    generated blocks of docs/nmpc.md and docs/results.md."""
+    """The markdown tables of every result file in ``out``: written to ``out/table.md`` and, for the default
+    folder, into the generated block of docs/nmpc.md."""
     head = ("| env | world | mean return [95 % CI] (std) | RMS pos. (m) | RMS att. (rad) | success | fallbacks "
             "| solve wall median / p99 (ms) | solve CPU median / p99 (ms) | real-time factor, wall (median / p99) "
             "| 20 episodes: wall / CPU (s) | load average (1 min, start / end) |")  # fmt: skip
@@ -152,8 +161,9 @@ def table(out: Path = OUT) -> str:
         "(docs/results/summary.json, same seeds and worlds):\n\n" + "\n".join(versus) + "\n"
     )
     write_atomic(out / "table.md", text)
-    for page in PAGES:
-        _replace_block(page, text)
+    if out == OUT:
+        for page in PAGES:
+            _replace_block(page, text)
     return text
 
 
@@ -167,14 +177,15 @@ def _replace_block(page: Path, text: str) -> None:
     write_atomic(page, f"{head}{BEGIN}\n\n{text}\n{END}{tail}")
 
 
-def evaluate_one(env: str, world: str, force: bool = False) -> None:
-    """Evaluate ``nmpc`` on ``env`` in ``world`` and write its file (skipped if it exists, unless ``force``)."""
-    path = OUT / f"{env}_{world}.json"
+def evaluate_one(env: str, world: str, force: bool = False, settings: dict | None = None, out: Path = OUT) -> None:
+    """Evaluate ``nmpc`` on ``env`` in ``world`` and write its file in ``out`` (skipped if it exists, unless
+    ``force``)."""
+    path = out / f"{env}_{world}.json"
     if path.exists() and not force:
         print(f"{path.name}: done, skipped", flush=True)
         return
     print(f"{env} {world}: running 20 episodes ...", flush=True)
-    record = run(env, world, list(DEFAULT_EVAL_SEEDS))
+    record = run(env, world, list(DEFAULT_EVAL_SEEDS), settings)
     write_json_atomic(path, record)
     m = record["nmpc"]
     print(f"{env} {world}: return {record['summary']['return']['mean']:.2f}, solve median "
@@ -188,7 +199,11 @@ def main(argv=None) -> None:
     parser.add_argument("--worlds", nargs="+", default=list(WORLDS), help="worlds to evaluate in")
     parser.add_argument("--force", action="store_true", help="re-run (env, world) pairs whose file exists")
     parser.add_argument("--table", action="store_true", help="only regenerate the table from the files")
+    parser.add_argument("--settings", type=json.loads, default=None, help="NMPCSettings fields, as JSON")
+    parser.add_argument("--out", type=Path, default=OUT, help="folder of the result files")
     args = parser.parse_args(argv)
+    if args.settings and args.out.resolve() == OUT:
+        parser.error("--settings needs its own --out folder (the default folder holds the default settings)")
     if not args.table:
         # Cheapest first, the nominal world before the ocean on the long missions: a cut-off run has the most.
         order = [("AUVHeave-v0", "nominal"), ("AUVHeave-v0", "ocean"), ("AUVAttitude-v0", "nominal"),
@@ -196,8 +211,8 @@ def main(argv=None) -> None:
                  ("AUVSurge-v0", "ocean"), ("AUVSurvey-v0", "ocean")]  # fmt: skip
         for env, world in order:
             if env in args.envs and world in args.worlds:
-                evaluate_one(env, world, args.force)
-    print(table(), flush=True)
+                evaluate_one(env, world, args.force, args.settings, args.out.resolve())
+    print(table(args.out.resolve()), flush=True)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
-"""The NMPC baseline: its prediction model against the env's physics, convergence from the thesis' initial
-error, hard action bounds, the counted fallback to the geometric law, determinism, and its spec."""
+"""The NMPC baseline: its prediction model against the env's physics, the real-time iteration against IPOPT on
+the same problem, convergence from the thesis' initial error, hard action bounds, the counted fallback to the
+geometric law, determinism, and its spec."""
 
 from __future__ import annotations
 
@@ -40,6 +41,29 @@ def test_prediction_model_matches_the_env_physics(heave_nmpc):
     predicted = np.asarray(F(s0, action)).ravel()
     np.testing.assert_allclose(predicted, s1, rtol=0, atol=1e-6)
     assert np.max(np.abs(predicted - s0)) > 1e-3  # the step moves the state: the comparison is not vacuous
+
+
+def test_rti_and_ipopt_solve_the_same_problem(heave_nmpc):
+    """At the thesis' initial error IPOPT (the cold start) converges; from its solution one RTI step moves
+    nothing (sqpmethod's KKT test passes at once: the two solvers' problems, bounds and multipliers agree), and
+    from the cold guess five reweighted Gauss-Newton SQP steps bring u_0 to IPOPT's. Tolerance 0.05 on u_0 (of
+    the range 2): the reweighted Hessian is not the exact one, so the iterates converge linearly; measured
+    0.016 after five steps, while one full step from the cold guess is 0.2 or more away."""
+    core = make_core(HEAVE)
+    core.reset_one(0, "thesis")
+    _, state = heave_nmpc.predict(core.obs.copy())
+    assert heave_nmpc.last_info["nmpc_status"] == ["Solve_Succeeded"]  # the cold start: IPOPT, converged
+    nw, memory = heave_nmpc._nw, state[0, 1:]
+    u0, s0 = memory[heave_nmpc._u_index[0]], memory[heave_nmpc._s_index[0]]
+    at_solution = {"x0": memory[:nw], "lam_x0": memory[nw : 2 * nw], "lam_g0": memory[2 * nw :]}
+    solution, report = heave_nmpc.solve(s0, 0.0, at_solution)
+    assert report["status"] == "Solve_Succeeded" and report["success"]
+    np.testing.assert_allclose(solution[:nw], memory[:nw], rtol=0, atol=1e-9)
+    five = NMPCController.for_env(core, settings=NMPCSettings(sqp_iterations=5))
+    fallback_action = five._normalised(*five._fallback_forces(five.parse(core.obs.copy())))[0]
+    solution, report = five.solve(s0, 0.0, {"x0": five._cold_start(s0, fallback_action)})
+    assert report["success"] and report["iterations"] == 5
+    np.testing.assert_allclose(solution[five._u_index[0]], u0, rtol=0, atol=0.05)
 
 
 @pytest.mark.slow  # 160 solves: ~15 s on an idle core, 70 s on this shared machine under load
@@ -129,9 +153,33 @@ def test_attitude_mission_and_the_spec():
     assert episode["final_attitude_error"][0] < episode["rms_attitude_error"][0]  # converging, not drifting
 
 
+def test_ipopt_remains_an_option(heave_nmpc):
+    """``solver="ipopt"`` solves every step with IPOPT to convergence (warm steps included). The RTI (one SQP
+    step per control step from its shifted solution) applies nearly the same actions on heave from the thesis'
+    initial error, with the plant driven by IPOPT's. Tolerance 0.1 on the normalised actions: the RTI stops one
+    reweighted Gauss-Newton step short of each step's optimum, and the lag carries over; measured at most
+    0.058 over the first 8 steps. (On the attitude mission the lag grows to 1.05 in 8 steps: docs/nmpc.md.)"""
+    core = make_core(HEAVE)
+    core.reset_one(0, "thesis")
+    ipopt = NMPCController.for_env(core, settings=NMPCSettings(solver="ipopt"))
+    assert ipopt._solver is ipopt._cold_solver and heave_nmpc._solver is not heave_nmpc._cold_solver
+    state_ipopt = state_rti = None
+    for _ in range(4):
+        obs = core.obs.copy()
+        action, state_ipopt = ipopt.predict(obs, state=state_ipopt)
+        assert ipopt.last_info["nmpc_status"] == ["Solve_Succeeded"]
+        action_rti, state_rti = heave_nmpc.predict(obs, state=state_rti)
+        assert not heave_nmpc.last_info["nmpc_fallback"][0]
+        np.testing.assert_allclose(action_rti, action, rtol=0, atol=0.1)
+        core.step(action.reshape(1, -1))
+    assert heave_nmpc.last_info["nmpc_status"] == ["Maximum_Iterations_Exceeded"]  # the RTI's normal end
+
+
 def test_bad_settings_and_the_track_env_are_refused():
     for kwargs, name in (({"horizon": 0}, "horizon"), ({"step": -0.1}, "step"), ({"huber_delta": 0}, "huber_delta"),
-                         ({"max_wall_time": 0.0}, "max_wall_time")):  # fmt: skip
+                         ({"max_wall_time": 0.0}, "max_wall_time"), ({"solver": "fatrop"}, "solver"),
+                         ({"hessian": "bfgs"}, "hessian"), ({"sqp_iterations": 0}, "sqp_iterations"),
+                         ({"jit": True}, "jit")):  # fmt: skip
         with pytest.raises(ValueError, match=name):
             NMPCSettings(**kwargs)
     with pytest.raises(ValueError, match="AUVTrack-v0"):

@@ -1,4 +1,5 @@
-"""Nonlinear model predictive control (NMPC) on SE(3), solved by CasADi with IPOPT.
+"""Nonlinear model predictive control (NMPC) on SE(3), solved with CasADi: real-time iteration (``sqpmethod``
+with OSQP) by default, IPOPT for cold starts and as an option.
 
 At every control step the controller solves, for each vehicle, the optimal control problem
 
@@ -21,10 +22,11 @@ and applies u_0 (the receding horizon; docs/nmpc.md states every choice):
   the plant. The quadratic drag D |nu| nu is smoothed to D sqrt(nu^2 + eps^2) nu, eps = 1e-3 m/s (or
   rad/s), which changes the force by at most |D| eps^2 / 2 < 2e-4 N and makes the problem twice
   differentiable.
-- **Attitude error without singularity.** The attitude error is the trace form
-  ``3 - tr(Q) = 2 (1 - cos theta) = (2 sin(theta / 2))^2``, Q = R_r^T R, a polynomial in R's entries: smooth
-  everywhere on SO(3), minimal only at Q = I, and equal to theta^2 (the reward's |log Q|, squared) to
-  fourth order. No Euler angles or quaternion sign ambiguity enter the problem.
+- **Attitude error without singularity.** The attitude error is ``||R - R_r||_F^2 / 2 = 3 - tr(Q) =
+  (2 sin(theta / 2))^2`` on SO(3), Q = R_r^T R: a polynomial in R's entries, smooth everywhere (and, unlike
+  3 - tr(Q), never negative off SO(3), where the solvers' iterates may stray), minimal only at Q = I, and
+  equal to theta^2 (the reward's |log Q|, squared) to fourth order. No Euler angles or quaternion sign
+  ambiguity enter the problem.
 - **Cost aligned with the env's reward** r = 1 - sum_j w_j tanh(e_j / s_j) - w_u mean(a^2)
   (:mod:`auv_gym.envs.reward`): the same error norms e_j (|x|, the attitude error above, |v|, |omega|,
   the tracking errors of docs/model.md Section 4), weights w_j and scales s_j, and the same effort term.
@@ -33,12 +35,18 @@ and applies u_0 (the receding horizon; docs/nmpc.md states every choice):
   saturation, which would leave large errors with no gradient. Each interval's cost is multiplied by
   c_k = (its length) / control_dt, so the objective approximates minus the return over the horizon
   (plus a constant); c_T = ``terminal_weight`` (in control steps) prices the tail beyond it.
+- **Solver.** By default the real-time iteration (``solver="rti"``): one full SQP step per control step
+  (CasADi's ``sqpmethod``, no line search), its QP solved by OSQP, with the reweighted Gauss-Newton Hessian
+  2 c rho'(|r|^2) J^T J of each residual block (the Hessian of the quadratic majorising rho, which is concave
+  in |r|^2; convex QPs, no second derivatives of the dynamics). Cold starts are solved to convergence by
+  IPOPT, whose solution the RTI then tracks; ``solver="ipopt"`` uses IPOPT at every step (docs/nmpc.md
+  measures both).
 - **Warm start** from the previous solution shifted by one control step (interpolated on the grid),
   carried in ``predict``'s recurrent ``state``; at an episode's start (``episode_start`` or no state) from
   the fallback law's action held over the horizon and rolled out in the prediction model. The predicted
   states are boxed loosely (R's entries 1.5, nu 5 m/s, Omega 10 rad/s), far outside what the env allows,
-  so that IPOPT's trial points keep RK4 finite.
-- **Fallback.** A solve that fails (IPOPT's status not a success) or is late falls back, for that step
+  so that the solvers' trial points keep RK4 finite.
+- **Fallback.** A solve that fails (its solver's status not a success) or is late falls back, for that step
   and vehicle, to the geometric law (the tuned gains where they ship, else the thesis'): the action is
   the law's, the flag is set in :attr:`NMPCController.last_info` and counted per episode by the
   evaluation (``nmpc_fallbacks``). "Late" is by default ``max_iter`` IPOPT iterations (deterministic:
@@ -98,10 +106,11 @@ class NMPCSettings:
         effort_scale: multiplies the reward's effort weight w_u (> 0).
         huber_delta: delta of the pseudo-Huber rho (> 0): the normalised error below which the cost is
             quadratic.
-        max_iter: IPOPT's iteration limit; a solve that reaches it is late and falls back (>= 1).
+        max_iter: IPOPT's iteration limit (cold starts, and every step with ``solver="ipopt"``); a solve that
+            reaches it is late and falls back (>= 1).
         max_wall_time: an optional wall-clock deadline (s) per solve; a solve over it falls back
             (None: no deadline, so the actions never depend on the machine's speed).
-        tol: IPOPT's convergence tolerance.
+        tol: the convergence tolerance (IPOPT's ``tol``; the RTI's primal and dual residual tolerances).
         jit: compile the problem's functions with the system C compiler (CasADi's JIT; IPOPT only).
         mu_init, acceptable_tol: IPOPT's initial barrier parameter and "acceptable" tolerance.
         solver: ``"rti"`` (the default: real-time iteration, CasADi's ``sqpmethod``, a few SQP iterations per
@@ -283,8 +292,9 @@ class NMPCController(ObservationPolicy):
 
     ``predict``'s ``state`` is an (n, 1 + nw) array per vehicle: a validity flag and the previous
     solution (pass back what it returns). After each call :attr:`last_info` holds, per vehicle of the
-    batch, ``nmpc_fallback`` (bool), ``nmpc_status`` (IPOPT's status), ``nmpc_iterations`` and
-    ``nmpc_solve_time`` (s, wall clock).
+    batch, ``nmpc_fallback`` (bool), ``nmpc_status`` (the solver's status), ``nmpc_iterations``,
+    ``nmpc_solve_time`` (s, wall clock) and ``nmpc_cpu_time`` (s); :attr:`last_stats` the last solve's
+    CasADi statistics (its ``t_proc_*`` timers).
     """
 
     uses_control_dt = True

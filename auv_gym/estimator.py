@@ -349,10 +349,12 @@ def _kalman(E, P, i, H, r, noise, m, gate, tau, g, scratch):
         for a in range(15):
             scratch[9, a] *= scale
             scratch[10, a] += scratch[9, a] * e
-        for a in range(15):  # whole rows (contiguous, they vectorise); P stays exactly symmetric: w_a w_c = w_c w_a
+        for a in range(15):
             wa = scratch[9, a]
-            for c in range(15):
-                P[i, a, c] -= wa * scratch[9, c]
+            for c in range(a, 15):
+                q = P[i, a, c] - wa * scratch[9, c]
+                P[i, a, c] = q
+                P[i, c, a] = q
     if tau > 0.0:  # d[0:9] <- F(tau) d[0:9]
         q0, q1 = scratch[10, 0], scratch[10, 1]
         for a in range(3):

@@ -287,7 +287,7 @@ def _uniform(S, s, i):
     return np.float64(_raw(S, s, i) >> _U11) * _TO_DOUBLE
 
 
-@njit(cache=True, error_model="numpy")  # (a call, not inlined: the slow sensors' draws, compiled once)
+@njit(cache=True, error_model="numpy", inline="always")
 def _normal(S, s, i):
     """One standard normal from vehicle i's stream s: the ziggurat's fast path inline, its rare slow
     path (about 1 draw in 100) by :mod:`auv_gym.disturbances`' own code."""

@@ -66,7 +66,7 @@ def test_rti_and_ipopt_solve_the_same_problem(heave_nmpc):
     np.testing.assert_allclose(solution[five._u_index[0]], u0, rtol=0, atol=0.05)
 
 
-@pytest.mark.slow  # 160 solves: ~15 s on an idle core, 70 s on this shared machine under load
+@pytest.mark.slow  # 160 RTI steps: ~5 s on this shared machine (load 7); 70 s when every step was IPOPT
 def test_converges_on_heave_from_the_thesis_initial_error(heave_nmpc):
     """From the thesis' initial error (60 degrees, 0.14 m) the NMPC ends the 8 s heave mission inside the
     success tolerances (0.05 m, 0.05 rad), never falling back."""

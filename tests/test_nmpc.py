@@ -178,7 +178,8 @@ def test_ipopt_remains_an_option(heave_nmpc):
 def test_bad_settings_and_the_track_env_are_refused():
     for kwargs, name in (({"horizon": 0}, "horizon"), ({"step": -0.1}, "step"), ({"huber_delta": 0}, "huber_delta"),
                          ({"max_wall_time": 0.0}, "max_wall_time"), ({"solver": "fatrop"}, "solver"),
-                         ({"hessian": "bfgs"}, "hessian"), ({"sqp_iterations": 0}, "sqp_iterations"),
+                         ({"hessian": "bfgs"}, "hessian"), ({"qp_solver": "hpipm"}, "qp_solver"),
+                         ({"sqp_iterations": 0}, "sqp_iterations"),
                          ({"jit": True}, "jit")):  # fmt: skip
         with pytest.raises(ValueError, match=name):
             NMPCSettings(**kwargs)

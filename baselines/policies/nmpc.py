@@ -93,6 +93,9 @@ SOLVERS = ("rti", "ipopt")
 HESSIANS = ("reweighted", "gauss-newton", "exact")
 """The Hessians of the RTI's QPs (:attr:`NMPCSettings.hessian`)."""
 
+QP_SOLVERS = ("osqp", "qrqp", "qpoases")
+"""The RTI's QP solvers (:attr:`NMPCSettings.qp_solver`), CasADi ``conic`` plugins in its PyPI wheel."""
+
 
 @dataclass(frozen=True)
 class NMPCSettings:
@@ -113,13 +116,16 @@ class NMPCSettings:
         tol: the convergence tolerance (IPOPT's ``tol``; the RTI's primal and dual residual tolerances).
         jit: compile the problem's functions with the system C compiler (CasADi's JIT; IPOPT only).
         mu_init, acceptable_tol: IPOPT's initial barrier parameter and "acceptable" tolerance.
-        solver: ``"rti"`` (the default: real-time iteration, CasADi's ``sqpmethod``, a few SQP iterations per
-            control step from the shifted warm start) or ``"ipopt"`` (solved to convergence).
+        solver: ``"rti"`` (the default: real-time iteration, CasADi's ``sqpmethod``, ``sqp_iterations`` SQP
+            steps per control step from the shifted warm start, IPOPT at cold starts) or ``"ipopt"`` (every
+            step solved to convergence).
         sqp_iterations: SQP iterations per control step for ``"rti"`` when warm (>= 1; 1 is RTI proper).
-        hessian: ``"gauss-newton"`` (the generalised Gauss-Newton Hessian of the cost, positive semidefinite,
-            no second derivatives of the dynamics) or ``"exact"`` (the Lagrangian's, regularised to convexity
-            for the QP; ``"rti"`` only, IPOPT always uses the exact one).
-        qp_solver: the QP solver of ``"rti"`` (a CasADi ``conic`` plugin: ``"qrqp"``, ``"osqp"``, ``"qpoases"``).
+        hessian: the RTI's QP Hessian (IPOPT always uses the exact one): ``"reweighted"`` (the default: the
+            cost's reweighted Gauss-Newton Hessian, positive semidefinite, no second derivatives of the
+            dynamics), ``"gauss-newton"`` (the generalised Gauss-Newton Hessian; its full steps go bang-bang,
+            docs/nmpc.md) or ``"exact"`` (the Lagrangian's, regularised to convexity).
+        qp_solver: the RTI's QP solver, a CasADi ``conic`` plugin: ``"osqp"`` (the default), ``"qrqp"`` or
+            ``"qpoases"`` (both measured slower or failing on this problem, docs/nmpc.md).
     """
 
     horizon: int = 8
@@ -151,7 +157,7 @@ class NMPCSettings:
             positive_number(self.max_wall_time, "max_wall_time", "s")
         positive_number(self.tol, "tol")
         positive_int(self.sqp_iterations, "sqp_iterations")
-        for name, allowed in (("solver", SOLVERS), ("hessian", HESSIANS)):
+        for name, allowed in (("solver", SOLVERS), ("hessian", HESSIANS), ("qp_solver", QP_SOLVERS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         if self.jit and self.solver != "ipopt":

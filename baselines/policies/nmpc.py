@@ -93,6 +93,9 @@ SOLVERS = ("rti", "ipopt")
 HESSIANS = ("reweighted", "gauss-newton", "exact")
 """The Hessians of the RTI's QPs (:attr:`NMPCSettings.hessian`)."""
 
+COLD_GUESSES = ("rollout", "hold")
+"""The cold start's initial guesses (:attr:`NMPCSettings.cold_guess`)."""
+
 QP_SOLVERS = ("osqp", "qrqp", "qpoases")
 """The RTI's QP solvers (:attr:`NMPCSettings.qp_solver`), CasADi ``conic`` plugins in its PyPI wheel."""
 
@@ -126,6 +129,11 @@ class NMPCSettings:
             docs/nmpc.md) or ``"exact"`` (the Lagrangian's, regularised to convexity).
         qp_solver: the RTI's QP solver, a CasADi ``conic`` plugin: ``"osqp"`` (the default), ``"qrqp"`` or
             ``"qpoases"`` (both measured slower or failing on this problem, docs/nmpc.md).
+        cold_guess: the cold start's guess for the nodes: ``"rollout"`` (the default, as published: the
+            fallback law's action held and rolled out in the model) or ``"hold"`` (every node at the measured
+            state, the controls at that action; multiple shooting accepts the infeasible guess). On the
+            drag-free attitude plant the rollout spins up, and IPOPT converged to a plan with an extra
+            revolution (docs/nmpc.md).
     """
 
     horizon: int = 8
@@ -144,6 +152,7 @@ class NMPCSettings:
     sqp_iterations: int = 1
     hessian: str = "reweighted"
     qp_solver: str = "osqp"
+    cold_guess: str = "rollout"
 
     def __post_init__(self):
         positive_int(self.horizon, "horizon")
@@ -157,7 +166,8 @@ class NMPCSettings:
             positive_number(self.max_wall_time, "max_wall_time", "s")
         positive_number(self.tol, "tol")
         positive_int(self.sqp_iterations, "sqp_iterations")
-        for name, allowed in (("solver", SOLVERS), ("hessian", HESSIANS), ("qp_solver", QP_SOLVERS)):
+        checks = (("solver", SOLVERS), ("hessian", HESSIANS), ("qp_solver", QP_SOLVERS), ("cold_guess", COLD_GUESSES))
+        for name, allowed in checks:
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         if self.jit and self.solver != "ipopt":
@@ -500,7 +510,8 @@ class NMPCController(ObservationPolicy):
         for k in range(self.settings.horizon):
             w[self._s_index[k]] = s
             w[self._u_index[k]] = u0
-            s = np.asarray(self._step(s, u0)).ravel()
+            if self.settings.cold_guess == "rollout":
+                s = np.asarray(self._step(s, u0)).ravel()
         w[self._s_index[-1]] = s
         return w
 

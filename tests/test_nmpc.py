@@ -175,11 +175,22 @@ def test_ipopt_remains_an_option(heave_nmpc):
     assert heave_nmpc.last_info["nmpc_status"] == ["Maximum_Iterations_Exceeded"]  # the RTI's normal end
 
 
+def test_the_hold_cold_guess_puts_every_node_at_the_measured_state():
+    """``cold_guess="hold"``: every node of the cold start's guess is the measured state (the multiple-shooting
+    gaps are the solver's to close) and every control the fallback law's action."""
+    core = make_core("AUVAttitude-v0")
+    hold = NMPCController.for_env(core, settings=NMPCSettings(cold_guess="hold"))
+    s0, u0 = np.concatenate([np.eye(3).ravel(), [0.3, -0.2, 0.1]]), np.array([0.5, -0.5, 0.2])
+    guess = hold._cold_start(s0, u0)
+    np.testing.assert_array_equal(guess[hold._s_index], np.broadcast_to(s0, hold._s_index.shape))
+    np.testing.assert_array_equal(guess[hold._u_index], np.broadcast_to(u0, hold._u_index.shape))
+
+
 def test_bad_settings_and_the_track_env_are_refused():
     for kwargs, name in (({"horizon": 0}, "horizon"), ({"step": -0.1}, "step"), ({"huber_delta": 0}, "huber_delta"),
                          ({"max_wall_time": 0.0}, "max_wall_time"), ({"solver": "fatrop"}, "solver"),
                          ({"hessian": "bfgs"}, "hessian"), ({"qp_solver": "hpipm"}, "qp_solver"),
-                         ({"sqp_iterations": 0}, "sqp_iterations"),
+                         ({"sqp_iterations": 0}, "sqp_iterations"), ({"cold_guess": "zero"}, "cold_guess"),
                          ({"jit": True}, "jit")):  # fmt: skip
         with pytest.raises(ValueError, match=name):
             NMPCSettings(**kwargs)

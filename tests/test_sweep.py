@@ -316,6 +316,30 @@ def test_spec_tuned_gains_table_is_what_the_jobs_read(tmp_path):
         sw.load_sweep(spec)
 
 
+def test_summary_follows_a_job_rerun_for_new_gains(tmp_path):
+    """A job rerun because its tuned gains changed keeps its hash; the summary must still be rebuilt from it
+    (its state counts the gains each done job read), not kept as it was."""
+    from auv_gym.control import tuned_table
+    from baselines.harness.aggregates import aggregate
+
+    table = json.loads(json.dumps(tuned_table()))
+    spec = write_spec(tmp_path, algos=None, envs=["AUVSurge-v0"], controllers=["pid"], tuned_gains="gains.json",
+                      evaluate={"episodes": 1})  # fmt: skip
+    out = tmp_path / "out"
+    means = []
+    for scale in (1.0, 2.0):
+        gains = table["pid"]["surge"]["gains"]
+        gains.update({k: scale * v for k, v in gains.items() if k.startswith("kp")})
+        (tmp_path / "gains.json").write_text(json.dumps(table))
+        sweep = sw.load_sweep(spec)
+        (job,) = sweep.jobs
+        assert sw.job_status(out, job) == ("todo" if scale == 1.0 else "stale")
+        sw.install(out, job, sw.execute_job(job.config, tuned_gains=job.tuned_gains), attempts=1)
+        (entry,) = aggregate(sweep, out)["entries"]
+        means.append(entry["mean_return"])
+    assert means[0] != means[1]
+
+
 def test_failing_run_is_retried_then_completes(local_ray, tmp_path):
     spec = write_spec(tmp_path, controllers=["geometric"], retries=1, _fail_once=["ppo/*"])
     report = sw.run_sweep(spec, tmp_path / "out", progress=False)

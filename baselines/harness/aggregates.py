@@ -65,7 +65,7 @@ from auv_gym.validation import positive_int
 
 from ..io import provenance, save_figure_atomic, write_atomic, write_json_atomic
 from .specs import ALLOCATED_SUFFIX
-from .sweep_spec import MARKER, Job, Sweep, config_hash, job_status
+from .sweep_spec import MARKER, Job, Sweep, config_hash, job_inputs, job_status
 
 BOOTSTRAP_REPS = 2000
 """Bootstrap resamples of every confidence interval (rliable's stratified bootstrap, percentile)."""
@@ -811,11 +811,12 @@ def second_edition_tables(summary: dict) -> str:
 def aggregate(sweep: Sweep, out: Path, report: dict | None = None, force: bool = False) -> dict:
     """Write ``summary.json``, ``results.md`` and the learning curves of the sweep's done jobs into
     ``out``; returns the summary. Unless ``force``, nothing is rewritten when the summary already
-    describes the same done jobs (their hashes), failures and spec."""
+    describes the same done jobs (their hashes and the tuned gains they read: a job rerun for new gains
+    changes the tables), failures and spec."""
     out = Path(out)
     failed = (report or {}).get("failed", [])
     done_jobs = [j for j in sweep.jobs if job_status(out, j) == "done"]
-    done = sorted((j.path, j.hash) for j in done_jobs)
+    done = sorted((j.path, j.hash, config_hash(job_inputs(j.config, j.tuned_gains))) for j in done_jobs)
     state = config_hash({"spec": sweep.spec_path, "done": done, "failed": failed, "reps": BOOTSTRAP_REPS})
     if not force and (out / "results.md").exists():
         try:

@@ -1,9 +1,12 @@
-"""Controllers on the estimate (issue 25): each built-in law on each mission with the observation of the
-true state and of the navigation filter's estimate (``observation="estimated"``, every default sensor),
+"""Controllers and agents on the estimate (issue 25): each policy on each mission with the observation of
+the true state and of the navigation filter's estimate (``observation="estimated"``, every default sensor),
 20 evaluation seeds through the harness' evaluate path, and the filter's own error beside them.
 
     python scripts/estimated_controllers.py [--envs AUVHeave-v0 AUVSurvey-v0] [--policies pid geometric-tuned]
         [--out docs/results/sensors/controllers.json]
+
+A policy is any spec of ``auv-gym evaluate`` (``LABEL=ppo:agents/.../seed*`` pools training seeds: their
+episodes are averaged); an agent flies in the action mode it was trained in.
 
 Writes the JSON atomically after each mission (progress on stderr) and prints a Markdown table
 (docs/sensors.md, "In the envs"). The estimator's error is measured on the same episodes: a second run
@@ -35,9 +38,14 @@ def estimation_errors(spec: str, env: str, seeds) -> dict:
     """The filter's errors over the episodes :func:`evaluate_spec` plays for ``spec`` on ``env`` with
     ``observation="estimated"`` (the same core, seeds and policy: the same episodes): per episode the RMS
     over its steps of |b - b_hat| (m) and of the attitude angle (rad), and their final values."""
-    policy = resolve(spec, env).policies[0]
-    seeds = list(seeds)
-    core = make_core(env_id_of(env), len(seeds), observation="estimated")
+    resolved = resolve(spec, env)
+    options = {k: v for k, v in resolved.options.items() if k not in ("observation", "disturbances", "severity")}
+    runs = [_estimation_errors(policy, env, list(seeds), options) for policy in resolved.policies]
+    return {k: np.mean([run[k] for run in runs], axis=0).tolist() for k in runs[0]}
+
+
+def _estimation_errors(policy, env: str, seeds: list, options: dict) -> dict:
+    core = make_core(env_id_of(env), len(seeds), observation="estimated", **options)
     for i, seed in enumerate(seeds):
         core.rngs[i], _ = seeding.np_random(seed)
         core.reset_one(i)

@@ -277,7 +277,7 @@ def test_job_inputs_name_the_table_each_job_reads(tmp_path, monkeypatch):
 
 def test_spec_tuned_gains_table_is_what_the_jobs_read(tmp_path):
     """A spec's ``tuned_gains`` file replaces the shipped table for its jobs: the inputs a job records are the
-    file's entries, and a controller job flies them (PID's surge gains doubled: another return on the same
+    file's entries, and a controller job flies them (PID's heave gains doubled: another return on the same
     seed; the shipped entry copied into the file: the same return bit for bit). A file without an entry a
     tuned controller or a residual base law needs, or one that is not JSON, is refused naming the key."""
     from auv_gym.control import tuned_table
@@ -287,27 +287,27 @@ def test_spec_tuned_gains_table_is_what_the_jobs_read(tmp_path):
 
     shipped = tuned_table()
     changed = json.loads(json.dumps(shipped))
-    gains = changed["pid"]["surge"]["gains"]
+    gains = changed["pid"]["heave"]["gains"]
     gains.update({k: 2.0 * v for k, v in gains.items() if k.startswith("kp")})
     (tmp_path / "same.json").write_text(json.dumps(shipped))
     (tmp_path / "changed.json").write_text(json.dumps(changed))
     returns = {}
     for name in ("same", "changed"):
-        spec = write_spec(tmp_path, algos=None, envs=["AUVSurge-v0"], controllers=["pid"], tuned_gains=f"{name}.json",
+        spec = write_spec(tmp_path, algos=None, envs=["AUVHeave-v0"], controllers=["pid"], tuned_gains=f"{name}.json",
                           evaluate={"episodes": 1})  # fmt: skip
         (job,) = sw.load_sweep(spec).jobs
         inputs = sw.job_inputs(job.config, job.tuned_gains)
-        assert inputs == {"tuned_gains": {"pid": (shipped if name == "same" else changed)["pid"]["surge"]["gains"]}}
+        assert inputs == {"tuned_gains": {"pid": (shipped if name == "same" else changed)["pid"]["heave"]["gains"]}}
         result = sw.execute_job(job.config, tuned_gains=job.tuned_gains)
         assert result["inputs"] == inputs
         returns[name] = first_return(result)
     assert first_return(sw.execute_job(job.config)) == returns["same"]  # no table: the shipped one
     assert returns["changed"] != returns["same"]
-    del changed["pid"]["surge"]
+    del changed["pid"]["heave"]
     (tmp_path / "gap.json").write_text(json.dumps(changed))
     (tmp_path / "bad.json").write_text("{not json")
-    for name, message in (("gap", "no 'pid' entry for AUVSurge-v0"), ("bad", "cannot read"), ("none", "cannot read")):
-        spec = write_spec(tmp_path, algos=None, envs=["AUVSurge-v0"], controllers=["pid"], tuned_gains=f"{name}.json")
+    for name, message in (("gap", "no 'pid' entry for AUVHeave-v0"), ("bad", "cannot read"), ("none", "cannot read")):
+        spec = write_spec(tmp_path, algos=None, envs=["AUVHeave-v0"], controllers=["pid"], tuned_gains=f"{name}.json")
         with pytest.raises(sw.SpecError, match=f"tuned_gains: .*{message}"):
             sw.load_sweep(spec)
     (tmp_path / "no_geometric.json").write_text(json.dumps({k: v for k, v in shipped.items() if k != "geometric"}))
@@ -323,12 +323,12 @@ def test_summary_follows_a_job_rerun_for_new_gains(tmp_path):
     from baselines.harness.aggregates import aggregate
 
     table = json.loads(json.dumps(tuned_table()))
-    spec = write_spec(tmp_path, algos=None, envs=["AUVSurge-v0"], controllers=["pid"], tuned_gains="gains.json",
+    spec = write_spec(tmp_path, algos=None, envs=["AUVHeave-v0"], controllers=["pid"], tuned_gains="gains.json",
                       evaluate={"episodes": 1})  # fmt: skip
     out = tmp_path / "out"
     means = []
     for scale in (1.0, 2.0):
-        gains = table["pid"]["surge"]["gains"]
+        gains = table["pid"]["heave"]["gains"]
         gains.update({k: scale * v for k, v in gains.items() if k.startswith("kp")})
         (tmp_path / "gains.json").write_text(json.dumps(table))
         sweep = sw.load_sweep(spec)

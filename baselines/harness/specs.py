@@ -6,8 +6,8 @@ Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` set
 - ``geometric``: the thesis' geometric law with the thesis' gains; ``geometric-tuned``: with the
   package's tuned gains (``auv_gym/tuned_gains.json``); ``geometric-integral``: the thesis' law plus
   integral action with anti-windup, with its tuned gains (``baselines/policies/geometric_integral.py``);
-- ``nmpc``: nonlinear MPC on the nominal model with CasADi and IPOPT (``baselines/policies/nmpc.py``,
-  docs/nmpc.md; the ``nmpc`` extra), the thesis missions only;
+- ``nmpc``: nonlinear MPC on the nominal model with CasADi (real-time iteration, SQP with OSQP; IPOPT
+  for cold starts; ``baselines/policies/nmpc.py``, docs/nmpc.md; the ``nmpc`` extra), the thesis missions only;
 - ``NAME+alloc`` (``geometric+alloc``, ``pid+alloc`` ...): that controller on thrusters, the env in
   ``action_mode="thrusters"``, its wrench turned into thruster commands by the allocator
   (:class:`~baselines.policies.allocated.ThrusterAllocation`, pseudo-inverse with scaling); on an env

@@ -4,7 +4,7 @@
 - :class:`GeometricIntegralController`: the thesis' law plus integral action with anti-windup;
 - :class:`PIDController`: a body-frame PID, what a user would try first;
 - :class:`OpenLoopController`: feed-forward inverse dynamics along the reference;
-- :class:`NMPCController`: nonlinear MPC on the nominal model (CasADi + IPOPT, the ``nmpc`` extra;
+- :class:`NMPCController`: nonlinear MPC on the nominal model (CasADi, real-time iteration, the ``nmpc`` extra;
   docs/nmpc.md), with :class:`NMPCSettings`;
 - :class:`ThrusterAllocation`: any of these on thrusters (``action_mode="thrusters"``), through the allocator;
 - :class:`~baselines.policies.rl.TrainedPolicy`: a trained stable-baselines3 agent (``rl`` extra), loaded

@@ -151,6 +151,15 @@ def cmd_tune(args) -> None:
     from baselines.harness.tuning import tune_all
 
     controllers = (args.controllers or ("geometric" if args.method == "gradient" else "geometric,pid")).split(",")
+    if "nmpc" in controllers:  # the NMPC's settings: Optuna only, on their own table (docs/nmpc.md)
+        from baselines.harness.tuning import NMPC_TUNE_OUT, TUNE_OUT, tune_nmpc_all
+
+        if controllers != ["nmpc"] or args.method != "optuna":
+            raise ValueError("--controllers nmpc is tuned alone, with --method optuna")
+        out = NMPC_TUNE_OUT if args.out == TUNE_OUT else args.out
+        tune_nmpc_all(args.missions.split(","), args.trials, args.seeds_per_trial, out, resume=args.resume)
+        print(f"tuned NMPC settings in {out}")
+        return
     tune_all(args.missions.split(","), controllers, args.iterations, args.population, args.out, method=args.method,
              trials=args.trials, seeds_per_trial=args.seeds_per_trial, vehicle=args.vehicle,
              resume=args.resume)  # fmt: skip
@@ -307,7 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated (default heave,surge,survey,attitude)")  # fmt: skip
     p.add_argument("--controllers", default=None,
                    help="comma-separated, of geometric, pid, geometric-integral (default geometric,pid; "
-                   "geometric with --method gradient)")  # fmt: skip
+                   "geometric with --method gradient); or nmpc alone, with --method optuna: the NMPC's "
+                   "settings, written to runs/nmpc_tuned.json unless --out names a file")  # fmt: skip
     p.add_argument("--method", choices=("cem", "gradient", "optuna"), default="cem",
                    help="cem (default): the cross-entropy search (the first edition's gains); optuna: Optuna's "
                    "CMA-ES sampler, --trials x --seeds-per-trial (the second edition's; the ray extra); "

@@ -43,14 +43,16 @@ def test_prediction_model_matches_the_env_physics(heave_nmpc):
     assert np.max(np.abs(predicted - s0)) > 1e-3  # the step moves the state: the comparison is not vacuous
 
 
-def test_rti_and_ipopt_solve_the_same_problem(heave_nmpc):
-    """At the thesis' initial error IPOPT (the cold start) converges; from its solution one RTI step moves
-    nothing (sqpmethod's KKT test passes at once: the two solvers' problems, bounds and multipliers agree), and
-    from the cold guess five reweighted Gauss-Newton SQP steps bring u_0 to IPOPT's. Tolerance 0.05 on u_0 (of
-    the range 2): the reweighted Hessian is not the exact one, so the iterates converge linearly; measured
-    0.016 after five steps, while one full step from the cold guess is 0.2 or more away."""
+def test_rti_and_ipopt_solve_the_same_problem():
+    """At the thesis' initial error IPOPT (the cold start, from the rolled-out guess) converges; from its
+    solution one RTI step moves nothing (sqpmethod's KKT test passes at once: the two solvers' problems, bounds
+    and multipliers agree), and from the cold guess five reweighted Gauss-Newton SQP steps bring u_0 to IPOPT's.
+    Tolerance 0.05 on u_0 (of the range 2): the reweighted Hessian is not the exact one, so the iterates converge
+    linearly; measured 0.016 after five steps, while one full step from the cold guess is 0.2 or more away.
+    (From the default held guess IPOPT reaches its 100 iterations at this error: the first step falls back.)"""
     core = make_core(HEAVE)
     core.reset_one(0, "thesis")
+    heave_nmpc = NMPCController.for_env(core, settings=NMPCSettings(cold_guess="rollout"))
     _, state = heave_nmpc.predict(core.obs.copy())
     assert heave_nmpc.last_info["nmpc_status"] == ["Solve_Succeeded"]  # the cold start: IPOPT, converged
     nw, memory = heave_nmpc._nw, state[0, 1:]
@@ -59,7 +61,7 @@ def test_rti_and_ipopt_solve_the_same_problem(heave_nmpc):
     solution, report = heave_nmpc.solve(s0, 0.0, at_solution)
     assert report["status"] == "Solve_Succeeded" and report["success"]
     np.testing.assert_allclose(solution[:nw], memory[:nw], rtol=0, atol=1e-9)
-    five = NMPCController.for_env(core, settings=NMPCSettings(sqp_iterations=5))
+    five = NMPCController.for_env(core, settings=NMPCSettings(sqp_iterations=5, cold_guess="rollout"))
     fallback_action = five._normalised(*five._fallback_forces(five.parse(core.obs.copy())))[0]
     solution, report = five.solve(s0, 0.0, {"x0": five._cold_start(s0, fallback_action)})
     assert report["success"] and report["iterations"] == 5
@@ -69,11 +71,13 @@ def test_rti_and_ipopt_solve_the_same_problem(heave_nmpc):
 @pytest.mark.slow  # 160 RTI steps: ~5 s on this shared machine (load 7); 70 s when every step was IPOPT
 def test_converges_on_heave_from_the_thesis_initial_error(heave_nmpc):
     """From the thesis' initial error (60 degrees, 0.14 m) the NMPC ends the 8 s heave mission inside the
-    success tolerances (0.05 m, 0.05 rad), never falling back."""
+    success tolerances (0.05 m, 0.05 rad). From the default held guess the cold IPOPT solves of the first two
+    steps reach their 100 iterations and fall back to the geometric law; the third converges (61 iterations)
+    and nothing falls back after it (measured), hence at most 2. From the rolled-out guess, nothing falls back."""
     out = run_episodes(heave_nmpc, HEAVE, [0], initial_error="thesis")
     assert out["success"][0] == 1.0
     assert out["final_position_error"][0] < 0.01 and out["final_attitude_error"][0] < 0.01
-    assert out["nmpc_fallbacks"][0] == 0
+    assert out["nmpc_fallbacks"][0] <= 2
     assert out["nmpc_solve_time_median"][0] > 0
 
 
@@ -153,15 +157,18 @@ def test_attitude_mission_and_the_spec():
     assert episode["final_attitude_error"][0] < episode["rms_attitude_error"][0]  # converging, not drifting
 
 
-def test_ipopt_remains_an_option(heave_nmpc):
+def test_ipopt_remains_an_option():
     """``solver="ipopt"`` solves every step with IPOPT to convergence (warm steps included). The RTI (one SQP
     step per control step from its shifted solution) applies nearly the same actions on heave from the thesis'
     initial error, with the plant driven by IPOPT's. Tolerance 0.1 on the normalised actions: the RTI stops one
     reweighted Gauss-Newton step short of each step's optimum, and the lag carries over; measured at most
-    0.058 over the first 8 steps. (On the attitude mission the lag grows to 1.05 in 8 steps: docs/nmpc.md.)"""
+    0.058 over the first 8 steps. (On the attitude mission the lag grows to 1.05 in 8 steps: docs/nmpc.md.)
+    Both start cold from the rolled-out guess, from which IPOPT converges at this error (from the held one it
+    reaches its iteration limit on the first two steps)."""
     core = make_core(HEAVE)
     core.reset_one(0, "thesis")
-    ipopt = NMPCController.for_env(core, settings=NMPCSettings(solver="ipopt"))
+    ipopt = NMPCController.for_env(core, settings=NMPCSettings(solver="ipopt", cold_guess="rollout"))
+    heave_nmpc = NMPCController.for_env(core, settings=NMPCSettings(cold_guess="rollout"))
     assert ipopt._solver is ipopt._cold_solver and heave_nmpc._solver is not heave_nmpc._cold_solver
     state_ipopt = state_rti = None
     for _ in range(4):
@@ -176,14 +183,45 @@ def test_ipopt_remains_an_option(heave_nmpc):
 
 
 def test_the_hold_cold_guess_puts_every_node_at_the_measured_state():
-    """``cold_guess="hold"``: every node of the cold start's guess is the measured state (the multiple-shooting
-    gaps are the solver's to close) and every control the fallback law's action."""
+    """``cold_guess="hold"`` (the default): every node of the cold start's guess is the measured state (the
+    multiple-shooting gaps are the solver's to close) and every control the fallback law's action; the first
+    default, ``"rollout"``, moves the nodes along the model under that action."""
+    assert NMPCSettings().cold_guess == "hold"
     core = make_core("AUVAttitude-v0")
-    hold = NMPCController.for_env(core, settings=NMPCSettings(cold_guess="hold"))
+    hold = NMPCController.for_env(core)
     s0, u0 = np.concatenate([np.eye(3).ravel(), [0.3, -0.2, 0.1]]), np.array([0.5, -0.5, 0.2])
     guess = hold._cold_start(s0, u0)
     np.testing.assert_array_equal(guess[hold._s_index], np.broadcast_to(s0, hold._s_index.shape))
     np.testing.assert_array_equal(guess[hold._u_index], np.broadcast_to(u0, hold._u_index.shape))
+    rollout = NMPCController.for_env(core, settings=NMPCSettings(cold_guess="rollout"))
+    nodes = rollout._cold_start(s0, u0)[rollout._s_index]
+    np.testing.assert_array_equal(nodes[0], s0)
+    assert np.max(np.abs(nodes[-1] - s0)) > 0.1  # 2 s of torque move the last node
+
+
+def test_the_tuning_search_space_and_the_tuned_spec(tmp_path):
+    """The NMPC's search space starts at the defaults exactly, every candidate keeps the RK4 substep within the
+    stable length (docs/nmpc.md), and a short search writes its mission's entry, which ``tuned_settings``
+    reads back; a mission with no entry is refused by name. Two trials of one 0.25 s attitude episode: ~2 s."""
+    from baselines.harness.tuning import NMPC_MAX_SUBSTEP, nmpc_search_space, tune_nmpc_all, vector_to_nmpc_settings
+    from baselines.policies.nmpc import tuned_settings
+
+    z0, lower, upper = nmpc_search_space()
+    assert vector_to_nmpc_settings(z0) == NMPCSettings()
+    for z in (lower, upper, (lower + upper) / 2):
+        s = vector_to_nmpc_settings(z)
+        assert s.step / s.substeps <= NMPC_MAX_SUBSTEP + 1e-12 and 4 <= s.horizon <= 12
+    out = tmp_path / "nmpc_tuned.json"
+    lines = []
+    tune_nmpc_all(["attitude"], trials=2, seeds_per_trial=1, out=out, progress=lines.append, episode_duration=0.25)
+    entry = __import__("json").loads(out.read_text())["nmpc"]["attitude"]
+    assert entry["trials"] == 2 and len(entry["trials_log"]) == 2 and entry["episodes"] == 2
+    assert entry["trials_log"][0]["settings"] == NMPCSettings().to_dict()  # the first trial: the defaults
+    assert tuned_settings("attitude", path=out) == NMPCSettings(**entry["settings"])
+    tune_nmpc_all(["attitude"], trials=2, seeds_per_trial=1, out=out, progress=lines.append, resume=True)
+    assert "skipped (resume)" in lines[-1]
+    with pytest.raises(ValueError, match="'heave'"):
+        tuned_settings("heave", path=out)
 
 
 def test_bad_settings_and_the_track_env_are_refused():

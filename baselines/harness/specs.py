@@ -8,6 +8,7 @@ Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` set
   integral action with anti-windup, with its tuned gains (``baselines/policies/geometric_integral.py``);
 - ``nmpc``: nonlinear MPC on the nominal model with CasADi (real-time iteration, SQP with OSQP; IPOPT
   for cold starts; ``baselines/policies/nmpc.py``, docs/nmpc.md; the ``nmpc`` extra), the thesis missions only;
+  ``nmpc-tuned``: with the settings tuned per mission (``baselines/policies/nmpc_tuned.json``);
 - ``NAME+alloc`` (``geometric+alloc``, ``pid+alloc`` ...): that controller on thrusters, the env in
   ``action_mode="thrusters"``, its wrench turned into thruster commands by the allocator
   (:class:`~baselines.policies.allocated.ThrusterAllocation`, pseudo-inverse with scaling); on an env
@@ -50,7 +51,7 @@ from ..policies.open_loop import OpenLoopController
 from ..policies.pid import PIDController
 from .evaluation import DEFAULT_EVAL_SEEDS, aggregate, metric_definitions, run_episodes
 
-BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned", "geometric-integral", "nmpc")
+BUILTIN = ("open-loop", "pid", "geometric", "geometric-tuned", "geometric-integral", "nmpc", "nmpc-tuned")
 """The controllers named by a word; anything else is a trained run."""
 
 CONTROLLER_OPTIONS = ("action_mode", "vehicle")
@@ -138,7 +139,7 @@ def _builtin(name: str, env_id: str, control_dt: float, duration: float | None =
     first reference's), built with the env ``options`` (and the NMPC with ``duration``); on a core in
     thruster mode, through the allocator."""
     options = dict(options or {})
-    if name == "nmpc" and duration is not None:
+    if name in ("nmpc", "nmpc-tuned") and duration is not None:
         options["duration"] = duration
     core = make_core(env_id, control_dt=control_dt, **options)
     controller = wrench_builtin(name, core)
@@ -148,10 +149,12 @@ def _builtin(name: str, env_id: str, control_dt: float, duration: float | None =
 def wrench_builtin(name: str, core):
     """The built-in wrench controller ``name`` for ``core``, its tuned gains the core's vehicle's
     (:func:`auv_gym.control.tuned_entry`: ODIN's as published, the BlueROV2's its own)."""
-    if name == "nmpc":
-        from ..policies.nmpc import NMPCController  # CasADi is an optional dependency
+    if name in ("nmpc", "nmpc-tuned"):
+        from ..policies.nmpc import NMPCController, tuned_settings  # CasADi is an optional dependency
 
-        return NMPCController.for_env(core)
+        if name == "nmpc":
+            return NMPCController.for_env(core)
+        return NMPCController.for_env(core, settings=tuned_settings(core.mission, core.vehicle.name))
     if name == "open-loop":
         return OpenLoopController.for_env(core)
     if name == "pid":

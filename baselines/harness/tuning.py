@@ -163,11 +163,13 @@ METHODS = ("cem", "gradient", "optuna")
 """``tune_all``'s methods: the first edition's CEM, the JAX gradient (geometric law), Optuna's CMA-ES."""
 
 
-def optuna_search(objective, z0, trials=OPTUNA_TRIALS, fixed=(), seed=0, population=None, progress=None):
+def optuna_search(objective, z0, trials=OPTUNA_TRIALS, fixed=(), seed=0, population=None, progress=None,
+                  bounds=None):  # fmt: skip
     """Maximise ``objective(z)`` with Optuna's CMA-ES sampler (``optuna.samplers.CmaEsSampler``) in
     ``trials`` evaluations, the first at ``z0``; returns (best z, best value, history: the best value after
     each trial). The entries ``fixed`` (indices) stay at ``z0``; the free ones range over z0 +- 3
-    :data:`OPTUNA_SIGMA0`, whose centre is the CMA-ES start and a sixth of whose width its initial step.
+    :data:`OPTUNA_SIGMA0`, or over ``bounds`` = (lower, upper) arrays where given (the NMPC's search space),
+    with the CMA-ES start at z0 and a sixth of each range its initial step (Optuna normalises each range).
     ``population``: CMA-ES' population (default: its own, 4 + 3 ln(dimension)). A candidate the objective
     scores -inf (gains outside the valid set) is pruned: it counts in the budget and CMA-ES ignores it."""
     import optuna
@@ -175,7 +177,11 @@ def optuna_search(objective, z0, trials=OPTUNA_TRIALS, fixed=(), seed=0, populat
     trials = positive_int(trials, "trials")
     z0 = np.asarray(z0, dtype=float)
     free = [i for i in range(len(z0)) if i not in set(fixed)]
-    width = 3 * OPTUNA_SIGMA0
+    if bounds is None:
+        bounds = (z0 - 3 * OPTUNA_SIGMA0, z0 + 3 * OPTUNA_SIGMA0)
+    lower, upper = (np.asarray(b, dtype=float) for b in bounds)
+    if lower.shape != z0.shape or upper.shape != z0.shape or not np.all((lower <= z0) & (z0 <= upper)):
+        raise ValueError(f"bounds must be two arrays of z0's shape {z0.shape} that enclose z0")
     names = [f"z{i}" for i in free]
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.CmaEsSampler(seed=seed, popsize=population, n_startup_trials=1,
@@ -187,7 +193,7 @@ def optuna_search(objective, z0, trials=OPTUNA_TRIALS, fixed=(), seed=0, populat
         trial = study.ask()
         z = z0.copy()
         for name, i in zip(names, free, strict=True):
-            z[i] = trial.suggest_float(name, z0[i] - width, z0[i] + width)
+            z[i] = trial.suggest_float(name, lower[i], upper[i])
         value = float(objective(z))
         if np.isfinite(value):
             study.tell(trial, value)
@@ -452,3 +458,158 @@ def _same_budget(entry: dict, method: str, trials: int, seeds_per_trial: int, ce
         return "method" not in entry and entry.get("evaluations") == cem_evaluations
     budget = (entry.get("method"), entry.get("trials"), entry.get("seeds_per_trial"))
     return budget == ("optuna-cmaes", trials, seeds_per_trial)
+
+
+# --- the NMPC's settings (issue 24) ---------------------------------------------------------------------
+
+NMPC = "nmpc"
+"""The NMPC's name in ``auv-gym tune --controllers``: its settings, not gains, are searched (:func:`tune_nmpc`)."""
+
+NMPC_TUNE_OUT = "runs/nmpc_tuned.json"
+"""Where :func:`tune_nmpc_all` writes by default; ``nmpc-tuned`` reads the shipped
+``baselines/policies/nmpc_tuned.json`` (:data:`baselines.policies.nmpc.TUNED_SETTINGS_FILE`), which a
+maintainer updates by naming it."""
+
+NMPC_LOG_HALF_WIDTH = 3.0
+"""Half-width of the NMPC search's log ranges of c_T, the effort scale and delta: a factor e^3 = 20 either way
+of the defaults (c_T 1-400, effort scale 0.05-20, delta 0.005-2)."""
+
+NMPC_HORIZONS = (4, 12)
+"""The horizon N's range (intervals), searched as a real number rounded to the nearest integer."""
+
+NMPC_STEPS = (0.15, 0.35)
+"""The interval length's range (s), searched in log space. Its top keeps a 12-interval solve within about 2.5
+times the default's RK4 steps, so that 20 episodes of survey still fit the sweep's 10-minute cap."""
+
+NMPC_MAX_SUBSTEP = 0.25 / 3
+"""The longest RK4 substep (s): the defaults' 0.25 s / 3, stable on the rotational drag up to 2.46 rad/s
+(docs/nmpc.md). A candidate's ``substeps`` is the fewest that keep its substep at most this long."""
+
+
+def nmpc_search_space():
+    """(z0, lower, upper) of the NMPC's search: z = (log c_T, log effort_scale, log huber_delta, N, log step),
+    z0 at the defaults (:class:`~baselines.policies.nmpc.NMPCSettings`)."""
+    from ..policies.nmpc import NMPCSettings
+
+    d = NMPCSettings()
+    logs = np.log([d.terminal_weight, d.effort_scale, d.huber_delta])
+    z0 = np.concatenate([logs, [d.horizon, np.log(d.step)]])
+    lower = np.concatenate([logs - NMPC_LOG_HALF_WIDTH, [NMPC_HORIZONS[0] - 0.49, np.log(NMPC_STEPS[0])]])
+    upper = np.concatenate([logs + NMPC_LOG_HALF_WIDTH, [NMPC_HORIZONS[1] + 0.49, np.log(NMPC_STEPS[1])]])
+    return z0, lower, upper
+
+
+def vector_to_nmpc_settings(z: np.ndarray):
+    """The :class:`~baselines.policies.nmpc.NMPCSettings` of a search vector (the rest at their defaults; the
+    real settings to 6 significant digits, so that z0 gives the defaults exactly); ``substeps`` the fewest
+    keeping the RK4 substep within :data:`NMPC_MAX_SUBSTEP`."""
+    from ..policies.nmpc import NMPCSettings
+
+    terminal_weight, effort_scale, huber_delta, step = (float(f"{np.exp(v):.6g}") for v in z[[0, 1, 2, 4]])
+    substeps = max(1, int(np.ceil(step / NMPC_MAX_SUBSTEP - 1e-9)))
+    return NMPCSettings(terminal_weight=terminal_weight, effort_scale=effort_scale, huber_delta=huber_delta,
+                        horizon=int(round(z[3])), step=step, substeps=substeps)  # fmt: skip
+
+
+def tune_nmpc(mission_name: str, trials: int = OPTUNA_TRIALS, seeds_per_trial: int = OPTUNA_SEEDS_PER_TRIAL,
+              progress=print, sampler_seed: int = 0, episode_duration: float | None = None) -> dict:  # fmt: skip
+    """Tune the NMPC's settings for a mission (ODIN, nominal world) by the controllers' second-edition procedure:
+    :func:`optuna_search` (CMA-ES, ``trials`` x ``seeds_per_trial`` training seeds, the first trial at the
+    defaults) over :func:`nmpc_search_space`, on the mean env return; the attitude mission on its first 60 s.
+    Returns the result dict (``"settings"``: the best's :meth:`NMPCSettings.to_dict`; ``"trials_log"``: every
+    trial's settings, return, fallback fraction and seconds). ``episode_duration`` (s): shorter episodes (tests)."""
+    from ..policies.nmpc import NMPCController
+
+    trials = positive_int(trials, "trials")
+    seeds_per_trial = positive_int(seeds_per_trial, "seeds_per_trial")
+    if seeds_per_trial > len(TRAIN_SEEDS):
+        raise ValueError(f"seeds_per_trial must be at most {len(TRAIN_SEEDS)}, got {seeds_per_trial}")
+    mission = get_mission(mission_name)
+    env_id = ENV_IDS[mission.name]
+    env_options = dict(MISSION_ENV_OPTIONS.get(mission.name, {}))
+    if episode_duration is not None:
+        env_options["duration"] = episode_duration
+    core = make_core(env_id, **env_options)
+    seeds = TRAIN_SEEDS[:seeds_per_trial]
+    spent = {"episodes": 0, "env_steps": 0}
+    log = []
+    start, cpu_start, load_at_start = time.time(), time.process_time(), os.getloadavg()[0]
+
+    def objective(z):
+        settings = vector_to_nmpc_settings(z)
+        began = time.perf_counter()
+        try:
+            run = run_episodes(NMPCController.for_env(core, settings=settings), env_id, seeds, env_options or None)
+        except ValueError:  # settings outside the valid set: the worst score
+            return -np.inf
+        spent["episodes"] += len(seeds)
+        spent["env_steps"] += int(run["steps"].sum())
+        value = float(run["return"].mean())
+        steps = run["steps"].sum()
+        log.append({"settings": settings.to_dict(), "mean_return": value, "seconds": time.perf_counter() - began,
+                    "fallback_fraction": float(run["nmpc_fallbacks"].sum() / steps)})  # fmt: skip
+        return value
+
+    z0, lower, upper = nmpc_search_space()
+    progress(f"tuning nmpc settings on {env_id} by Optuna CMA-ES ({trials} trials x {seeds_per_trial} seeds)")
+    z, best, history = optuna_search(objective, z0, trials, seed=sampler_seed, progress=progress,
+                                     bounds=(lower, upper))  # fmt: skip
+    import optuna
+
+    return {
+        "settings": vector_to_nmpc_settings(z).to_dict(),
+        "train_mean_return": best,
+        "start_mean_return": history[0],
+        "history": history,
+        "trials_log": log,
+        "search_space": {"z": ["log terminal_weight", "log effort_scale", "log huber_delta", "horizon", "log step"],
+                         "lower": lower.tolist(), "upper": upper.tolist(), "max_substep_s": NMPC_MAX_SUBSTEP},
+        "train_seeds": list(seeds),
+        "env_id": env_id,
+        "env_options": env_options,
+        "episode_steps": episode_steps(env_id, env_options),
+        "method": "optuna-cmaes",
+        "sampler": {"name": "CmaEsSampler", "seed": sampler_seed, "optuna": optuna.__version__},
+        "trials": trials,
+        "seeds_per_trial": seeds_per_trial,
+        "episodes": spent["episodes"],
+        "env_steps": spent["env_steps"],
+        "seconds": time.time() - start,
+        "cpu_seconds": time.process_time() - cpu_start,
+        "load_average": [load_at_start, os.getloadavg()[0]],
+        "provenance": provenance(seeds=list(seeds)),
+    }  # fmt: skip
+
+
+def tune_nmpc_all(missions=TUNABLE_MISSIONS, trials=OPTUNA_TRIALS, seeds_per_trial=OPTUNA_SEEDS_PER_TRIAL,
+                  out=NMPC_TUNE_OUT, progress=print, resume=False, episode_duration=None) -> dict:  # fmt: skip
+    """:func:`tune_nmpc` on each mission, each result written into ``out`` (``{"nmpc": {mission: result},
+    "procedure": ...}``) atomically as soon as it is done, re-reading ``out`` so that other entries stay.
+    ``resume``: skip the missions ``out`` already holds at this budget. Returns the table."""
+    for name in missions:
+        if name not in TUNABLE_MISSIONS:
+            raise ValueError(f"missions: {name!r} is not tunable; choose from {list(TUNABLE_MISSIONS)}")
+    positive_int(trials, "trials")
+    positive_int(seeds_per_trial, "seeds_per_trial")
+    out = Path(out)
+
+    def current() -> dict:
+        return json.loads(out.read_text()) if out.exists() else {}
+
+    for mission in missions:
+        done = current().get(NMPC, {}).get(mission)
+        if resume and done is not None and _same_budget(done, "optuna", trials, seeds_per_trial, 0):
+            progress(f"nmpc {mission}: already in {out}, skipped (resume)")
+            continue
+        result = tune_nmpc(mission, trials, seeds_per_trial, progress, episode_duration=episode_duration)
+        table = current()
+        table.setdefault(NMPC, {})[mission] = result
+        table["procedure"] = (f"Optuna CMA-ES (CmaEsSampler) over the NMPC's settings (log c_T, log effort scale, "
+                              f"log delta, horizon, log step), {trials} trials x {seeds_per_trial} seeds per "
+                              "trial, on the mean env return over the first training seeds "
+                              "(baselines/harness/tuning.py, docs/nmpc.md)")  # fmt: skip
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(out, json.dumps(table, indent=2) + "\n")
+        progress(f"nmpc {mission}: {result['start_mean_return']:.2f} -> {result['train_mean_return']:.2f} "
+                 f"({result['seconds']:.0f} s)")  # fmt: skip
+    return current()

@@ -43,7 +43,8 @@ and applies u_0 (the receding horizon; docs/nmpc.md states every choice):
   measures both).
 - **Warm start** from the previous solution shifted by one control step (interpolated on the grid),
   carried in ``predict``'s recurrent ``state``; at an episode's start (``episode_start`` or no state) from
-  the fallback law's action held over the horizon and rolled out in the prediction model. The predicted
+  the measured state held at every node, with the fallback law's action (``cold_guess="hold"``; or that
+  action rolled out in the prediction model, ``"rollout"``, the first default). The predicted
   states are boxed loosely (R's entries 1.5, nu 5 m/s, Omega 10 rad/s), far outside what the env allows,
   so that the solvers' trial points keep RK4 finite.
 - **Fallback.** A solve that fails (its solver's status not a success) or is late falls back, for that step
@@ -60,8 +61,10 @@ and applies u_0 (the receding horizon; docs/nmpc.md states every choice):
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -129,11 +132,11 @@ class NMPCSettings:
             docs/nmpc.md) or ``"exact"`` (the Lagrangian's, regularised to convexity).
         qp_solver: the RTI's QP solver, a CasADi ``conic`` plugin: ``"osqp"`` (the default), ``"qrqp"`` or
             ``"qpoases"`` (both measured slower or failing on this problem, docs/nmpc.md).
-        cold_guess: the cold start's guess for the nodes: ``"rollout"`` (the default, as published: the
-            fallback law's action held and rolled out in the model) or ``"hold"`` (every node at the measured
-            state, the controls at that action; multiple shooting accepts the infeasible guess). On the
+        cold_guess: the cold start's guess for the nodes: ``"hold"`` (the default: every node at the measured
+            state, the controls at the fallback law's action; multiple shooting accepts the infeasible guess) or
+            ``"rollout"`` (the first published default: that action held and rolled out in the model). On the
             drag-free attitude plant the rollout spins up, and IPOPT converged to a plan with an extra
-            revolution (docs/nmpc.md).
+            revolution; the held guess is as good or better on all eight mission/world pairs (docs/nmpc.md).
     """
 
     horizon: int = 8
@@ -152,7 +155,7 @@ class NMPCSettings:
     sqp_iterations: int = 1
     hessian: str = "reweighted"
     qp_solver: str = "osqp"
-    cold_guess: str = "rollout"
+    cold_guess: str = "hold"
 
     def __post_init__(self):
         positive_int(self.horizon, "horizon")
@@ -176,6 +179,24 @@ class NMPCSettings:
     def to_dict(self) -> dict:
         """Plain form (for JSON); ``NMPCSettings(**d)`` rebuilds it."""
         return asdict(self)
+
+
+TUNED_SETTINGS_FILE = Path(__file__).with_name("nmpc_tuned.json")
+"""The shipped tuning results of the NMPC's settings, per mission (ODIN, nominal world): written by
+``auv-gym tune --controllers nmpc --method optuna --out baselines/policies/nmpc_tuned.json``
+(:func:`baselines.harness.tuning.tune_nmpc_all`), read by the ``nmpc-tuned`` spec (docs/nmpc.md)."""
+
+
+def tuned_settings(mission, vehicle: str = "odin", path: Path = TUNED_SETTINGS_FILE) -> NMPCSettings:
+    """The tuned :class:`NMPCSettings` of ``mission`` (a :class:`~auv_gym.missions.Mission` or its name) from
+    ``path``. ``ValueError`` naming the mission where none ships (the settings were tuned for ODIN only)."""
+    name = getattr(mission, "name", mission)
+    table = json.loads(Path(path).read_text()) if Path(path).exists() else {}
+    entry = table.get("nmpc", {}).get(name) if vehicle == "odin" else None
+    if entry is None:
+        raise ValueError(f"no tuned NMPC settings for mission {name!r} (vehicle {vehicle!r}) in {path}; tune them "
+                         "with auv-gym tune --controllers nmpc --method optuna")  # fmt: skip
+    return NMPCSettings(**entry["settings"])
 
 
 def _import_casadi():
@@ -502,9 +523,10 @@ class NMPCController(ObservationPolicy):
         return np.clip(u / self.action_scale, -1.0, 1.0)
 
     def _cold_start(self, s0: np.ndarray, u0: np.ndarray) -> np.ndarray:
-        """An initial guess: the fallback law's action ``u0`` at ``s0``, held over the horizon and rolled out
-        in the prediction model. Held, not re-evaluated along the rollout: the law's stiff gains sampled at
-        the coarse prediction step would be unstable (an explicit rollout overflowed)."""
+        """An initial guess: the fallback law's action ``u0`` at ``s0`` held over the horizon, every node at
+        ``s0`` (``cold_guess="hold"``) or the action rolled out in the prediction model (``"rollout"``). Held,
+        not re-evaluated along the rollout: the law's stiff gains sampled at the coarse prediction step would
+        be unstable (an explicit rollout overflowed)."""
         w = np.empty(self._nw)
         s = s0
         for k in range(self.settings.horizon):

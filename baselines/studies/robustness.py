@@ -42,8 +42,9 @@ SEVERITIES = (0.0, 0.5, 1.0, 1.5, 2.0)
 ENVS = ("AUVHeave-v0", "AUVSurge-v0", "AUVSurvey-v0")
 """The three SE(3) missions of the thesis."""
 
-BASELINES = BUILTIN
-"""The built-in controllers (every baseline :mod:`~baselines.harness.specs` names by a word)."""
+BASELINES = tuple(b for b in BUILTIN if b != "nmpc-tuned")
+"""The built-in controllers (every baseline :mod:`~baselines.harness.specs` names by a word), less
+``nmpc-tuned``, which would double the NMPC's cost (name it with ``--policies``)."""
 
 CURVES = (("return", "return", "{:.1f}"), ("rms_position_error", "RMS position error (m)", "{:.3f}"))
 """The metrics plotted against severity: key, axis label, table format."""

@@ -25,13 +25,19 @@ def heave_nmpc():
     return NMPCController.for_env(make_core(HEAVE))
 
 
-def test_prediction_model_matches_the_env_physics(heave_nmpc):
+@pytest.mark.parametrize("vehicle", ["odin", "bluerov2-heavy"])
+def test_prediction_model_matches_the_env_physics(heave_nmpc, vehicle):
     """One control interval of the prediction model (RK4 at the env's sim_dt, smoothed drag) against the env's
     own step (rkcg4 at sim_dt) from the thesis' initial error under a held action. Tolerance 1e-6: the two
     fourth-order schemes differ by O(h^5) ~ 1e-10 per substep and the drag smoothing moves the acceleration by
     at most |D| eps^2 / 2 / M ~ 3e-7 m/s^2, i.e. ~2e-8 m/s over 0.05 s; a wrong term (a sign, a frame) moves
-    the state by 1e-3 or more."""
-    core = make_core(HEAVE)
+    the state by 1e-3 or more. The BlueROV2 Heavy (wrench mode): its own parameters, linear drag included
+    (without it the step was 0.07 off; measured 1.8e-7 with it), built by ``for_env`` from the env's vehicle."""
+    core = make_core(HEAVE) if vehicle == "odin" else TrackingCore("heave", vehicle=vehicle)
+    if vehicle != "odin":
+        heave_nmpc = NMPCController.for_env(core)
+        assert heave_nmpc.params is core.mission.params and np.any(heave_nmpc.params.L_nu != 0)
+        np.testing.assert_array_equal(heave_nmpc.action_scale, core.action_scale)
     core.reset_one(0, "thesis")
     s0 = core.sim.state_array[0].copy()
     action = np.array([0.3, -0.2, 0.5, 0.1, -0.4, 0.2])

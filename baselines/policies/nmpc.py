@@ -260,6 +260,9 @@ class PredictionModel:
         phi = wrench[0:3]
         drag_nu = ca.DM(p.D_nu) * _smooth_abs(ca, nu) * nu
         drag_Om = ca.DM(p.D_Omega) * _smooth_abs(ca, Om) * Om
+        if np.any(p.L_nu != 0) or np.any(p.L_Omega != 0):  # linear drag (the BlueROV2's); none on ODIN,
+            drag_nu = drag_nu + ca.DM(p.L_nu) * nu  # whose expressions stay as they were, bit for bit
+            drag_Om = drag_Om + ca.DM(p.L_Omega) * Om
         Mnu = M @ nu
         dnu = M_inv @ (_cross(ca, Mnu, Om) + drag_nu + (p.weight - p.buoyancy) * g + phi)
         dOm = J_inv @ (_cross(ca, J @ Om, Om) + _cross(ca, Mnu, nu) + drag_Om + restoring + tau)

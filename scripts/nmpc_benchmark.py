@@ -54,16 +54,18 @@ COMPARED = ("pid", "geometric-tuned", "geometric-integral")
 """The published controllers the table sets the NMPC beside."""
 
 
-def timed(policy, n_steps: int, label: str) -> list:
-    """Wrap ``policy.predict`` to collect each call's per-vehicle wall and CPU solve times and fallbacks, and
-    print progress every tenth of the ``n_steps`` control steps."""
+def timed(policy, n_steps: int, label: str, nmpc=None) -> list:
+    """Wrap ``policy.predict`` to collect each call's per-vehicle wall and CPU solve times and fallbacks (from
+    ``nmpc``, the NMPC inside an allocator; default ``policy`` itself), and print progress every tenth of the
+    ``n_steps`` control steps."""
     steps = []
     predict = policy.predict
+    nmpc = policy if nmpc is None else nmpc
     start = time.perf_counter()
 
     def recording(*args, **kwargs):
         out = predict(*args, **kwargs)
-        info = policy.last_info
+        info = nmpc.last_info
         steps.append((info["nmpc_solve_time"].copy(), info["nmpc_cpu_time"].copy(), info["nmpc_fallback"].copy()))
         if len(steps) % max(n_steps // 10, 1) == 0:
             cpu = np.concatenate([s[1] for s in steps])
@@ -87,8 +89,9 @@ def run(env: str, world: str, seeds, settings: dict | None = None, name: str = "
         core = make_core(env, **{k: v for k, v in options.items() if k in ("duration", "control_dt")})
         spec.policies[0] = NMPCController.for_env(core, settings=NMPCSettings(**settings))
     policy = spec.policies[0]
-    n_steps = round((options.get("duration") or policy.mission.duration) / policy.control_dt)
-    steps = timed(policy, n_steps, f"{env} {world}")
+    nmpc = getattr(policy, "policy", policy)  # on thrusters (the BlueROV2's ids), the NMPC inside the allocator
+    n_steps = round((options.get("duration") or nmpc.mission.duration) / nmpc.control_dt)
+    steps = timed(policy, n_steps, f"{env} {world}", nmpc)
     load_start, start, cpu_start = os.getloadavg(), time.perf_counter(), time.process_time()
     result = evaluate_spec(spec, env, seeds, extra_options=options or None)
     wall, process_cpu, load_end = time.perf_counter() - start, time.process_time() - cpu_start, os.getloadavg()
@@ -96,13 +99,13 @@ def run(env: str, world: str, seeds, settings: dict | None = None, name: str = "
     solve = np.concatenate([s[0] for s in steps])
     cpu = np.concatenate([s[1] for s in steps])
     fallback = np.concatenate([s[2] for s in steps])
-    dt = policy.control_dt
+    dt = nmpc.control_dt
     record["world"] = world
     record["env_options"] = options
     returns = np.asarray(result["episodes"]["return"], dtype=float)
     means = np.random.default_rng(0).choice(returns, (CI_REPS, returns.size)).mean(axis=1)
     record["nmpc"] = {
-        "settings": policy.settings.to_dict(),
+        "settings": nmpc.settings.to_dict(),
         "return_ci95": [float(v) for v in np.percentile(means, [2.5, 97.5])],
         "control_dt": dt,
         "vehicle_steps": int(solve.size),
@@ -140,8 +143,13 @@ def table(out: Path = OUT, pages: bool = True) -> str:
             "| solve wall median / p99 (ms) | solve CPU median / p99 (ms) | real-time factor, wall (median / p99) "
             "| 20 episodes: wall / CPU (s) | load average (1 min, start / end) |")  # fmt: skip
     lines = [head, "|" + "---|" * 12]
-    versus = ["| env | world | nmpc | " + " | ".join(COMPARED) + " | best agent |", "|" + "---|" * (4 + len(COMPARED))]
-    for env in ENVS:
+    name = next((spec for spec, folder in SPEC_FOLDERS.items() if folder == out), "nmpc")
+    versus = [
+        f"| env | world | {name} | " + " | ".join(COMPARED) + " | best agent |",
+        "|" + "---|" * (4 + len(COMPARED)),
+    ]
+    others = sorted({path.name.rsplit("_", 1)[0] for path in out.glob("*_*.json")} - set(ENVS))
+    for env in list(ENVS) + others:  # the thesis missions, then any other env evaluated (the BlueROV2's)
         for world in WORLDS:
             path = out / f"{env}_{world}.json"
             if not path.exists():
@@ -356,6 +364,7 @@ def main(argv=None) -> None:
         order = [("AUVHeave-v0", "nominal"), ("AUVHeave-v0", "ocean"), ("AUVAttitude-v0", "nominal"),
                  ("AUVSurge-v0", "nominal"), ("AUVAttitude-v0", "ocean"), ("AUVSurvey-v0", "nominal"),
                  ("AUVSurge-v0", "ocean"), ("AUVSurvey-v0", "ocean")]  # fmt: skip
+        order += [(env, world) for env in args.envs if env not in ENVS for world in WORLDS]  # other envs last
         for env, world in order:
             if env in args.envs and world in args.worlds:
                 evaluate_one(env, world, args.force, args.settings, args.out.resolve(), args.spec)

@@ -190,8 +190,8 @@ def test_ipopt_remains_an_option():
 
 def test_the_hold_cold_guess_puts_every_node_at_the_measured_state():
     """``cold_guess="hold"`` (the default): every node of the cold start's guess is the measured state (the
-    multiple-shooting gaps are the solver's to close) and every control the fallback law's action; the first
-    default, ``"rollout"``, moves the nodes along the model under that action."""
+    multiple-shooting gaps are the solver's to close) and every control the fallback law's action. (The first
+    default, ``"rollout"``, is exercised by the IPOPT tests above.)"""
     assert NMPCSettings().cold_guess == "hold"
     core = make_core("AUVAttitude-v0")
     hold = NMPCController.for_env(core)
@@ -199,16 +199,14 @@ def test_the_hold_cold_guess_puts_every_node_at_the_measured_state():
     guess = hold._cold_start(s0, u0)
     np.testing.assert_array_equal(guess[hold._s_index], np.broadcast_to(s0, hold._s_index.shape))
     np.testing.assert_array_equal(guess[hold._u_index], np.broadcast_to(u0, hold._u_index.shape))
-    rollout = NMPCController.for_env(core, settings=NMPCSettings(cold_guess="rollout"))
-    nodes = rollout._cold_start(s0, u0)[rollout._s_index]
-    np.testing.assert_array_equal(nodes[0], s0)
-    assert np.max(np.abs(nodes[-1] - s0)) > 0.1  # 2 s of torque move the last node
 
 
 def test_the_tuning_search_space_and_the_tuned_spec(tmp_path):
     """The NMPC's search space starts at the defaults exactly, every candidate keeps the RK4 substep within the
     stable length (docs/nmpc.md), and a short search writes its mission's entry, which ``tuned_settings``
-    reads back; a mission with no entry is refused by name. Two trials of one 0.25 s attitude episode: ~2 s."""
+    reads back; a mission with no entry is refused by name. One trial (the defaults) of one 0.25 s attitude
+    episode: one controller build, ~3 s at a load of 8 (plus the provenance's torch import, which the spec test
+    below pays too)."""
     from baselines.harness.tuning import NMPC_MAX_SUBSTEP, nmpc_search_space, tune_nmpc_all, vector_to_nmpc_settings
     from baselines.policies.nmpc import tuned_settings
 
@@ -219,12 +217,12 @@ def test_the_tuning_search_space_and_the_tuned_spec(tmp_path):
         assert s.step / s.substeps <= NMPC_MAX_SUBSTEP + 1e-12 and 4 <= s.horizon <= 12
     out = tmp_path / "nmpc_tuned.json"
     lines = []
-    tune_nmpc_all(["attitude"], trials=2, seeds_per_trial=1, out=out, progress=lines.append, episode_duration=0.25)
+    tune_nmpc_all(["attitude"], trials=1, seeds_per_trial=1, out=out, progress=lines.append, episode_duration=0.25)
     entry = __import__("json").loads(out.read_text())["nmpc"]["attitude"]
-    assert entry["trials"] == 2 and len(entry["trials_log"]) == 2 and entry["episodes"] == 2
+    assert entry["trials"] == 1 and len(entry["trials_log"]) == 1 and entry["episodes"] == 1
     assert entry["trials_log"][0]["settings"] == NMPCSettings().to_dict()  # the first trial: the defaults
     assert tuned_settings("attitude", path=out) == NMPCSettings(**entry["settings"])
-    tune_nmpc_all(["attitude"], trials=2, seeds_per_trial=1, out=out, progress=lines.append, resume=True)
+    tune_nmpc_all(["attitude"], trials=1, seeds_per_trial=1, out=out, progress=lines.append, resume=True)
     assert "skipped (resume)" in lines[-1]
     with pytest.raises(ValueError, match="'heave'"):
         tuned_settings("heave", path=out)

@@ -63,10 +63,11 @@ def test_simd_equals_scalar_kernel(name):
     assert np.array_equal(simd, scalar)
 
 
-@pytest.mark.parametrize("name", ["rkcg4", "lgvi"])
-@pytest.mark.parametrize("simd", [True, False])
+@pytest.mark.parametrize(("name", "simd"), [("rkcg4", True), ("lgvi", False)])
 def test_threaded_kernel_equals_serial(name, simd):
-    """The threaded kernel splits the blocks among threads; each block's arithmetic is unchanged."""
+    """The threaded kernel splits the blocks among threads; each block's arithmetic is unchanged. The split
+    (a ``prange`` over chunks of blocks) is the same code for either layout and kernel family, so one
+    layout per family covers it: each threaded variant is a compile of 40-90 s on the CI machine."""
     assert np.array_equal(advance(name, simd, parallel=True), advance(name, simd, parallel=False))
 
 

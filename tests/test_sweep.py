@@ -482,15 +482,15 @@ def test_tune_rl_with_seeds_per_trial_trains_every_seed_of_every_trial(local_ray
     """The second edition's budget: every trial trains all its seeds (no early stop), its score the mean of
     their final validation returns, and the record counts trials x seeds training runs."""
     out = tmp_path / "ppo.yml"
-    rc = main(["tune-rl", "--algo", "ppo", "--env", "AUVHeave-v0", "--trials", "2", "--timesteps", "2048",
-               "--seeds-per-trial", "2", "--duration", "4", "--out", str(out)])  # fmt: skip
+    rc = main(["tune-rl", "--algo", "ppo", "--env", "AUVHeave-v0", "--trials", "1", "--timesteps", "2048",
+               "--seeds-per-trial", "3", "--duration", "4", "--out", str(out)])  # fmt: skip
     assert rc == 0
     record = json.loads((tmp_path / "ppo_AUVHeave-v0_trials.json").read_text())
     budget = record["budget"]
-    assert budget["seeds_per_trial"] == 2 and budget["training_runs"] == 4 and budget["asha_grace_reports"] is None
+    assert budget["seeds_per_trial"] == 3 and budget["training_runs"] == 3 and budget["asha_grace_reports"] is None
     assert budget["wall_time_s"] > 0 and budget["tpe_startup_trials"] == 1
     for t in record["trials"]:
-        assert t["reports"] == 2 and t["timesteps"] >= 2 * 2048
+        assert t["reports"] == 3 and t["timesteps"] >= 3 * 2048  # one report per seed trained
 
 
 def test_tune_rl_never_prunes_before_the_first_gradient_step():

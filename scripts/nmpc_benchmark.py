@@ -136,6 +136,13 @@ def _published(env: str, world: str) -> dict:
     return out
 
 
+def _beside(out: Path, world: str) -> dict:
+    """Mean returns of the controllers evaluated beside the NMPC on another env (``out/baselines/NAME_WORLD.json``,
+    ``auv-gym evaluate --json`` records on the same seeds): ``{name: mean return}``."""
+    return {c: json.loads(path.read_text())["summary"]["return"]["mean"] for c in COMPARED
+            if (path := out / "baselines" / f"{c}_{world}.json").exists()}  # fmt: skip
+
+
 def table(out: Path = OUT, pages: bool = True) -> str:
     """The markdown tables of every result file in ``out``: written to ``out/table.md`` and (``pages``), for the
     default folder, into the generated block of docs/nmpc.md, for another into its own block where it has one."""
@@ -171,14 +178,15 @@ def table(out: Path = OUT, pages: bool = True) -> str:
                 f"| {m['real_time_factor']['median']:.2f} / {m['real_time_factor']['p99']:.2f} "
                 f"| {m['evaluation_wall_s']:.0f} / {cpu_s:.0f} | {load} |"
             )
-            published = _published(env, world)
+            published = _published(env, world) if env in ENVS else _beside(out, world)
             best = published.pop("best agent", ("-", float("nan")))
             cells = " | ".join(f"{published[c]:.1f}" if c in published else "-" for c in COMPARED)
-            versus.append(f"| {env} | {world} | {s['return']['mean']:.1f} | {cells} | {best[1]:.1f} ({best[0]}) |")
-    text = (
-        "\n".join(lines) + "\n\nMean return beside the published controllers' and the best published agent's "
-        "(docs/results/summary.json, same seeds and worlds):\n\n" + "\n".join(versus) + "\n"
-    )
+            best = "-" if best[0] == "-" else f"{best[1]:.1f} ({best[0]})"
+            versus.append(f"| {env} | {world} | {s['return']['mean']:.1f} | {cells} | {best} |")
+    source = "the published controllers' and the best published agent's (docs/results/summary.json"
+    if (out / "baselines").is_dir():
+        source = f"the controllers' evaluated beside it ({(out / 'baselines').relative_to(DOCS.parent)}"
+    text = "\n".join(lines) + f"\n\nMean return beside {source}, same seeds and worlds):\n\n" + "\n".join(versus) + "\n"
     write_atomic(out / "table.md", text)
     if not pages:
         return text

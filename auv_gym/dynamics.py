@@ -246,27 +246,29 @@ INPUT_LIMIT = 1e4
 def all_within_input_limit(a):
     """True if every entry of the 2-D array ``a`` is finite and at most INPUT_LIMIT in magnitude (one
     comparison each: NaN fails it)."""
+    outside = 0  # a count, not an early return: the loop then vectorises
     for i in range(a.shape[0]):
         for j in range(a.shape[1]):
-            if not (abs(a[i, j]) <= INPUT_LIMIT):
-                return False
-    return True
+            outside += not (abs(a[i, j]) <= INPUT_LIMIT)
+    return outside == 0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _gather(src, lo, n, dst, row):
-    """dst[row:row+k, 0:n] = src[lo:lo+n].T (k = src's columns): vehicles lo..lo+n-1 into lanes."""
+def _gather(src, lo, n, dst, row, cols):
+    """dst[row:row+cols, 0:n] = src[lo:lo+n].T: vehicles lo..lo+n-1 into lanes. ``cols`` (src's columns)
+    is passed as a constant, so that the inlined copy has a fixed inner trip count (unrolled): this copy
+    is paid at every call, i.e. every step of a one-step call (docs/performance.md, "per-call cost")."""
     for l in range(n):
-        for q in range(src.shape[1]):
+        for q in range(cols):
             dst[row + q, l] = src[lo + l, q]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _gather_table(src, lo, n, dst, row):
+def _gather_table(src, lo, n, dst, row, cols):
     """:func:`_gather` for a table that may have one row shared by all vehicles (force, torque,
     params): that one is copied into every lane once per chunk by :func:`_broadcast` instead."""
     if src.shape[0] > 1:
-        _gather(src, lo, n, dst, row)
+        _gather(src, lo, n, dst, row, cols)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -279,11 +281,20 @@ def _broadcast(src, dst, row, n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _scatter(src, lo, n, dst):
-    """dst[lo:lo+n] = src[:, 0:n].T: lanes back into vehicle rows."""
+def _scatter(src, lo, n, dst, cols):
+    """dst[lo:lo+n, 0:cols] = src[0:cols, 0:n].T: lanes back into vehicle rows (``cols`` as in :func:`_gather`)."""
     for l in range(n):
-        for q in range(dst.shape[1]):
+        for q in range(cols):
             dst[lo + l, q] = src[q, l]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _load_block(X, force, torque, current, lo, n, x, u):
+    """A block's state and inputs into its lanes (``n`` vehicles from ``lo``)."""
+    _gather(X, lo, n, x, 0, STATE_SIZE)
+    _gather_table(force, lo, n, u, 0, 3)
+    _gather_table(torque, lo, n, u, 3, 3)
+    _gather(current, lo, n, u, 6, 3)
 
 
 def block_count(N, simd):
@@ -331,11 +342,8 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
             for blk in range(c * n_blocks // n_chunks, (c + 1) * n_blocks // n_chunks):
                 lo = blk * width
                 n = min(width, N - lo)
-                _gather(X, lo, n, x, 0)
-                _gather_table(force, lo, n, u, 0)
-                _gather_table(torque, lo, n, u, 3)
-                _gather(current, lo, n, u, 6)
-                _gather_table(P, lo, n, p, 0)
+                _load_block(X, force, torque, current, lo, n, x, u)
+                _gather_table(P, lo, n, p, 0, P.shape[1])  # usually one shared row (broadcast above)
                 for _ in range(n_steps):
                     for s in range(S):
                         _stage_state(s, x, table, lie, h, K, xs, w, n)
@@ -344,7 +352,7 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
                     for l in range(n):
                         for q in range(STATE_SIZE):
                             x[q, l] = xs[q, l]
-                _scatter(x, lo, n, X)
+                _scatter(x, lo, n, X, STATE_SIZE)
         return True
 
     # One name per variant: compiled code that calls two variants (the envs' fused step) links each
@@ -529,16 +537,13 @@ def lgvi_advance(thesis: bool, simd: bool, parallel: bool):
             for blk in range(c * n_blocks // n_chunks, (c + 1) * n_blocks // n_chunks):
                 lo = blk * width
                 n = min(width, N - lo)
-                _gather(X, lo, n, x, 0)
-                _gather_table(force, lo, n, u, 0)
-                _gather_table(torque, lo, n, u, 3)
-                _gather(current, lo, n, u, 6)
-                _gather_table(P, lo, n, p, 0)
+                _load_block(X, force, torque, current, lo, n, x, u)
+                _gather_table(P, lo, n, p, 0, P.shape[1])  # usually one shared row (broadcast above)
                 for _ in range(n_steps):
                     _lgvi_begin(x, u, p, h, thesis, x_new, F, gf, active, n)
                     _lgvi_end(x, x_new, u, u, p, h, thesis, F, n)
                     x, x_new = x_new, x
-                _scatter(x, lo, n, X)
+                _scatter(x, lo, n, X, STATE_SIZE)
         return True
 
     advance.__qualname__ = f"lgvi_advance_{int(thesis)}{int(simd)}{int(parallel)}"  # see cf_advance

@@ -50,6 +50,11 @@ CHUNK = 0.05
 the bias coupling Ad(X_hat) and the noise it spreads change by a fraction of a percent over it for
 ODIN's motions. The envs' default control step, so that in an env every chunk ends with a step."""
 COUNTERS = ("dvl", "depth", "magnetometer", "fix_accepted", "fix_rejected", "imu")
+ROW_WIDTH = 16
+"""The covariance's stored row length: its 15 entries and one of padding (always 0), so that the loops
+over a whole row, read as ``P.shape[2]`` (a run-time count: LLVM vectorises such a loop of 16, where it
+unrolls one of a constant 15 into scalar code, numba leaving SLP vectorisation off), run as four
+4-wide vector operations. The pad's products are 0 and nothing reads it."""
 
 
 # --------------------------------------------------------------------------- small algebra
@@ -113,8 +118,8 @@ def _chunk(E, P, i, h, k, W):
     (the bias walks enter at the chunk's end: their coupling through G over a chunk is O(h^2) of a tiny
     variance). In blocks, P = [[A, B], [B^T, C]]: U = F B, B' = U + G C,
     A' = F A F^T + Z G^T + G Z^T + L h with Z = U + G C / 2 (= F A F^T + U G^T + G U^T + G C G^T + L h),
-    C' = C + walks^2 h. The products run as row updates (inner loops over contiguous rows, which
-    vectorise); the upper triangle is mirrored at the end. W (4, 15, 15) is scratch."""
+    C' = C + walks^2 h. The products run as row and column updates on the stored rows (ROW_WIDTH);
+    the upper triangle is mirrored at the end. W (4, 15, 15) is scratch."""
     if h <= 0.0:
         return
     g = k[_K_G]
@@ -211,8 +216,8 @@ def _propagate(E, i, Y, dt, k, cum, series):
     means, the specific force in the body frame at the interval's start): p += v dt + (R a + g e3)
     dt^2 / 2, v += (R a + g e3) dt, R <- R exp(hat(w dt)), with w, a the bias-corrected readings;
     the displacement is added to cum[i] (3,). ``series``: |w dt| is known to be below 0.05 rad, so
-    exp's coefficients are its series (branch-free: the loop over vehicles vectorises); the numbers
-    are those of :func:`auv_gym.so3.exp_coefficients` either way."""
+    exp's coefficients are its series; the numbers are those of :func:`auv_gym.so3.exp_coefficients`
+    either way."""
     w0, w1, w2 = _rate(E, i, Y)
     a0, a1, a2 = (Y[i, sn.ACCEL] - E[i, _E_BA], Y[i, sn.ACCEL + 1] - E[i, _E_BA + 1],
                   Y[i, sn.ACCEL + 2] - E[i, _E_BA + 2])  # fmt: skip
@@ -241,8 +246,11 @@ def _propagate(E, i, Y, dt, k, cum, series):
 @njit(cache=True, error_model="numpy")
 def _propagate_all(E, tc, tf, cum, k, Y, fresh, stamp, moved):
     """Every vehicle's mean over its new IMU interval (``moved[i]``: it had one). When every vehicle
-    has one and every |w dt| is inside exp's series range (the rule), one branch-free loop that
-    vectorises across vehicles; otherwise vehicle by vehicle (the same numbers)."""
+    has one and every |w dt| is inside exp's series range (the rule), exp's coefficients come from
+    its series (no branch per vehicle); otherwise from :func:`auv_gym.so3.exp_coefficients`, which
+    gives the same numbers inside that range. One loop, one inlined copy of :func:`_propagate`: the
+    loop does not vectorise either way (the estimate's rows are (N, 24), vehicle-major), and a
+    second copy cost compile time for nothing."""
     n = E.shape[0]
     every = True
     for i in range(n):
@@ -250,17 +258,10 @@ def _propagate_all(E, tc, tf, cum, k, Y, fresh, stamp, moved):
         moved[i] = fresh[i, sn.IMU_SLOT] != 0 and dt > 0.0
         w0, w1, w2 = _rate(E, i, Y)
         every &= moved[i] and (w0 * w0 + w1 * w1 + w2 * w2) * dt * dt < SERIES_ANGLE2
-    if every:
-        for i in range(n):
-            dt = stamp[i, sn.IMU_SLOT] - tf[i]
-            _propagate(E, i, Y, dt, k, cum, True)
-            tc[i] += dt
-            tf[i] = stamp[i, sn.IMU_SLOT]
-        return
     for i in range(n):
         if moved[i]:
             dt = stamp[i, sn.IMU_SLOT] - tf[i]
-            _propagate(E, i, Y, dt, k, cum, False)
+            _propagate(E, i, Y, dt, k, cum, every)
             tc[i] += dt
             tf[i] = stamp[i, sn.IMU_SLOT]
 
@@ -300,7 +301,7 @@ def _kalman(E, P, i, H, r, noise, m, gate, tau, g, scratch):
     after another (independent noises: the same posterior as the joint update), each a symmetric
     rank-one downdate P <- P - w w^T with w = P h^T / sqrt(s), s = h P h^T + n, and the correction
     d += w (r - h d) / sqrt(s); d, a correction of eps_0, is moved to now by F(tau) and applied on
-    the group: X_hat <- exp(d) X_hat, b_hat <- b_hat + d_b. ``scratch`` (12, 15) is scratch."""
+    the group: X_hat <- exp(d) X_hat, b_hat <- b_hat + d_b. ``scratch`` (12, ROW_WIDTH) is scratch."""
     # scratch rows: 0:3 H P, 3:6 S, 6:9 S^-1, 9 w, 10 d, 11 (3,) for _correct
     if tau > 0.0:  # H <- H F(tau); u G_e = g (u_1, -u_0, 0) for a row u
         for b in range(m):
@@ -330,10 +331,11 @@ def _kalman(E, P, i, H, r, noise, m, gate, tau, g, scratch):
                 d2 += r[a] * scratch[6 + a, b] * r[b]
         if not d2 <= gate:  # NaN fails too
             return False
-    for a in range(15):
+    width = P.shape[2]  # ROW_WIDTH, read at run time: see ROW_WIDTH
+    for a in range(width):
         scratch[10, a] = 0.0
     for b in range(m):
-        for a in range(15):
+        for a in range(width):
             scratch[9, a] = 0.0
         for c in range(9):
             q = H[b, c]
@@ -349,12 +351,10 @@ def _kalman(E, P, i, H, r, noise, m, gate, tau, g, scratch):
         for a in range(15):
             scratch[9, a] *= scale
             scratch[10, a] += scratch[9, a] * e
-        for a in range(15):
+        for a in range(15):  # whole rows: P[c, a] - w_c w_a is P[a, c] - w_a w_c, so P stays exactly symmetric
             wa = scratch[9, a]
-            for c in range(a, 15):
-                q = P[i, a, c] - wa * scratch[9, c]
-                P[i, a, c] = q
-                P[i, c, a] = q
+            for c in range(width):
+                P[i, a, c] -= wa * scratch[9, c]
     if tau > 0.0:  # d[0:9] <- F(tau) d[0:9]
         q0, q1 = scratch[10, 0], scratch[10, 1]
         for a in range(3):
@@ -575,7 +575,7 @@ class Estimator:
         latency = config.fix.latency if config.fix is not None else 0.0
         ring = int(math.ceil(latency * imu.rate)) + 4
         self._E = np.zeros((n, _E_SIZE))
-        self._P = np.zeros((n, ERROR_SIZE, ERROR_SIZE))
+        self._P = np.zeros((n, ERROR_SIZE, ROW_WIDTH))  # column 15 is padding, always 0: see ROW_WIDTH
         self._tc = np.zeros(n)  # IMU time since the covariance's chunk began (s)
         self._tf, self._cum = np.zeros(n), np.zeros((n, 3))
         self._ring_t, self._ring_c = np.full((n, ring), -np.inf), np.zeros((n, ring, 3))
@@ -584,7 +584,7 @@ class Estimator:
         """Per vehicle (N, 6), in :data:`COUNTERS` order: updates made by each sensor this episode."""
         self.state = np.zeros((n, 18))
         """The estimate (N, 18), laid out as the simulator's state: b, R (row-major), nu, Omega."""
-        self._scratch = np.zeros((12, 15))
+        self._scratch = np.zeros((12, ROW_WIDTH))
         self._W = np.zeros((4, 15, 15))
 
     def reset(self, index, X_true, errors, t: float = 0.0) -> None:
@@ -613,7 +613,8 @@ class Estimator:
         rows[:, _E_V : _E_V + 3] -= np.einsum("nij,nj->ni", J, eps[:, 3:6])
         rows[:, _E_P : _E_P + 3] = np.einsum("nij,nj->ni", e, X[:, 0:3]) - np.einsum("nij,nj->ni", J, eps[:, 6:9])
         self._E[index] = rows
-        self._P[index] = self._P0
+        self._P[index] = 0.0
+        self._P[index, :, :ERROR_SIZE] = self._P0
         self._tc[index] = 0.0
         self._tf[index], self._cum[index] = t, 0.0
         self._ring_t[index], self._ring_c[index], self._head[index] = -np.inf, 0.0, 0
@@ -664,7 +665,7 @@ class Estimator:
         propagation applied first), in :data:`ERROR_SIZE` order: rotation, velocity, position (world
         frame), gyro bias, accelerometer bias (a copy)."""
         _flush_all(self._E, self._P, self._tc, self._k, self._W)
-        return self._P.copy()
+        return self._P[:, :, :ERROR_SIZE].copy()
 
     def standard_deviations(self, index=None) -> np.ndarray:
         """The filter's position and attitude standard deviations (k, 2) of the vehicles ``index`` (all

@@ -404,8 +404,7 @@ def _turn_in_series_range(m):
 @njit(cache=True, error_model="numpy", inline="always")
 def _log_series(m):
     """log(m) for a rotation m (row-major) below 0.05 rad: vee(m - m^T) / 2 = sin(angle) n scaled by
-    asin(s) / s, its series in s to s^6 (truncation below 4e-13, relative). Branch-free, so that the
-    loop over vehicles vectorises."""
+    asin(s) / s, its series in s to s^6 (truncation below 4e-13, relative). No calls or divisions."""
     w0, w1, w2 = 0.5 * (m[7] - m[5]), 0.5 * (m[2] - m[6]), 0.5 * (m[3] - m[1])
     s2 = w0 * w0 + w1 * w1 + w2 * w2
     k = 1.0 + s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0)))
@@ -445,23 +444,11 @@ def _imu_readings(V, c, X, Y, stamp, i, t, g, Z, w0, w1, w2):
 
 
 @njit(cache=True, error_model="numpy")
-def _sample_imus(V, c, X, Y, stamp, t, g, fresh, every, Z):
-    """The IMU samples of the vehicles whose IMU is due (``fresh``; ``every``: all of them) at their
-    times t. When every vehicle samples and every interval's rotation is inside the log's series range
-    (the rule), one branch-free loop that vectorises across vehicles; otherwise vehicle by vehicle,
-    with :func:`auv_gym.so3.log3` beyond the series' range (the same numbers inside it)."""
-    n = X.shape[0]
-    series = every
-    if every:
-        for i in range(n):
-            series &= _turn_in_series_range(_imu_turn(V, X, i))
-    if series:
-        for i in range(n):
-            w0, w1, w2 = _log_series(_imu_turn(V, X, i))
-            _imu_readings(V, c, X, Y, stamp, i, t[i], g, Z, w0, w1, w2)
-        return
+def _sample_imus(V, c, X, Y, stamp, t, g, fresh, Z):
+    """The IMU samples of the vehicles whose IMU is due (``fresh``) at their times t, vehicle by
+    vehicle: the log by its series inside its range (the rule), by :func:`auv_gym.so3.log3` beyond."""
     M, out = np.empty((3, 3)), np.empty(3)
-    for i in range(n):
+    for i in range(X.shape[0]):
         if fresh[i, IMU_SLOT]:
             m = _imu_turn(V, X, i)
             if _turn_in_series_range(m):
@@ -517,7 +504,7 @@ def _sample(V, S, c, outages, t, X, Y, fresh, stamp, Z, raw):
         for i in range(n):
             if fresh[i, IMU_SLOT]:
                 _imu_normals_one(S, i, Z, raw)
-    _sample_imus(V, c, X, Y, stamp, t, g, fresh, every, Z)
+    _sample_imus(V, c, X, Y, stamp, t, g, fresh, Z)
     for i in range(n):
         ti = t[i]
         rate = c[_C_RATE + DVL_SLOT]

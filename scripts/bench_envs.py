@@ -5,8 +5,9 @@ SyncVectorEnv of single envs, the SB3 VecEnv, the "ocean" world against the nomi
 machine's load, as ``uptime`` gives it), full-torque actions (an episode end every few steps) against
 zero actions, sustained random actions in long episodes (an exploring agent) against zero actions, the
 physics at N = 4096, the SB3 VecEnv's step against the native vector env's, thruster actions against
-wrench actions, and the time per rgb_array frame; each target of issue 28 beside its figure, the CPU
-model in the header. ``--only thrusters`` prints the thruster line alone.
+wrench actions, the estimated observation against the true one, and the time per rgb_array frame; each
+target of issues 23, 25 and 28 beside its figure, the CPU model in the header. ``--only thrusters`` and
+``--only estimated`` print that line alone.
 """
 
 from __future__ import annotations
@@ -134,6 +135,37 @@ def print_thruster_ratio() -> None:
               f"{load}) | {ratio} | >= 0.80 |")  # fmt: skip
 
 
+def estimated_ratio(env_id="AUVHeave-v0", n=1024, steps=30, rounds=7):
+    """Native vector env throughput of ``env_id`` at N = n with ``observation="estimated"`` (sensors and
+    navigation filter, docs/sensors.md) over the true observation's, zero actions, ``steps`` steps each
+    in alternation in this process, per CPU second: the ratio of each round (issue 25's target: >= 0.5)."""
+    envs = {mode: gym.make_vec(env_id, num_envs=n, observation=mode) for mode in ("true", "estimated")}
+    actions = np.zeros((n, envs["true"].single_action_space.shape[0]), np.float32)
+    for venv in envs.values():  # compiles and first reset, untimed
+        venv.reset(seed=0)
+        for _ in range(5):
+            venv.step(actions)
+    ratios = []
+    for _ in range(rounds):
+        cpu = {}
+        for mode, venv in envs.items():
+            c0 = time.process_time()
+            for _ in range(steps):
+                venv.step(actions)
+            cpu[mode] = time.process_time() - c0
+        ratios.append(cpu["true"] / cpu["estimated"])
+    return ratios
+
+
+def print_estimated_ratio() -> None:
+    """The estimated-observation line of the table."""
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    r = np.array(estimated_ratio())
+    print(f'| observation="estimated" / "true", AUVHeave-v0 native vector env N = 1024, zero actions, per cpu second, '
+          f"stepped in alternation (load {load}) | median {np.median(r):.2f} ({r.min():.2f} to {r.max():.2f} over "
+          f"{len(r)} rounds) | >= 0.50 |")  # fmt: skip
+
+
 def saturated_ratio(env_id, n=1024, steps=300, rounds=3):
     """Native vector env throughput of ``env_id`` at N = n with full-torque actions (every axis +1:
     episodes end by divergence every few steps, so the autoreset works all the time) and with zero
@@ -253,10 +285,11 @@ def render_times(env_id, frames=600):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", choices=["thrusters"], help="print one line of the table")
-    if parser.parse_args().only == "thrusters":
+    parser.add_argument("--only", choices=["thrusters", "estimated"], help="print one line of the table")
+    only = parser.parse_args().only
+    if only is not None:
         print(f"CPU: {cpu_model()}, {os.cpu_count()} cores\n\n| measurement | value | target |\n|---|---|---|")
-        print_thruster_ratio()
+        (print_thruster_ratio if only == "thrusters" else print_estimated_ratio)()
         return
     per_step = single_step_times(("AUVHeave-v0", "Pendulum-v1"))
     auv, pendulum = per_step["AUVHeave-v0"], per_step["Pendulum-v1"]
@@ -287,6 +320,7 @@ def main():
                 f"(load {load}) | {ocean / nominal:.2f} ({ocean:,.0f} / {nominal:,.0f} env-steps/s) | {target} |"
             )
     print_thruster_ratio()
+    print_estimated_ratio()
     for env_id in ("AUVAttitude-v0", "AUVSurvey-v0"):
         saturated, zero, ends = saturated_ratio(env_id)
         print(

@@ -31,7 +31,7 @@ from scipy.stats import chi2
 
 from . import sensors as sn
 from . import so3
-from .so3 import SERIES_ANGLE2, exp_coefficients, exp_entries, exp_entries_from, exp_series, log3
+from .so3 import exp_coefficients, exp_entries, exp_entries_from, log3
 from .validation import positive_int, real_array
 
 ERROR_SIZE = 15
@@ -211,13 +211,12 @@ def _rate(E, i, Y):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _propagate(E, i, Y, dt, k, cum, series):
+def _propagate(E, i, Y, dt, k, cum):
     """Vehicle i's mean over an IMU interval dt from its gyro and accelerometer readings (interval
     means, the specific force in the body frame at the interval's start): p += v dt + (R a + g e3)
     dt^2 / 2, v += (R a + g e3) dt, R <- R exp(hat(w dt)), with w, a the bias-corrected readings;
-    the displacement is added to cum[i] (3,). ``series``: |w dt| is known to be below 0.05 rad, so
-    exp's coefficients are its series; the numbers are those of :func:`auv_gym.so3.exp_coefficients`
-    either way."""
+    the displacement is added to cum[i] (3,). One vehicle at a time, in the filter's loop over vehicles
+    (the estimate's rows are vehicle-major, (N, 24): a loop across vehicles would not vectorise)."""
     w0, w1, w2 = _rate(E, i, Y)
     a0, a1, a2 = (Y[i, sn.ACCEL] - E[i, _E_BA], Y[i, sn.ACCEL + 1] - E[i, _E_BA + 1],
                   Y[i, sn.ACCEL + 2] - E[i, _E_BA + 2])  # fmt: skip
@@ -232,7 +231,7 @@ def _propagate(E, i, Y, dt, k, cum, series):
         E[i, _E_V + a] += f * dt
     x0, x1, x2 = w0 * dt, w1 * dt, w2 * dt
     t2 = x0 * x0 + x1 * x1 + x2 * x2
-    ca, cb = exp_series(t2) if series else exp_coefficients(t2)
+    ca, cb = exp_coefficients(t2)  # (its series below 0.05 rad, the rule)
     e = exp_entries_from(x0, x1, x2, t2, ca, cb)
     for r in range(3):
         q = _E_R + 3 * r
@@ -241,29 +240,6 @@ def _propagate(E, i, Y, dt, k, cum, series):
         E[i, q + 1] = m0 * e[1] + m1 * e[4] + m2 * e[7]
         E[i, q + 2] = m0 * e[2] + m1 * e[5] + m2 * e[8]
     E[i, _E_W], E[i, _E_W + 1], E[i, _E_W + 2] = w0, w1, w2
-
-
-@njit(cache=True, error_model="numpy")
-def _propagate_all(E, tc, tf, cum, k, Y, fresh, stamp, moved):
-    """Every vehicle's mean over its new IMU interval (``moved[i]``: it had one). When every vehicle
-    has one and every |w dt| is inside exp's series range (the rule), exp's coefficients come from
-    its series (no branch per vehicle); otherwise from :func:`auv_gym.so3.exp_coefficients`, which
-    gives the same numbers inside that range. One loop, one inlined copy of :func:`_propagate`: the
-    loop does not vectorise either way (the estimate's rows are (N, 24), vehicle-major), and a
-    second copy cost compile time for nothing."""
-    n = E.shape[0]
-    every = True
-    for i in range(n):
-        dt = stamp[i, sn.IMU_SLOT] - tf[i]
-        moved[i] = fresh[i, sn.IMU_SLOT] != 0 and dt > 0.0
-        w0, w1, w2 = _rate(E, i, Y)
-        every &= moved[i] and (w0 * w0 + w1 * w1 + w2 * w2) * dt * dt < SERIES_ANGLE2
-    for i in range(n):
-        if moved[i]:
-            dt = stamp[i, sn.IMU_SLOT] - tf[i]
-            _propagate(E, i, Y, dt, k, cum, every)
-            tc[i] += dt
-            tf[i] = stamp[i, sn.IMU_SLOT]
 
 
 # --------------------------------------------------------------------------- updates
@@ -400,18 +376,21 @@ def _clear(H):
 
 @njit(cache=True, error_model="numpy")
 def _update_all(E, P, tc, tf, cum, ring_t, ring_c, head, counts, k, Y, fresh, stamp, scratch, W):
-    """Every vehicle's filter step for the readings of one clock instant: the IMU interval first (the
-    mean; the covariance's chunk closed once it holds :data:`CHUNK` s of IMU time), then each aiding
-    reading's Kalman update (:func:`_kalman`): DVL, depth, magnetometer, acoustic fix (gated)."""
+    """Every vehicle's filter step for the readings of one clock instant, vehicle by vehicle: the IMU
+    interval first (the mean, :func:`_propagate`; the covariance's chunk closed once it holds
+    :data:`CHUNK` s of IMU time), then each aiding reading's Kalman update (:func:`_kalman`): DVL, depth,
+    magnetometer, acoustic fix (gated)."""
     n = E.shape[0]
     g = k[_K_G]
     H, r, noise = np.zeros((3, 15)), np.zeros(3), np.zeros(3)
     ps = np.empty(3)
     nring = ring_t.shape[1]
-    moved = np.empty(n, np.bool_)
-    _propagate_all(E, tc, tf, cum, k, Y, fresh, stamp, moved)
     for i in range(n):
-        if moved[i]:
+        dt = stamp[i, sn.IMU_SLOT] - tf[i]
+        if fresh[i, sn.IMU_SLOT] != 0 and dt > 0.0:  # the mean over the new IMU interval
+            _propagate(E, i, Y, dt, k, cum)
+            tc[i] += dt
+            tf[i] = stamp[i, sn.IMU_SLOT]
             if tc[i] >= CHUNK - 1e-9:
                 _chunk(E, P, i, tc[i], k, W)
                 tc[i] = 0.0

@@ -28,6 +28,10 @@ by Optuna's CMA-ES sampler within a budget stated as trials x seeds per trial (d
 seeds. docs/tuning.md gives the procedure, the budget in env steps, episodes and wall time, and the
 comparison with the CEM on held-out seeds.
 
+The NMPC (:func:`tune_nmpc`, ``auv-gym tune --controllers nmpc --method optuna``): the same Optuna search, budget
+and objective over its settings, not gains (:func:`nmpc_search_space`: log terminal weight, log effort scale,
+log pseudo-Huber delta, horizon, log step; the RK4 substeps follow the step), into its own file (docs/nmpc.md).
+
 Vehicles (``vehicle``): ODIN's episodes are the ``AUV*`` ids'; another vehicle's are its registered ids'
 (the BlueROV2 ids: thruster mode, the controllers' wrench through the allocator), and its results go to its
 own tables (:func:`auv_gym.control.vehicle_table`).

@@ -28,10 +28,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from nmpc_benchmark import _replace_block
 
 from baselines.harness.specs import evaluate_spec, resolve
-from baselines.io import provenance, write_atomic, write_json_atomic
-from baselines.studies.robustness import ENVS, SEVERITIES, markdown, plot
+from baselines.io import write_json_atomic
+from baselines.studies.robustness import ENVS, SEVERITIES, markdown, save
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 OUT = DOCS / "results" / "nmpc" / "robustness"
@@ -132,12 +133,7 @@ def main(argv=None) -> None:
         results[env] = {**published_curves(env, seeds, severities), "nmpc": curve(by, severities, "nmpc")}
     if not results:
         return
-    payload = {"world": WORLD, "severities": severities, "seeds": seeds, "envs": results,
-               "provenance": provenance(seeds)}  # fmt: skip
-    write_json_atomic(OUT / "robustness.json", payload)
-    write_atomic(OUT / "robustness.md", markdown(payload))
-    for env in results:
-        plot(results[env], env, WORLD, len(seeds), OUT / f"{env}_robustness.png")
+    payload = save(results, WORLD, severities, seeds, OUT)
     print(markdown(payload), flush=True)
     if args.docs:
         page_block(payload)
@@ -148,12 +144,7 @@ def page_block(payload: dict) -> None:
     text = markdown(payload).split("\n", 2)[2].replace("\n## ", "\n### ").replace("\n\n\n", "\n\n")
     figures = "".join(f"![{env}_robustness.png](results/nmpc/robustness/{env}_robustness.png)\n"
                       for env in payload["envs"])  # fmt: skip
-    content = PAGE.read_text()
-    if BEGIN not in content or END not in content:
-        raise ValueError(f"{PAGE}: no generated block; add the lines {BEGIN!r} and {END!r}")
-    head, rest = content.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    write_atomic(PAGE, f"{head}{BEGIN}\n\n{figures}\n{text.strip()}\n\n{END}{tail}")
+    _replace_block(PAGE, f"{figures}\n{text.strip()}\n", BEGIN, END)
 
 
 if __name__ == "__main__":

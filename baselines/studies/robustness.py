@@ -96,11 +96,17 @@ def robustness(policies=BASELINES, envs=ENVS, severities=SEVERITIES, seeds=DEFAU
             pooled = f" x {curve['models']} models" if curve["models"] > 1 else ""
             log(f"{env} {spec.label}: {len(severities)} severities x {len(seeds)} episodes{pooled} in "
                 f"{time.perf_counter() - start:.0f} s")  # fmt: skip
+    return save(results, world, severities, seeds, out)
+
+
+def save(results: dict, world: str, severities, seeds, out: Path) -> dict:
+    """Write a study's ``results`` (env -> policy -> curve) to ``out``: robustness.json, robustness.md and one
+    figure per env, each atomically; returns the JSON payload."""
     payload = {"world": world, "severities": severities, "seeds": seeds, "envs": results,
                "provenance": provenance(seeds)}  # fmt: skip
     write_json_atomic(out / "robustness.json", payload)
     write_atomic(out / "robustness.md", markdown(payload))
-    for env in envs:
+    for env in results:
         plot(results[env], env, world, len(seeds), out / f"{env}_robustness.png")
     return payload
 

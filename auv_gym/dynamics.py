@@ -289,6 +289,14 @@ def _scatter(src, lo, n, dst, cols):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _record(states, k, x, lo, n):
+    """states[k, lo:lo+n] = the lanes' state x after step k, if the caller passed ``states`` (the
+    branch is compiled out when it did not: numba prunes ``is None`` on an omitted argument)."""
+    if states is not None:
+        _scatter(x, lo, n, states[k], STATE_SIZE)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _load_block(X, force, torque, current, lo, n, x, u):
     """A block's state and inputs into its lanes (``n`` vehicles from ``lo``)."""
     _gather(X, lo, n, x, 0, STATE_SIZE)
@@ -316,10 +324,16 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
     at velocity ``current`` (N, 3); P: (N or 1, P_SIZE); T: the method's table. The blocks are split
     into ``n_chunks`` work units (1 for the serial kernel, at most the block count). It returns False
     (and changes nothing) if an input is not finite.
+
+    With ``states`` (n_steps, N, 18), a C-contiguous float64 array, it also writes the state after
+    each step k into ``states[k]`` (the sensors' sample instants inside one control step: one call
+    instead of n_steps). That is a second compiled specialisation (numba compiles one per signature,
+    on first use); without it the recording is compiled out, so the existing calls run the code they
+    ran before.
     """
     width = LANES if simd else 1
 
-    def advance(X, force, torque, current, P, T, h, n_steps, n_chunks):
+    def advance(X, force, torque, current, P, T, h, n_steps, n_chunks, states=None):
         if not (all_within_input_limit(force) and all_within_input_limit(torque)):
             return False
         N = X.shape[0]
@@ -344,7 +358,7 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
                 n = min(width, N - lo)
                 _load_block(X, force, torque, current, lo, n, x, u)
                 _gather_table(P, lo, n, p, 0, P.shape[1])  # usually one shared row (broadcast above)
-                for _ in range(n_steps):
+                for k in range(n_steps):
                     for s in range(S):
                         _stage_state(s, x, table, lie, h, K, xs, w, n)
                         _stage_rates(s, xs, u, p, attitude_only, lie, K, n)
@@ -352,6 +366,7 @@ def cf_advance(attitude_only: bool, lie: bool, simd: bool, parallel: bool):
                     for l in range(n):
                         for q in range(STATE_SIZE):
                             x[q, l] = xs[q, l]
+                    _record(states, k, x, lo, n)
                 _scatter(x, lo, n, X, STATE_SIZE)
         return True
 
@@ -513,11 +528,12 @@ def _lgvi_end(x, x_new, u, u_next, p, h, thesis, F, n):
 @functools.cache
 def lgvi_advance(thesis: bool, simd: bool, parallel: bool):
     """The fused LGVI kernel (``thesis``: the thesis' update), compiled on first use as
-    :func:`cf_advance`: ``advance(X, force, torque, current, P, h, n_steps, n_chunks)``, the inputs
-    held over each step (tau^- = tau^+). It returns False on non-finite input."""
+    :func:`cf_advance`: ``advance(X, force, torque, current, P, h, n_steps, n_chunks, states=None)``,
+    the inputs held over each step (tau^- = tau^+), ``states`` as there. It returns False on non-finite
+    input."""
     width = LANES if simd else 1
 
-    def advance(X, force, torque, current, P, h, n_steps, n_chunks):
+    def advance(X, force, torque, current, P, h, n_steps, n_chunks, states=None):
         if not (all_within_input_limit(force) and all_within_input_limit(torque)):
             return False
         N = X.shape[0]
@@ -539,10 +555,11 @@ def lgvi_advance(thesis: bool, simd: bool, parallel: bool):
                 n = min(width, N - lo)
                 _load_block(X, force, torque, current, lo, n, x, u)
                 _gather_table(P, lo, n, p, 0, P.shape[1])  # usually one shared row (broadcast above)
-                for _ in range(n_steps):
+                for k in range(n_steps):
                     _lgvi_begin(x, u, p, h, thesis, x_new, F, gf, active, n)
                     _lgvi_end(x, x_new, u, u, p, h, thesis, F, n)
                     x, x_new = x_new, x
+                    _record(states, k, x, lo, n)
                 _scatter(x, lo, n, X, STATE_SIZE)
         return True
 

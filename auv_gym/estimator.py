@@ -27,7 +27,6 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.stats import chi2
 
 from . import sensors as sn
 from . import so3
@@ -481,6 +480,14 @@ def _state_rows(E, out):
             out[i, 3 + a] = E[i, _E_R + a]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def position_attitude_deviations(P, i):
+    """(sqrt(trace P_pp) (m), sqrt(trace P_RR) (rad)) of vehicle i's stored covariance P (N, 15,
+    :data:`ROW_WIDTH`), as :meth:`Estimator.standard_deviations` computes them, for a compiled caller
+    (the envs' estimated observation)."""
+    return math.sqrt(P[i, 6, 6] + P[i, 7, 7] + P[i, 8, 8]), math.sqrt(P[i, 0, 0] + P[i, 1, 1] + P[i, 2, 2])
+
+
 @njit(cache=True, error_model="numpy")
 def _errors(E, X, biases, out):
     """eps with X = exp(eps) X_hat and beta = b - b_hat, per vehicle (N, 15)."""
@@ -546,6 +553,8 @@ class Estimator:
             u1 /= np.linalg.norm(u1)
             k[_K_U : _K_U + 6] = np.concatenate([u1, np.cross(m, u1)])  # an orthonormal basis of the plane normal to m
         k[_K_G] = config.gravity
+        from scipy.stats import chi2  # imported here: the envs import this module, and need no scipy.stats
+
         k[_K_GATE] = math.inf if gate_probability >= 1.0 else float(chi2.ppf(gate_probability, 3))
         self._k = k
         u = config.initial

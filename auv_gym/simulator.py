@@ -336,8 +336,13 @@ class Simulator:
 
     # ------------------------------------------------------------------ stepping
 
-    def step(self, force, torque, n_steps: int = 1) -> None:
+    def step(self, force, torque, n_steps: int = 1, states=None) -> None:
         """Advance ``n_steps`` steps of ``dt`` with body ``force`` and ``torque`` (N, 3) held.
+
+        ``states``: an optional (n_steps, N, 18) C-contiguous float64 array into which the kernel
+        writes the packed state after each step (laid out as :meth:`get_state`), in the same call: for
+        a caller that needs the states between steps (the estimated envs' sensors) without a call per
+        step. The states are those of ``n_steps`` single steps, bit for bit.
 
         Raises ``ValueError`` (state unchanged) for wrong shapes or non-finite inputs.
         """
@@ -352,8 +357,14 @@ class Simulator:
             force = self._kernel_input(force, "force")
         if torque.__class__ is not np.ndarray or torque.shape != self._input_shape or torque.dtype != np.float64:
             torque = self._kernel_input(torque, "torque")
-        if not self._advance(self._X, force, torque, self._current, self._P, *self._method_args, n_steps,
-                             self._n_chunks):  # fmt: skip
+        if states is None:
+            done = self._advance(self._X, force, torque, self._current, self._P, *self._method_args, n_steps,
+                                 self._n_chunks)  # fmt: skip
+        else:
+            self._check_states_buffer(states, n_steps)
+            done = self._advance(self._X, force, torque, self._current, self._P, *self._method_args, n_steps,
+                                 self._n_chunks, states)  # fmt: skip
+        if not done:
             # The kernel changed nothing: say which input, as given, is non-finite or out of range.
             for name, value in (("force", given_force), ("torque", given_torque)):
                 value = self._vectors(value, name)
@@ -361,6 +372,14 @@ class Simulator:
                     raise ValueError(f"{name} must be at most {INPUT_LIMIT:g} (N or Nm) per axis, the range the "
                                      f"model accepts; got {np.abs(value).max():.3g}")  # fmt: skip
         self.t += n_steps * self.dt
+
+    def _check_states_buffer(self, states, n_steps) -> None:
+        """Refuse a ``states`` buffer that :meth:`step`'s kernel cannot write as it is."""
+        shape = (n_steps, self.num_envs, dyn.STATE_SIZE)
+        if not (states.__class__ is np.ndarray and states.shape == shape and states.dtype == np.float64
+                and states.flags.c_contiguous and states.flags.writeable):  # fmt: skip
+            raise ValueError(f"states must be a writeable C-contiguous float64 array of shape {shape} (n_steps, "
+                             f"num_envs, {dyn.STATE_SIZE}), got {getattr(states, 'shape', states)!r}")  # fmt: skip
 
     def kernel_parts(self) -> tuple:
         """``(advance, X, current, P, method_args)``: what :meth:`step` hands its compiled kernel, for

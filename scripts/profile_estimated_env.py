@@ -74,7 +74,7 @@ def main(argv=None) -> dict:
         c = {key: value * scale for key, value in clock.items()}
         rows["true env step"].append(c["true"])
         rows["estimated env step"].append(c["estimated"])
-        rows["physics (five single steps)"].append(c["integrate"] - c["sensors"] - c["filter"] - c["state rows"])
+        rows["physics (one fused call)"].append(c["integrate"] - c["sensors"] - c["filter"] - c["state rows"])
         rows["sensors (_sample)"].append(c["sensors"])
         rows["filter (_update_all)"].append(c["filter"])
         rows["state rows"].append(c["state rows"])

@@ -99,3 +99,44 @@ def test_large_rotation_steps_take_the_trigonometric_branch_per_lane():
     one.step(np.zeros(3), np.zeros(3), n_steps=10)
     assert np.array_equal(one.get_state()[0], block.get_state()[5])
     assert so3.orthogonality_error(block.R).max() < 1e-14  # exact exponentials: R stays on SO(3)
+
+
+def _batch(name, simd, attitude_only):
+    """advance()'s batch (per-vehicle parameters and currents, some spinning fast), not yet stepped,
+    and its held inputs."""
+    variants = param_variants()
+    n = 2 * LANES + 5
+    sim = Simulator([variants[i % len(variants)] for i in range(n)], integrator=name, num_envs=n,
+                    attitude_only=attitude_only, simd=simd, parallel=False)  # fmt: skip
+    b, R, nu, Om, f, tq = initial_batch(seed=1, attitude_only=attitude_only)
+    k = np.arange(n) % len(b)
+    sim.reset(b[k], R[k], nu[k], Om[k])
+    if not attitude_only:
+        sim.current = 0.4 * np.random.default_rng(3).normal(size=(n, 3))
+    return sim, f[k], tq[k]
+
+
+@pytest.mark.parametrize(("name", "simd"), [("rkcg4", True), ("rkcg4", False), ("lgvi", True)])
+def test_recorded_states_are_the_single_steps(name, simd):
+    """``step(n_steps=k, states=buffer)`` (one kernel call, the estimated envs' physics) writes into
+    buffer[j] exactly the state that j + 1 single-step calls reach, and ends where they end (bit for
+    bit: the recording only copies the lanes out). Both kernel families; the vectorised layout and the
+    one-lane one for the explicit kernel (each a compile of its own: the threaded kernel's recording
+    is the same copy inside the same chunk loop, left to test_threaded_kernel_equals_serial's split)."""
+    attitude_only = INTEGRATORS[name].attitude_only
+    fused, f, tq = _batch(name, simd, attitude_only)
+    single, _, _ = _batch(name, simd, attitude_only)
+    buffer = np.full((7, fused.num_envs, 18), np.nan)
+    fused.step(f, tq, n_steps=7, states=buffer)
+    for j in range(7):
+        single.step(f, tq)
+        assert np.array_equal(buffer[j], single.get_state()), j
+    assert np.array_equal(fused.get_state(), single.get_state())
+
+
+def test_a_states_buffer_of_the_wrong_shape_is_refused():
+    """A states buffer that the kernel cannot write as it is gets a ValueError naming it, nothing stepped."""
+    sim = Simulator(num_envs=2)
+    with pytest.raises(ValueError, match="states must be a writeable C-contiguous float64 array of shape"):
+        sim.step(np.zeros(3), np.zeros(3), n_steps=3, states=np.zeros((2, 2, 18)))
+    assert np.array_equal(sim.get_state()[:, 3:12], np.tile(np.eye(3).ravel(), (2, 1)))

@@ -18,6 +18,7 @@ from numba import njit
 
 from ..disturbances import DisturbanceState, scaled, sensors_of
 from ..disturbances import resolve as resolve_disturbances
+from ..estimator import position_attitude_deviations
 from ..missions import Mission, get_mission, initial_state, packed_initial_state, parse_initial_errors
 from ..missions import compiled_state_orders as compiled_initial_states
 from ..references import REF_SIZE, unpack
@@ -121,6 +122,52 @@ def observation_bounds(fields) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _observe_row(X, REF, n, ph, offsets, obs, err, Q, w, v, om, write_obs, write_err):
+    """Vehicle n's observation row obs[n] (float32, fields at ``offsets``) from its state X[n],
+    reference row REF[n] and phase ph, if ``write_obs``, and its error norms err[n] (|x|, |log Q|,
+    |v|, |omega|), if ``write_err`` (both constants at every call site; the estimated observation
+    needs the row of the estimate and the norms of the truth). Q (3, 3), w, v, om (3,) are scratch.
+    Rows are read as X[n, q], not through a view X[n]: a numba view costs a reference-count pair."""
+    for i in range(3):
+        for j in range(3):  # Q = R_r^T R
+            Q[i, j] = REF[n, 3 + i] * X[n, 3 + j] + REF[n, 6 + i] * X[n, 6 + j] + REF[n, 9 + i] * X[n, 9 + j]
+    e0 = e1 = e2 = 0.0
+    if offsets[0] >= 0:  # R_r^T (b - b_r)
+        d0, d1, d2 = X[n, 0] - REF[n, 0], X[n, 1] - REF[n, 1], X[n, 2] - REF[n, 2]
+        e0 = REF[n, 3] * d0 + REF[n, 6] * d1 + REF[n, 9] * d2
+        e1 = REF[n, 4] * d0 + REF[n, 7] * d1 + REF[n, 10] * d2
+        e2 = REF[n, 5] * d0 + REF[n, 8] * d1 + REF[n, 11] * d2
+    # nu_t = nu_r + Omega_r x x, then v = nu - Q^T nu_t, omega = Omega - Q^T Omega_r
+    t0 = REF[n, 12] + REF[n, 16] * e2 - REF[n, 17] * e1
+    t1 = REF[n, 13] + REF[n, 17] * e0 - REF[n, 15] * e2
+    t2 = REF[n, 14] + REF[n, 15] * e1 - REF[n, 16] * e0
+    for j in range(3):
+        v[j] = X[n, 12 + j] - (Q[0, j] * t0 + Q[1, j] * t1 + Q[2, j] * t2)
+        om[j] = X[n, 15 + j] - (Q[0, j] * REF[n, 15] + Q[1, j] * REF[n, 16] + Q[2, j] * REF[n, 17])
+    if write_obs:
+        if offsets[0] >= 0:
+            obs[n, offsets[0]], obs[n, offsets[0] + 1], obs[n, offsets[0] + 2] = e0, e1, e2
+        for i in range(3):
+            for j in range(3):
+                obs[n, offsets[1] + 3 * i + j] = min(max(Q[i, j], -1.0), 1.0)
+        for j in range(3):
+            if offsets[2] >= 0:
+                obs[n, offsets[2] + j] = v[j]
+            obs[n, offsets[3] + j] = om[j]
+            obs[n, offsets[4] + j] = min(max(X[n, 9 + j], -1.0), 1.0)  # g = R^T e3: the third row of R
+            for k, ref_at in ((5, 12), (6, 15), (7, 18), (8, 21)):  # nu_r, Omega_r, dnu_r, dOmega_r
+                if offsets[k] >= 0:
+                    obs[n, offsets[k] + j] = REF[n, ref_at + j]
+        obs[n, offsets[9]] = ph
+    if write_err:
+        log3(Q, w)
+        err[n, 0] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        err[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        err[n, 2] = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        err[n, 3] = math.sqrt(om[0] * om[0] + om[1] * om[1] + om[2] * om[2])
+
+
 @njit(cache=True, error_model="numpy")
 def _observe(X, REF, phase, offsets, obs, err):
     """Observation rows (float32, fields at ``offsets``: see :func:`kernel_offsets`) and error norms
@@ -130,44 +177,8 @@ def _observe(X, REF, phase, offsets, obs, err):
     w = np.empty(3)
     v = np.empty(3)
     om = np.empty(3)
-    with_position = offsets[0] >= 0
     for n in range(X.shape[0]):
-        x, r, o = X[n], REF[n], obs[n]
-        for i in range(3):
-            for j in range(3):  # Q = R_r^T R
-                Q[i, j] = r[3 + i] * x[3 + j] + r[6 + i] * x[6 + j] + r[9 + i] * x[9 + j]
-        e0 = e1 = e2 = 0.0
-        if with_position:  # R_r^T (b - b_r)
-            d0, d1, d2 = x[0] - r[0], x[1] - r[1], x[2] - r[2]
-            e0 = r[3] * d0 + r[6] * d1 + r[9] * d2
-            e1 = r[4] * d0 + r[7] * d1 + r[10] * d2
-            e2 = r[5] * d0 + r[8] * d1 + r[11] * d2
-        # nu_t = nu_r + Omega_r x x, then v = nu - Q^T nu_t, omega = Omega - Q^T Omega_r
-        t0 = r[12] + r[16] * e2 - r[17] * e1
-        t1 = r[13] + r[17] * e0 - r[15] * e2
-        t2 = r[14] + r[15] * e1 - r[16] * e0
-        for j in range(3):
-            v[j] = x[12 + j] - (Q[0, j] * t0 + Q[1, j] * t1 + Q[2, j] * t2)
-            om[j] = x[15 + j] - (Q[0, j] * r[15] + Q[1, j] * r[16] + Q[2, j] * r[17])
-        if offsets[0] >= 0:
-            o[offsets[0]], o[offsets[0] + 1], o[offsets[0] + 2] = e0, e1, e2
-        for i in range(3):
-            for j in range(3):
-                o[offsets[1] + 3 * i + j] = min(max(Q[i, j], -1.0), 1.0)
-        for j in range(3):
-            if offsets[2] >= 0:
-                o[offsets[2] + j] = v[j]
-            o[offsets[3] + j] = om[j]
-            o[offsets[4] + j] = min(max(x[9 + j], -1.0), 1.0)  # g = R^T e3: the third row of R
-            for k, ref_at in ((5, 12), (6, 15), (7, 18), (8, 21)):  # nu_r, Omega_r, dnu_r, dOmega_r
-                if offsets[k] >= 0:
-                    o[offsets[k] + j] = r[ref_at + j]
-        o[offsets[9]] = phase[n]
-        log3(Q, w)
-        err[n, 0] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-        err[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-        err[n, 2] = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        err[n, 3] = math.sqrt(om[0] * om[0] + om[1] * om[1] + om[2] * om[2])
+        _observe_row(X, REF, n, phase[n], offsets, obs, err, Q, w, v, om, True, True)
 
 
 @njit(cache=True, error_model="numpy")
@@ -243,22 +254,43 @@ def _terminations(X, err, reason):
         reason[n] = code
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _estimation_error_row(X, X_hat, n, out, E, w):
+    """out[n, 0:4] = (|b - b_hat|, the angle of R_hat^T R, |nu - nu_hat|, |Omega - Omega_hat|) of the
+    true packed state X[n] and the estimate X_hat[n]; E (3, 3) and w (3,) are scratch."""
+    for i in range(3):
+        for j in range(3):  # R_hat^T R
+            E[i, j] = X_hat[n, 3 + i] * X[n, 3 + j] + X_hat[n, 6 + i] * X[n, 6 + j] + X_hat[n, 9 + i] * X[n, 9 + j]
+    log3(E, w)
+    out[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    for k, at in ((0, 0), (2, 12), (3, 15)):
+        d0, d1, d2 = X[n, at] - X_hat[n, at], X[n, at + 1] - X_hat[n, at + 1], X[n, at + 2] - X_hat[n, at + 2]
+        out[n, k] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+
+
 @njit(cache=True, error_model="numpy")
-def _estimation_errors(X, X_hat, out):
-    """out[n] = (|b - b_hat|, the angle of R_hat^T R, |nu - nu_hat|, |Omega - Omega_hat|) of the true
-    packed states X and the estimates X_hat (N, 18)."""
-    E = np.empty((3, 3))
-    w = np.empty(3)
+def _observe_estimates(X, X_hat, REF, t, duration, offsets, low, high, P, obs, err, est):
+    """``observation="estimated"`` in one pass over the vehicles (true states X, estimates X_hat
+    (k, 18), references REF at their times t (k,), episode durations ``duration`` (k,), stored
+    covariance rows P (k, 15, :data:`auv_gym.estimator.ROW_WIDTH`)): the observation rows ``obs``
+    from the estimates, clipped to [low, high] (an estimate may be off by more than the truth's
+    termination bounds allow), the error norms ``err`` from the true states (reward, termination,
+    info), and the estimate's errors ``est`` (k, 6): |b - b_hat|, the attitude angle, |nu - nu_hat|,
+    |Omega - Omega_hat|, then the filter's position and attitude standard deviations. The phase is
+    min(t / duration, 1) as numpy computes it (NaN kept), the clip as np.clip's (NaN kept)."""
+    Q, E = np.empty((3, 3)), np.empty((3, 3))
+    w, v, om = np.empty(3), np.empty(3), np.empty(3)
     for n in range(X.shape[0]):
-        x, y = X[n], X_hat[n]
-        for i in range(3):
-            for j in range(3):  # R_hat^T R
-                E[i, j] = y[3 + i] * x[3 + j] + y[6 + i] * x[6 + j] + y[9 + i] * x[9 + j]
-        log3(E, w)
-        out[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-        for k, at in ((0, 0), (2, 12), (3, 15)):
-            d0, d1, d2 = x[at] - y[at], x[at + 1] - y[at + 1], x[at + 2] - y[at + 2]
-            out[n, k] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        p = t[n] / duration[n]
+        ph = 1.0 if p > 1.0 else p
+        _observe_row(X, REF, n, ph, offsets, obs, err, Q, w, v, om, False, True)
+        _observe_row(X_hat, REF, n, ph, offsets, obs, err, Q, w, v, om, True, False)
+        for q in range(obs.shape[1]):  # selects, not branches: a loop LLVM can vectorise
+            value = obs[n, q]
+            value = low[q] if value < low[q] else value
+            obs[n, q] = high[q] if value > high[q] else value
+        _estimation_error_row(X, X_hat, n, est, E, w)
+        est[n, 4], est[n, 5] = position_attitude_deviations(P, n)
 
 
 # --------------------------------------------------------------------------- one vehicle's fused step
@@ -860,19 +892,13 @@ class TrackingCore:
 
     def _integrate(self, force, torque) -> None:
         """The physics over one control interval under the body load ``force``, ``torque`` (N, 3); with
-        ``observation="estimated"`` one physics step at a time, the sensors sampled and the filter
-        updated after each (they run on the simulation clock, docs/sensors.md)."""
+        ``observation="estimated"`` the physics' states after each of its steps kept (one kernel call),
+        then the sensors sampled and the filter updated at each (they run on the simulation clock,
+        docs/sensors.md)."""
         if self.suite is None:
             self.sim.step(force, torque, n_steps=self.n_sub)
             return
-        advance, X, current, P, method_args = self.sim.kernel_parts()
-        serial = self.sim.n_chunks == 1
-        for j in range(self.n_sub):  # the physics first, keeping each step's state; then sensors and filter
-            if serial and advance(X, force, torque, current, P, *method_args, 1, 1):  # Simulator.step's kernel call
-                self.sim.t += self.sim.dt
-            else:  # (threaded kernel; or an input it refuses: step names it)
-                self.sim.step(force, torque)
-            self._states[j] = X
+        self.sim.step(force, torque, n_steps=self.n_sub, states=self._states)  # the physics, keeping each step's state
         np.multiply(self.steps * self.n_sub + self._substeps, self.sim_dt, out=self._clocks)  # the steps' times
         self.estimator.sense_and_update(self.suite, self._states_read, self._clocks)
 
@@ -942,17 +968,17 @@ class TrackingCore:
 
     def _observe_estimate(self, t, X, ref, obs, err, est, index=None) -> None:
         """``observation="estimated"``: the vehicles' (all, or ``index``) observation rows ``obs`` from
-        their estimates, kept inside the observation space (an estimate may be off by more than the
-        truth's termination bounds allow), the error norms ``err`` from their true states ``X`` (reward,
-        termination, info), and the estimate's errors ``est`` (:attr:`estimation_err`)."""
-        X_hat = self.estimator.state if index is None else self.estimator.state[index]
-        phase = self._phase(t, index)
-        _observe(X, ref, phase, self._offsets, np.empty_like(obs), err)
-        _observe(X_hat, ref, phase, self._offsets, obs, np.empty_like(err))
+        their estimates, the error norms ``err`` from their true states ``X`` (reward, termination,
+        info), and the estimate's errors ``est`` (:attr:`estimation_err`), in one compiled call
+        (:func:`_observe_estimates`); the preview fields after it, from the estimate (already inside
+        their bounds: :func:`_preview` clips them)."""
+        P = self.estimator.kernel_parts()[1]
+        if index is None:
+            X_hat, duration = self.estimator.state, self.episode_duration
+        else:
+            X_hat, duration, P = self.estimator.state[index], self.episode_duration[index], P[index]
+        _observe_estimates(X, X_hat, ref, t, duration, self._offsets, self.obs_low, self.obs_high, P, obs, err, est)
         self._observe_preview(t, X_hat, obs, index)
-        np.clip(obs, self.obs_low, self.obs_high, out=obs)
-        _estimation_errors(X, X_hat, est)  # columns 0:4
-        est[:, 4:6] = self.estimator.standard_deviations(index)
 
     # ------------------------------------------------------------------ views
 

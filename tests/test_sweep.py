@@ -275,6 +275,23 @@ def test_job_inputs_name_the_table_each_job_reads(tmp_path, monkeypatch):
     assert sw.job_status(tmp_path, jobs["ppo/residual/AUVSurvey-v0/nominal/seed0"]) == "stale"
 
 
+def test_job_inputs_of_the_tuned_nmpc_are_its_settings(tmp_path, monkeypatch):
+    """``nmpc-tuned`` reads its mission's entry of baselines/policies/nmpc_tuned.json: a job records it (None
+    where none ships, or for another vehicle than ODIN), so re-tuning the NMPC reruns its jobs."""
+    from baselines.policies import nmpc
+
+    settings = {"horizon": 6, "step": 0.2}
+    table = tmp_path / "nmpc_tuned.json"
+    table.write_text(json.dumps({"nmpc": {"heave": {"settings": settings}}}))
+    monkeypatch.setattr(nmpc, "TUNED_SETTINGS_FILE", table)
+    job = {"kind": "controller", "policy": "nmpc-tuned", "env_options": {}}
+    assert sw.job_inputs({**job, "env": "AUVHeave-v0"}) == {"nmpc_settings": settings}
+    assert sw.job_inputs({**job, "env": "AUVHeaveGlobal-v0"}) == {"nmpc_settings": settings}
+    assert sw.job_inputs({**job, "env": "AUVSurge-v0"}) == {"nmpc_settings": None}
+    assert sw.job_inputs({**job, "env": "BlueROV2Heave-v0"}) == {"nmpc_settings": None}
+    assert sw.job_inputs({**job, "env": "AUVHeave-v0", "policy": "nmpc"}) == {}
+
+
 def test_spec_tuned_gains_table_is_what_the_jobs_read(tmp_path):
     """A spec's ``tuned_gains`` file replaces the shipped table for its jobs: the inputs a job records are the
     file's entries, and a controller job flies them (PID's heave gains doubled: another return on the same

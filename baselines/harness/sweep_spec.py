@@ -130,7 +130,10 @@ def _inputs(config: dict) -> dict:
 
     mission = _mission_of(config["env"], (config.get("env_options") or {}).get("vehicle"))
     if config["kind"] == "controller":
-        table = BUILTIN_TUNED_TABLE.get(config["policy"].removesuffix(ALLOCATED_SUFFIX))
+        name = config["policy"].removesuffix(ALLOCATED_SUFFIX)
+        if name == "nmpc-tuned":
+            return {"nmpc_settings": _nmpc_entry(mission)}
+        table = BUILTIN_TUNED_TABLE.get(name)
         if table is None:
             return {}
         entry = tuned_entry(table, mission)
@@ -139,6 +142,18 @@ def _inputs(config: dict) -> dict:
         return {}
     entry = tuned_entry("geometric", mission)  # the core's base law: the flying vehicle's own tuned gains
     return {"residual_gains": entry["gains"] if entry else GeometricGains.thesis(mission.gains).to_dict()}
+
+
+def _nmpc_entry(mission):
+    """The tuned NMPC settings of ``mission`` as ``nmpc-tuned`` reads them (None: none ship), read from
+    baselines/policies/nmpc_tuned.json itself (no CasADi needed to see them)."""
+    from auv_gym.control import vehicle_of
+
+    from ..policies.nmpc import TUNED_SETTINGS_FILE
+
+    table = json.loads(TUNED_SETTINGS_FILE.read_text()) if TUNED_SETTINGS_FILE.exists() else {}
+    entry = table.get("nmpc", {}).get(mission.name)
+    return None if entry is None or vehicle_of(mission) != "odin" else entry["settings"]
 
 
 def _reads_package_base_law(config: dict) -> bool:

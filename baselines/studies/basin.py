@@ -68,22 +68,30 @@ STUDY = {env: _CONTROLLERS + _STRESS for env in ("AUVAttitudeGlobal-v0", "AUVHea
 residuals in the plain residual and the certified modes."""
 
 _GLOBAL = "ppo:agents/edition2/global/ppo/{}/{}/nominal/seed*"
+_GLOBAL_MODES = (("direct", ""), ("residual", "-residual"), ("certified", "-certified"))
+
+
+def _global_agents(env: str) -> tuple:
+    """The (spec, mode) pairs of the agents trained on the almost-global task ``env``, one per action mode."""
+    return tuple((f"ppo-global{suffix}={_GLOBAL.format(mode, env)}", None) for mode, suffix in _GLOBAL_MODES)
+
+
 AGENTS = {
     "AUVAttitudeGlobal-v0": (
         (f"ppo={_DIRECT.format('AUVAttitude-v0')}", None),
-        (f"ppo-global={_GLOBAL.format('direct', 'AUVAttitudeGlobal-v0')}", None),
+        *_global_agents("AUVAttitudeGlobal-v0"),
     ),
     "AUVHeaveGlobal-v0": (
         (f"ppo={_DIRECT.format('AUVHeave-v0')}", None),
         (f"ppo-residual={_RESIDUAL.format('AUVHeave-v0')}", None),
         (f"ppo-residual={_RESIDUAL.format('AUVHeave-v0')}", "certified"),
-        (f"ppo-global={_GLOBAL.format('direct', 'AUVHeaveGlobal-v0')}", None),
+        *_global_agents("AUVHeaveGlobal-v0"),
     ),
 }
 """With ``--agents``: the shipped PPO agents, 5 seeds pooled: ``ppo`` and ``ppo-residual`` trained on the
-thesis env's default starts (the residual ones also in certified mode), ``ppo-global`` on the
-almost-global task itself (the second edition's, ``agents/edition2/global``; left out where none is
-shipped yet)."""
+thesis env's default starts (the residual ones also in certified mode), ``ppo-global``,
+``ppo-global-residual`` and ``ppo-global-certified`` trained on the almost-global task itself in their
+action mode (the second edition's, ``agents/edition2/global``; left out where none is shipped yet)."""
 
 SAMPLING = {"AUVAttitudeGlobal-v0": (("geometric", 0.01, None), ("geometric", None, 600.0))}
 """Runs at another control interval or episode (limits on): the thesis' gains at its 100 Hz, and at
@@ -321,21 +329,23 @@ def _shipped(spec: str) -> bool:
 
 
 def add_runs(env: str, specs, out_dir=OUT_DIR, progress=print) -> dict:
-    """Fly the agent or controller ``specs`` (``LABEL=SPEC``, limits on) on ``env`` from the study's
-    starts and merge them into its saved payload (replacing runs of the same label), rewriting its JSON
-    and figure; returns the payload. For agents trained after the study ran."""
+    """Fly the agent or controller ``specs`` (each ``LABEL=SPEC`` or a ``(LABEL=SPEC, action mode)``
+    pair, limits on) on ``env`` from the study's starts and merge them into its saved payload (replacing
+    runs of the same label), rewriting its JSON and figure; returns the payload. For agents trained
+    after the study ran."""
     path = Path(out_dir) / f"{env}.json"
     if not path.exists():
         raise ValueError(f"--add: no study of {env} in {out_dir}; run the study first")
     payload = json.loads(path.read_text())
-    for spec in specs:
+    for entry in specs:
+        spec, mode = (entry, None) if isinstance(entry, str) else entry
         started = time.time()
-        result = to_json(basin(spec, env, payload["starts"], payload["first_seed"]))
+        result = to_json(basin(spec, env, payload["starts"], payload["first_seed"], action_mode=mode))
         payload["results"] = [r for r in payload["results"] if (r["label"], r["limits"]) != (result["label"], True)]
         payload["results"].append(result)
+        write_json_atomic(path, payload)  # after each run: a long merge keeps what it has flown
         progress(f"{env} {result['label']}: {100 * result['summary']['converged_fraction']:.1f} % in "
                  f"{time.time() - started:.0f} s")  # fmt: skip
-    write_json_atomic(path, payload)
     plot(payload, Path(out_dir) / f"{env}_basin.png")
     return payload
 
@@ -566,8 +576,13 @@ def main(argv=None) -> int:
         metavar="SPEC",
         help="only fly these policies (LABEL=SPEC) and merge them into the saved study of --envs",
     )
+    parser.add_argument("--add-agents", action="store_true", help="only fly the shipped agents of --envs, merged in")
     args = parser.parse_args(argv)
-    if args.add:
+    if args.add_agents:
+        for env in args.envs.split(","):
+            shipped = [(spec, mode) for spec, mode in AGENTS[env] if _shipped(spec)]
+            add_runs(env, shipped, args.out, progress=lambda s: print(s, flush=True))
+    elif args.add:
         for env in args.envs.split(","):
             add_runs(env, args.add, args.out, progress=lambda s: print(s, flush=True))
     elif not args.page_only:

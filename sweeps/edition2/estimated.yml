@@ -17,7 +17,7 @@ hyperparams:
 env_options:
   AUVHeave-v0: {observation: estimated}
   AUVSurvey-v0: {observation: estimated}
-controllers: [open-loop, pid, geometric, geometric-tuned, geometric-integral]
+controllers: [open-loop, pid, geometric, geometric-tuned, geometric-integral, nmpc-tuned]
 evaluate:
   episodes: 50
   seed: 1000

@@ -16,7 +16,7 @@ hyperparams:
   ppo: ../tuned/ppo.yml
   ppo/residual: ../tuned/ppo-residual.yml
   ppo/certified: ../tuned/ppo-residual.yml
-controllers: [open-loop, pid, geometric, geometric-tuned, geometric-integral]
+controllers: [open-loop, pid, geometric, geometric-tuned, geometric-integral, nmpc-tuned]
 evaluate:
   episodes: 50
   seed: 1000

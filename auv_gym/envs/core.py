@@ -122,63 +122,58 @@ def observation_bounds(fields) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _observe_row(X, REF, n, ph, offsets, obs, err, Q, w, v, om, write_obs, write_err):
-    """Vehicle n's observation row obs[n] (float32, fields at ``offsets``) from its state X[n],
-    reference row REF[n] and phase ph, if ``write_obs``, and its error norms err[n] (|x|, |log Q|,
-    |v|, |omega|), if ``write_err`` (both constants at every call site; the estimated observation
-    needs the row of the estimate and the norms of the truth). Q (3, 3), w, v, om (3,) are scratch.
-    Rows are read as X[n, q], not through a view X[n]: a numba view costs a reference-count pair."""
-    for i in range(3):
-        for j in range(3):  # Q = R_r^T R
-            Q[i, j] = REF[n, 3 + i] * X[n, 3 + j] + REF[n, 6 + i] * X[n, 6 + j] + REF[n, 9 + i] * X[n, 9 + j]
-    e0 = e1 = e2 = 0.0
-    if offsets[0] >= 0:  # R_r^T (b - b_r)
-        d0, d1, d2 = X[n, 0] - REF[n, 0], X[n, 1] - REF[n, 1], X[n, 2] - REF[n, 2]
-        e0 = REF[n, 3] * d0 + REF[n, 6] * d1 + REF[n, 9] * d2
-        e1 = REF[n, 4] * d0 + REF[n, 7] * d1 + REF[n, 10] * d2
-        e2 = REF[n, 5] * d0 + REF[n, 8] * d1 + REF[n, 11] * d2
-    # nu_t = nu_r + Omega_r x x, then v = nu - Q^T nu_t, omega = Omega - Q^T Omega_r
-    t0 = REF[n, 12] + REF[n, 16] * e2 - REF[n, 17] * e1
-    t1 = REF[n, 13] + REF[n, 17] * e0 - REF[n, 15] * e2
-    t2 = REF[n, 14] + REF[n, 15] * e1 - REF[n, 16] * e0
-    for j in range(3):
-        v[j] = X[n, 12 + j] - (Q[0, j] * t0 + Q[1, j] * t1 + Q[2, j] * t2)
-        om[j] = X[n, 15 + j] - (Q[0, j] * REF[n, 15] + Q[1, j] * REF[n, 16] + Q[2, j] * REF[n, 17])
-    if write_obs:
-        if offsets[0] >= 0:
-            obs[n, offsets[0]], obs[n, offsets[0] + 1], obs[n, offsets[0] + 2] = e0, e1, e2
-        for i in range(3):
-            for j in range(3):
-                obs[n, offsets[1] + 3 * i + j] = min(max(Q[i, j], -1.0), 1.0)
-        for j in range(3):
-            if offsets[2] >= 0:
-                obs[n, offsets[2] + j] = v[j]
-            obs[n, offsets[3] + j] = om[j]
-            obs[n, offsets[4] + j] = min(max(X[n, 9 + j], -1.0), 1.0)  # g = R^T e3: the third row of R
-            for k, ref_at in ((5, 12), (6, 15), (7, 18), (8, 21)):  # nu_r, Omega_r, dnu_r, dOmega_r
-                if offsets[k] >= 0:
-                    obs[n, offsets[k] + j] = REF[n, ref_at + j]
-        obs[n, offsets[9]] = ph
-    if write_err:
-        log3(Q, w)
-        err[n, 0] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-        err[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-        err[n, 2] = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        err[n, 3] = math.sqrt(om[0] * om[0] + om[1] * om[1] + om[2] * om[2])
-
-
 @njit(cache=True, error_model="numpy")
-def _observe(X, REF, phase, offsets, obs, err):
+def _observe(X, REF, phase, offsets, obs, err, write_obs=True, write_err=True):
     """Observation rows (float32, fields at ``offsets``: see :func:`kernel_offsets`) and error norms
     (|x|, |log Q|, |v|, |omega|) of every vehicle. Without an ``x`` field (the attitude layout) the
-    position error is taken as zero, as the attitude-only plant has no translation."""
+    position error is taken as zero, as the attitude-only plant has no translation. ``write_obs=False``
+    leaves obs alone, ``write_err=False`` err (the estimated observation wants the estimate's rows and
+    the truth's norms: run-time flags, as cheap as constants here; a per-vehicle helper called from two
+    loops measured 1.45x slower, its scratch arrays' reference counts kept live per vehicle)."""
     Q = np.empty((3, 3))
     w = np.empty(3)
     v = np.empty(3)
     om = np.empty(3)
+    with_position = offsets[0] >= 0
     for n in range(X.shape[0]):
-        _observe_row(X, REF, n, phase[n], offsets, obs, err, Q, w, v, om, True, True)
+        x, r, o = X[n], REF[n], obs[n]
+        for i in range(3):
+            for j in range(3):  # Q = R_r^T R
+                Q[i, j] = r[3 + i] * x[3 + j] + r[6 + i] * x[6 + j] + r[9 + i] * x[9 + j]
+        e0 = e1 = e2 = 0.0
+        if with_position:  # R_r^T (b - b_r)
+            d0, d1, d2 = x[0] - r[0], x[1] - r[1], x[2] - r[2]
+            e0 = r[3] * d0 + r[6] * d1 + r[9] * d2
+            e1 = r[4] * d0 + r[7] * d1 + r[10] * d2
+            e2 = r[5] * d0 + r[8] * d1 + r[11] * d2
+        # nu_t = nu_r + Omega_r x x, then v = nu - Q^T nu_t, omega = Omega - Q^T Omega_r
+        t0 = r[12] + r[16] * e2 - r[17] * e1
+        t1 = r[13] + r[17] * e0 - r[15] * e2
+        t2 = r[14] + r[15] * e1 - r[16] * e0
+        for j in range(3):
+            v[j] = x[12 + j] - (Q[0, j] * t0 + Q[1, j] * t1 + Q[2, j] * t2)
+            om[j] = x[15 + j] - (Q[0, j] * r[15] + Q[1, j] * r[16] + Q[2, j] * r[17])
+        if write_obs:
+            if offsets[0] >= 0:
+                o[offsets[0]], o[offsets[0] + 1], o[offsets[0] + 2] = e0, e1, e2
+            for i in range(3):
+                for j in range(3):
+                    o[offsets[1] + 3 * i + j] = min(max(Q[i, j], -1.0), 1.0)
+            for j in range(3):
+                if offsets[2] >= 0:
+                    o[offsets[2] + j] = v[j]
+                o[offsets[3] + j] = om[j]
+                o[offsets[4] + j] = min(max(x[9 + j], -1.0), 1.0)  # g = R^T e3: the third row of R
+                for k, ref_at in ((5, 12), (6, 15), (7, 18), (8, 21)):  # nu_r, Omega_r, dnu_r, dOmega_r
+                    if offsets[k] >= 0:
+                        o[offsets[k] + j] = r[ref_at + j]
+            o[offsets[9]] = phase[n]
+        if write_err:
+            log3(Q, w)
+            err[n, 0] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            err[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+            err[n, 2] = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            err[n, 3] = math.sqrt(om[0] * om[0] + om[1] * om[1] + om[2] * om[2])
 
 
 @njit(cache=True, error_model="numpy")
@@ -254,42 +249,39 @@ def _terminations(X, err, reason):
         reason[n] = code
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _estimation_error_row(X, X_hat, n, out, E, w):
-    """out[n, 0:4] = (|b - b_hat|, the angle of R_hat^T R, |nu - nu_hat|, |Omega - Omega_hat|) of the
-    true packed state X[n] and the estimate X_hat[n]; E (3, 3) and w (3,) are scratch."""
-    for i in range(3):
-        for j in range(3):  # R_hat^T R
-            E[i, j] = X_hat[n, 3 + i] * X[n, 3 + j] + X_hat[n, 6 + i] * X[n, 6 + j] + X_hat[n, 9 + i] * X[n, 9 + j]
-    log3(E, w)
-    out[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-    for k, at in ((0, 0), (2, 12), (3, 15)):
-        d0, d1, d2 = X[n, at] - X_hat[n, at], X[n, at + 1] - X_hat[n, at + 1], X[n, at + 2] - X_hat[n, at + 2]
-        out[n, k] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-
-
 @njit(cache=True, error_model="numpy")
 def _observe_estimates(X, X_hat, REF, t, duration, offsets, low, high, P, obs, err, est):
-    """``observation="estimated"`` in one pass over the vehicles (true states X, estimates X_hat
-    (k, 18), references REF at their times t (k,), episode durations ``duration`` (k,), stored
-    covariance rows P (k, 15, :data:`auv_gym.estimator.ROW_WIDTH`)): the observation rows ``obs``
-    from the estimates, clipped to [low, high] (an estimate may be off by more than the truth's
-    termination bounds allow), the error norms ``err`` from the true states (reward, termination,
-    info), and the estimate's errors ``est`` (k, 6): |b - b_hat|, the attitude angle, |nu - nu_hat|,
+    """``observation="estimated"`` in one compiled call (true states X, estimates X_hat (k, 18),
+    references REF at their times t (k,), episode durations ``duration`` (k,), stored covariance rows
+    P (k, 15, :data:`auv_gym.estimator.ROW_WIDTH`)): the error norms ``err`` from the true states
+    (reward, termination, info), the observation rows ``obs`` from the estimates, clipped to
+    [low, high] (an estimate may be off by more than the truth's termination bounds allow), and the
+    estimate's errors ``est`` (k, 6): |b - b_hat|, the angle of R_hat^T R, |nu - nu_hat|,
     |Omega - Omega_hat|, then the filter's position and attitude standard deviations. The phase is
     min(t / duration, 1) as numpy computes it (NaN kept), the clip as np.clip's (NaN kept)."""
-    Q, E = np.empty((3, 3)), np.empty((3, 3))
-    w, v, om = np.empty(3), np.empty(3), np.empty(3)
-    for n in range(X.shape[0]):
+    k = X.shape[0]
+    phase = np.empty(k)
+    for n in range(k):
         p = t[n] / duration[n]
-        ph = 1.0 if p > 1.0 else p
-        _observe_row(X, REF, n, ph, offsets, obs, err, Q, w, v, om, False, True)
-        _observe_row(X_hat, REF, n, ph, offsets, obs, err, Q, w, v, om, True, False)
-        for q in range(obs.shape[1]):  # selects, not branches: a loop LLVM can vectorise
-            value = obs[n, q]
+        phase[n] = 1.0 if p > 1.0 else p
+    _observe(X, REF, phase, offsets, obs, err, False, True)
+    _observe(X_hat, REF, phase, offsets, obs, err, True, False)
+    E = np.empty((3, 3))
+    w = np.empty(3)
+    for n in range(k):
+        x, y, o = X[n], X_hat[n], obs[n]
+        for q in range(o.shape[0]):  # selects, not branches
+            value = o[q]
             value = low[q] if value < low[q] else value
-            obs[n, q] = high[q] if value > high[q] else value
-        _estimation_error_row(X, X_hat, n, est, E, w)
+            o[q] = high[q] if value > high[q] else value
+        for i in range(3):
+            for j in range(3):  # R_hat^T R
+                E[i, j] = y[3 + i] * x[3 + j] + y[6 + i] * x[6 + j] + y[9 + i] * x[9 + j]
+        log3(E, w)
+        est[n, 1] = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        for c, at in ((0, 0), (2, 12), (3, 15)):
+            d0, d1, d2 = x[at] - y[at], x[at + 1] - y[at + 1], x[at + 2] - y[at + 2]
+            est[n, c] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         est[n, 4], est[n, 5] = position_attitude_deviations(P, n)
 
 

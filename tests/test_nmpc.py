@@ -13,6 +13,7 @@ pytest.importorskip("casadi")
 from auv_gym.control import load_gains  # noqa: E402
 from auv_gym.envs.core import FORCE_LIMIT, TORQUE_LIMIT, TrackingCore  # noqa: E402
 from auv_gym.envs.registry import make_core  # noqa: E402
+from auv_gym.thrusters import steady_thrust  # noqa: E402
 from baselines.harness.evaluation import run_episodes  # noqa: E402
 from baselines.harness.specs import evaluate_spec, resolve  # noqa: E402
 from baselines.policies import GeometricController, NMPCController, NMPCSettings  # noqa: E402
@@ -228,7 +229,7 @@ def test_the_tuning_search_space_and_the_tuned_spec(tmp_path):
         tuned_settings("heave", path=out)
 
 
-def test_bad_settings_and_the_track_env_are_refused():
+def test_bad_settings_are_refused():
     for kwargs, name in (({"horizon": 0}, "horizon"), ({"step": -0.1}, "step"), ({"huber_delta": 0}, "huber_delta"),
                          ({"max_wall_time": 0.0}, "max_wall_time"), ({"solver": "fatrop"}, "solver"),
                          ({"hessian": "bfgs"}, "hessian"), ({"qp_solver": "hpipm"}, "qp_solver"),
@@ -236,5 +237,170 @@ def test_bad_settings_and_the_track_env_are_refused():
                          ({"jit": True}, "jit")):  # fmt: skip
         with pytest.raises(ValueError, match=name):
             NMPCSettings(**kwargs)
-    with pytest.raises(ValueError, match="AUVTrack-v0"):
-        NMPCController.for_env(make_core("AUVTrack-v0"))
+
+
+# --- thruster mode: the thrusts are the decision variables ---------------------------------------------------
+
+
+def _thruster_core(vehicle="odin", **options):
+    return TrackingCore("heave", vehicle=vehicle, action_mode="thrusters", **options)
+
+
+@pytest.mark.parametrize("vehicle", ["odin", "bluerov2-heavy"])
+def test_thruster_prediction_model_matches_the_env(vehicle):
+    """Thruster mode's prediction (the lag exact, its mean over the interval held in RK4, B of the thrusts) over one
+    control interval against the env's step (the mean thrust held over the step), from a lag state left by a first
+    command, with control_dt = sim_dt = 0.01 s so that one RK4 step of the model holds the thrust the env holds.
+    Tolerance 1e-6: what is left is RK4 on R's entries against the env's rkcg4 over one 0.01 s step (O(h^5)) and
+    the drag smoothing (~2e-8 m/s, the wrench test above); a wrong thrust (a column of B, the lag) moves the state
+    by 1e-4 or more. (At 0.05 s, one RK4 step against the env's five differs by 4e-4 on the BlueROV2, which spins
+    at 1.4 rad/s here: the comparison needs equal steps.) The lag state is exact (1e-12: the same closed form)."""
+    core = _thruster_core(vehicle, control_dt=0.01, sim_dt=0.01)
+    nmpc = NMPCController.for_env(core, thrusters=True)
+    n = core.vehicle.thrusters.n
+    assert nmpc.model.nx == 18 + n and nmpc.model.nu == n
+    core.reset_one(0, "thesis")
+    first = np.linspace(-0.9, 0.9, n)
+    core.step(first[None])
+    lag = nmpc._advance_lag(np.zeros((1, n)), first[None])[0]
+    np.testing.assert_allclose(lag * nmpc.model.thrust_scale, core.thrusters.thrust[0], rtol=0, atol=1e-12)
+    s0 = np.concatenate([core.sim.state_array[0].copy(), lag])
+    commands = np.array([0.6, -0.5, 0.3, 0.8, -0.2, 0.4, -0.7, 0.1][:n])
+    core.step(commands[None])
+    controls = steady_thrust(core.vehicle.thrusters, commands[None])[0] / nmpc.model.thrust_scale
+    predicted = np.asarray(nmpc.model.step_function(core.control_dt, 1)(s0, controls)).ravel()
+    np.testing.assert_allclose(predicted[:18], core.sim.state_array[0], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(predicted[18:] * nmpc.model.thrust_scale, core.thrusters.thrust[0], rtol=0, atol=1e-12)
+    assert np.max(np.abs(predicted[:18] - s0[:18])) > 1e-4
+
+
+def test_thruster_mode_never_commands_beyond_the_thruster_limits():
+    """BlueROV2 Heavy (asymmetric T200 limits, 51.4 N forward and 39.9 N reverse, a deadband) from large errors:
+    the problem's control bounds are the thrust limits, the solver's thrusts stay inside them (IPOPT relaxes
+    bounds by 1e-8 relative, hence 1e-6), the commands inside [-1, 1], the delivered thrusts inside the limits,
+    and some thruster saturates (the bounds were active)."""
+    core = _thruster_core("bluerov2-heavy")
+    nmpc = NMPCController.for_env(core, thrusters=True)
+    thrusters = core.vehicle.thrusters
+    lower, upper = thrusters.limits
+    controls = nmpc._u_index
+    np.testing.assert_array_equal(nmpc._bounds["lbx"][controls], np.broadcast_to(lower / upper, controls.shape))
+    np.testing.assert_array_equal(nmpc._bounds["ubx"][controls], np.ones(controls.shape))
+    Q = np.array([[-0.8, 0.6, 0.0], [-0.6, -0.8, 0.0], [0.0, 0.0, 1.0]])  # 143 degrees about b3
+    core.reset_one(0, {"x": (1.0, -1.0, 0.5), "Q": Q, "v": (0.3, 0.0, -0.3), "omega": (0.5, -0.5, 1.0)})
+    state, start, saturated = None, np.ones(1, bool), 0
+    for _ in range(6):
+        action, state = nmpc.predict(core.obs.copy(), state=state, episode_start=start)
+        start = np.zeros(1, bool)
+        assert not nmpc.last_info["nmpc_fallback"][0] and action.shape == (1, thrusters.n)
+        thrust = state[0, 1 + thrusters.n :][controls] * upper
+        assert np.all(thrust >= lower * (1 + 1e-6)) and np.all(thrust <= upper * (1 + 1e-6))
+        assert np.max(np.abs(action)) <= 1.0
+        core.step(action)
+        delivered = core.thrusters.delivered[0]
+        assert np.all(delivered >= lower - 1e-9) and np.all(delivered <= upper + 1e-9)
+        saturated += int(core.thrusters.saturated[0].any())
+    assert saturated >= 2
+
+
+def test_thruster_mode_falls_back_to_the_allocated_geometric_law():
+    """A failed solve (one IPOPT iteration) in thruster mode applies ``geometric-tuned+alloc``'s commands bit for
+    bit, flagged; a wrench-mode env is refused by name."""
+    core = _thruster_core()
+    nmpc = NMPCController.for_env(core, thrusters=True, settings=NMPCSettings(max_iter=1))
+    allocated = resolve("geometric-tuned+alloc", HEAVE).policies[0]
+    core.reset_one(0, "thesis")
+    action, _ = nmpc.predict(core.obs.copy())
+    assert nmpc.last_info["nmpc_fallback"].tolist() == [True]
+    np.testing.assert_array_equal(action, allocated.predict(core.obs.copy())[0])
+    with pytest.raises(ValueError, match="action_mode"):
+        NMPCController.for_env(make_core(HEAVE), thrusters=True)
+
+
+@pytest.mark.slow  # 160 steps of 8 thrusters and one repeated run of 6 steps
+def test_thruster_mode_converges_on_heave_and_repeats_itself():
+    """ODIN in thruster mode through the ``nmpc-thrusters`` spec, from the thesis' initial error: the 8 s heave
+    mission ends inside the success tolerances, with no fallback (measured: the first cold IPOPT solve converges
+    from the held guess here); and the same seed gives the same commands to the bit."""
+    spec = resolve("nmpc-thrusters", HEAVE)
+    assert spec.options == {"action_mode": "thrusters"}
+    policy = spec.policies[0]
+    out = run_episodes(policy, HEAVE, [0], {"action_mode": "thrusters"}, initial_error="thesis")
+    assert out["success"][0] == 1.0 and out["final_attitude_error"][0] < 0.01
+    assert out["nmpc_fallbacks"][0] == 0
+
+    def commands(seed):
+        core = _thruster_core(num_envs=2)
+        for i in range(2):
+            core.rngs[i], _ = seeding.np_random(seed + i)
+            core.reset_one(i)
+        state, start, out = None, np.ones(2, bool), []
+        for _ in range(6):
+            a, state = policy.predict(core.obs.copy(), state=state, episode_start=start)
+            start = np.zeros(2, bool)
+            out.append(a)
+            core.step(a)
+        return np.array(out)
+
+    first = commands(7)
+    assert first.tobytes() == commands(7).tobytes()
+    assert not np.array_equal(first, commands(8))
+
+
+# --- AUVTrack-v0: the reference from the observation's preview ------------------------------------------------
+
+
+def _track_core(**kwargs):
+    from auv_gym.envs.track import make_track_core
+
+    core = make_track_core(1, **kwargs)
+    core.rngs[0], _ = seeding.np_random(3)
+    core.reset_one(0)
+    return core
+
+
+def test_the_preview_reference_is_the_track_reference_in_the_body_frame():
+    """The nodes' reference built from AUVTrack-v0's observation alone (default preview 0.5, 1, 2 s; the default
+    grid's nodes every 0.25 s up to 2 s) against the env's reference at t + t_k, both relative to the vehicle in
+    its body frame (the controller's frame has an arbitrary yaw; relative quantities do not see it), after 4 s of
+    flight under the geometric law. At the knots (0, 0.5, 1, 2 s) position and attitude agree to the float32 of
+    the observation (1e-5); between them the interpolation's error, measured 2.5 mm and 3 mrad on this episode
+    (the references' curvature over 0.5-1 s), is held under 2 cm and 0.02 rad; the nodes' velocities come from
+    the interpolant (measured within 0.02 m/s, held under 0.05)."""
+    from auv_gym import so3
+
+    core = _track_core()
+    nmpc = NMPCController.for_env(core)
+    geometric = GeometricController.for_env(core)
+    assert nmpc.preview == (0.5, 1.0, 2.0)
+    for _ in range(80):
+        core.step(geometric.predict(core.obs.copy())[0][None])
+    f = nmpc.parse(core.obs.astype(np.float64))
+    _, rows = nmpc.preview_reference_rows(f, core.obs.astype(np.float64), 0)
+    frame = rows[0, 3:12].reshape(3, 3) @ f["Q"][0]  # R_r(t) Q: the controller's vehicle attitude
+    true = core.reference_rows(core.t[0] + nmpc.node_times)
+    state = core.state(0)
+    body_b = rows[:, :3] @ frame  # R^T (b_r - b), b = 0 in the controller's frame
+    true_b = (true[:, :3] - state["b"]) @ state["R"]
+    body_R = np.einsum("ji,kjl->kil", frame, rows[:, 3:12].reshape(-1, 3, 3))
+    true_R = np.einsum("ji,kjl->kil", state["R"], true[:, 3:12].reshape(-1, 3, 3))
+    attitude_gap = so3.angle(np.einsum("kji,kjl->kil", body_R, true_R))
+    knots = np.isin(np.round(nmpc.node_times, 9), (0.0, 0.5, 1.0, 2.0))
+    assert knots.sum() == 4
+    np.testing.assert_allclose(body_b[knots], true_b[knots], rtol=0, atol=1e-5)
+    assert np.max(attitude_gap[knots]) < 1e-5
+    assert np.max(np.linalg.norm(body_b - true_b, axis=1)) < 0.02 and np.max(attitude_gap) < 0.02
+    np.testing.assert_allclose(rows[:, 12:15], true[:, 12:15], rtol=0, atol=0.05)
+
+
+@pytest.mark.slow  # 100 NMPC steps on AUVTrack-v0
+def test_the_nmpc_tracks_auvtrack_from_the_preview():
+    """Five seconds of an AUVTrack-v0 episode through the ``nmpc`` spec: no termination, no more fallbacks than
+    the cold start's, and the position error at the end below the start's random error; without a preview the
+    env is refused, naming the option."""
+    out = run_episodes(resolve("nmpc", "AUVTrack-v0").policies[0], "AUVTrack-v0", [3], {"max_episode_steps": 100})
+    assert out["steps"][0] == 100  # truncated at 100 steps, never terminated
+    assert out["nmpc_fallbacks"][0] <= 2
+    assert out["final_position_error"][0] < 0.05 and out["final_attitude_error"][0] < 0.05
+    with pytest.raises(ValueError, match="preview_horizons"):
+        NMPCController.for_env(_track_core(preview_horizons=()))

@@ -9,6 +9,8 @@ Policy specifications (``--policies`` of ``auv-gym compare``; ``LABEL=SPEC`` set
 - ``nmpc``: nonlinear MPC on the nominal model with CasADi (real-time iteration, SQP with OSQP; IPOPT
   for cold starts; ``baselines/policies/nmpc.py``, docs/nmpc.md; the ``nmpc`` extra), the thesis missions only;
   ``nmpc-tuned``: with the settings tuned per mission (``baselines/policies/nmpc_tuned.json``);
+  ``nmpc-thrusters``: the NMPC on thrusters, its thrusts the decision variables within their limits (the env
+  in ``action_mode="thrusters"``; ``nmpc+alloc`` is the wrench NMPC through the allocator);
 - ``NAME+alloc`` (``geometric+alloc``, ``pid+alloc`` ...): that controller on thrusters, the env in
   ``action_mode="thrusters"``, its wrench turned into thruster commands by the allocator
   (:class:`~baselines.policies.allocated.ThrusterAllocation`, pseudo-inverse with scaling); on an env
@@ -58,6 +60,9 @@ CONTROLLER_OPTIONS = ("action_mode", "vehicle")
 """The env options a built-in controller is built with, from :func:`resolve`'s ``options``: its action
 layout (wrench or thruster commands) and the vehicle whose model it uses."""
 
+THRUSTER_NMPC = "nmpc-thrusters"
+"""The NMPC whose decision variables are the thrusts (docs/nmpc.md), the env in ``action_mode="thrusters"``."""
+
 ALLOCATED_SUFFIX = "+alloc"
 """``NAME+alloc``: the built-in controller NAME on thrusters, through the allocator."""
 
@@ -104,6 +109,10 @@ def resolve(spec: str, env: str, control_dt: float = 0.05, duration: float | Non
     built = {k: v for k, v in (options or {}).items() if k in CONTROLLER_OPTIONS}
     if body in BUILTIN:
         return ResolvedSpec(spec, label or body, [_builtin(body, env_id, control_dt, duration, built)])
+    if body == THRUSTER_NMPC:
+        thrusters = {"action_mode": "thrusters"}
+        return ResolvedSpec(spec, label or body, [_thruster_nmpc(env_id, control_dt, duration, {**built, **thrusters})],
+                            thrusters)  # fmt: skip
     if body.endswith(ALLOCATED_SUFFIX) and body[: -len(ALLOCATED_SUFFIX)] in BUILTIN:
         thrusters = {"action_mode": "thrusters"}
         controller = _builtin(body[: -len(ALLOCATED_SUFFIX)], env_id, control_dt, duration, {**built, **thrusters})
@@ -144,6 +153,15 @@ def _builtin(name: str, env_id: str, control_dt: float, duration: float | None =
     core = make_core(env_id, control_dt=control_dt, **options)
     controller = wrench_builtin(name, core)
     return controller if core.thrusters is None else ThrusterAllocation(controller, core.vehicle.thrusters)
+
+
+def _thruster_nmpc(env_id: str, control_dt: float, duration: float | None, options: dict):
+    """The NMPC on the thrusters of ``env_id`` in thruster mode (``nmpc-thrusters``: its default settings)."""
+    from ..policies.nmpc import NMPCController  # CasADi is an optional dependency
+
+    if duration is not None:
+        options = {**options, "duration": duration}
+    return NMPCController.for_env(make_core(env_id, control_dt=control_dt, **options), thrusters=True)
 
 
 def wrench_builtin(name: str, core):

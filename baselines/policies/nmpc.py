@@ -56,7 +56,14 @@ and applies u_0 (the receding horizon; docs/nmpc.md states every choice):
 - **The reference** over the horizon is the mission's own (:attr:`Mission.reference`, the reference the
   env is built from), at t + s_k with t = phase * duration from the observation's ``phase`` field, held
   after the duration as the env holds it. AUVTrack-v0 draws a reference per episode, known to the
-  policy only through its observation's preview; the controller refuses that env (``ValueError``).
+  policy only through its observation: there the horizon's reference is built from the observation's
+  preview, interpolated between its horizons (:meth:`NMPCController.preview_reference_rows`); an
+  AUVTrack-v0 env without a preview is refused (``ValueError`` naming ``preview_horizons``).
+- **Thruster mode** (``for_env(env, thrusters=True)``, the spec ``nmpc-thrusters``): the decision variables
+  are the thrusters' target thrusts within their limits (hard constraints), the wrench their allocation
+  matrix's product through the thrusters' first-order lag (n more states, exact per substep); the actions
+  are the commands of the inverse thrust curve, and the fallback the geometric law through the allocator
+  (:class:`PredictionModel`, docs/nmpc.md).
 """
 
 from __future__ import annotations
@@ -68,9 +75,11 @@ from pathlib import Path
 
 import numpy as np
 
+from auv_gym import so3
 from auv_gym.control import GeometricGains, geometric_control_from_errors, has_tuned_gains, load_gains
 from auv_gym.envs.reward import SE3_REWARD, SO3_REWARD
 from auv_gym.missions import state_from_errors
+from auv_gym.thrusters import ThrusterSet, advance_thrust, allocate, command_for_thrust, steady_thrust
 from auv_gym.validation import nonnegative_number, positive_int, positive_number
 
 from .base import ObservationPolicy, env_core
@@ -225,14 +234,35 @@ class PredictionModel:
     State layout (the packed state's, docs/model.md Section 1): SE(3) ``(b, R row-major, nu, Omega)``
     (18); attitude-only ``(R row-major, Omega)`` (12). Controls: the normalised actions (6 or 3) times
     ``action_scale``.
+
+    With ``thrusters`` (a :class:`~auv_gym.thrusters.ThrusterSet`: thruster mode) the controls are the n
+    thrusters' steady target thrusts normalised by their forward limits, v_i = T_i / max_forward_i, bounded by
+    [-max_reverse_i, max_forward_i] / max_forward_i (:attr:`control_bounds`), and the state gains the n lagged
+    thrusts z_i (same normalisation) after the body's: the wrench is B (max_forward * z) through the first-order
+    lag, advanced exactly over each RK4 substep with v held, its mean over the substep held in the RK4 as the
+    env holds the mean over a control step (:meth:`step_function`).
     """
 
-    def __init__(self, params, action_scale, attitude_only: bool):
+    def __init__(self, params, action_scale, attitude_only: bool, thrusters=None):
         self.params = params
         self.attitude_only = attitude_only
         self.action_scale = np.asarray(action_scale, dtype=np.float64)
-        self.nx = 12 if attitude_only else 18
+        self.nx = self.body_nx = 12 if attitude_only else 18
         self.nu = 3 if attitude_only else 6
+        self.thrusters = thrusters
+        if thrusters is not None:
+            lower, upper = thrusters.limits
+            self.thrust_scale = upper.copy()
+            """max_forward (n,): the thrust (N) of a normalised control or lag state of 1."""
+            self.nx, self.nu = self.body_nx + thrusters.n, thrusters.n
+
+    @property
+    def control_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) (nu,) of the controls: the action box, or the thrust limits normalised."""
+        if self.thrusters is None:
+            return -np.ones(self.nu), np.ones(self.nu)
+        lower, upper = self.thrusters.limits
+        return lower / self.thrust_scale, upper / self.thrust_scale
 
     def split(self, s):
         """(b, R, nu, Omega) of a state vector (b and nu zero on the attitude-only plant)."""
@@ -242,13 +272,18 @@ class PredictionModel:
         return s[0:3], ca.reshape(s[3:12], 3, 3).T, s[12:15], s[15:18]
 
     def rates(self, s, u):
-        """ds/dt at state ``s`` under normalised controls ``u``."""
+        """ds/dt at state ``s`` under normalised controls ``u`` (wrench mode)."""
+        ca = _import_casadi()
+        return self.body_rates(s, u * ca.DM(self.action_scale))
+
+    def body_rates(self, s, wrench):
+        """d(body state)/dt at the body state ``s`` under the body ``wrench`` (force and torque (6), or the
+        torque (3) on the attitude-only plant)."""
         ca = _import_casadi()
         p = self.params
         M, J = ca.DM(p.M), ca.DM(p.J)
         M_inv, J_inv = ca.DM(np.linalg.inv(p.M)), ca.DM(np.linalg.inv(p.J))
         b, R, nu, Om = self.split(s)
-        wrench = u * ca.DM(self.action_scale)
         g = R.T @ ca.DM([0.0, 0.0, 1.0])  # R^T e3
         dR = R @ _hat(ca, Om)
         dR_flat = ca.reshape(dR.T, 9, 1)
@@ -274,6 +309,8 @@ class PredictionModel:
         s = ca.SX.sym("s", self.nx)
         u = ca.SX.sym("u", self.nu)
         dt = h / substeps
+        if self.thrusters is not None:
+            return ca.Function("F", [s, u], [self._thruster_steps(ca, s, u, dt, substeps)])
         y = s
         for _ in range(substeps):
             k1 = self.rates(y, u)
@@ -282,6 +319,27 @@ class PredictionModel:
             k4 = self.rates(y + dt * k3, u)
             y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         return ca.Function("F", [s, u], [y])
+
+    def _thruster_steps(self, ca, s, v, dt: float, substeps: int):
+        """Thruster mode: per substep, the lag's mean thrust over it (exact for v held, as the env's
+        :func:`~auv_gym.thrusters.mean_thrust`) gives the wrench held in one RK4 step of the body, then the lag
+        state advances exactly (:func:`~auv_gym.thrusters.advance_thrust`). Exact in the lag at any time
+        constant (the T200's 0.03 s is below the substep, where an RK4 step of the lag would be unstable)."""
+        factors = ca.DM(self.thrusters.lag_factors(dt))
+        mean_factors = ca.DM(self.thrusters.mean_lag_factors(dt))
+        allocation = ca.DM(self.thrusters.B * self.thrust_scale)  # (6, n): wrench of normalised thrusts
+        y, z = s[: self.body_nx], s[self.body_nx :]
+        for _ in range(substeps):
+            wrench = allocation @ (v + (z - v) * mean_factors)
+            if self.attitude_only:
+                wrench = wrench[3:6]
+            k1 = self.body_rates(y, wrench)
+            k2 = self.body_rates(y + dt / 2 * k1, wrench)
+            k3 = self.body_rates(y + dt / 2 * k2, wrench)
+            k4 = self.body_rates(y + dt * k3, wrench)
+            y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            z = v + (z - v) * factors
+        return ca.vertcat(y, z)
 
     def pack(self, state: dict) -> np.ndarray:
         """Packed state vectors (n, nx) from a batched state dict b, R, nu, Omega."""
@@ -305,8 +363,21 @@ STATE_BOX = {
 }
 """|s_i| bounds on the predicted states (b free; R's entries 1.5; nu 5 m/s; Omega 10 rad/s), by plant."""
 
+LAG_STATE_BOX = 2.0
+"""|z_i| bound on the predicted lagged thrusts (normalised; they stay within the control bounds, |v| <= 1)."""
+
 REF_PARAMS = 18
 """Reference entries per node in the problem's parameter vector: b_r, R_r (row-major), nu_r, Omega_r."""
+
+
+def _frame_from_gravity(g: np.ndarray) -> np.ndarray:
+    """A rotation R (3, 3) with R^T e3 = g / |g| (its third row), the yaw fixed by keeping e1 (or e2, when g is
+    near e1) in the first row's plane."""
+    r3 = np.asarray(g, dtype=np.float64) / np.linalg.norm(g)
+    a = np.array([1.0, 0.0, 0.0]) if abs(r3[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    r1 = a - (a @ r3) * r3
+    r1 /= np.linalg.norm(r1)
+    return np.stack([r1, np.cross(r3, r1), r3])
 
 
 def _pseudo_huber(ca, z2, delta):
@@ -329,6 +400,13 @@ class NMPCController(ObservationPolicy):
             and after which the reference holds (default: the mission's).
         fallback_gains (GeometricGains | None): gains of the fallback geometric law (default: the tuned
             gains of the mission's gain set where they ship, else the thesis').
+        thrusters (ThrusterSet | None): thruster mode: the vehicle's :class:`~auv_gym.thrusters.ThrusterSet`,
+            whose thrusts are the decision variables, bounded by their limits, through the lag (see
+            :class:`PredictionModel`); the actions are then the thruster commands (n,), float64, and the
+            fallback is the geometric law through the allocator (as ``geometric+alloc``). None: wrench mode.
+        preview (tuple): the preview horizons (s) of the observation (AUVTrack-v0's ``preview_horizons``): the
+            reference over the horizon is then built from the observation (:meth:`preview_reference_rows`), not
+            from the mission. Empty: the mission's reference.
 
     ``predict``'s ``state`` is an (n, 1 + nw) array per vehicle: a validity flag and the previous
     solution (pass back what it returns). After each call :attr:`last_info` holds, per vehicle of the
@@ -340,8 +418,15 @@ class NMPCController(ObservationPolicy):
     uses_control_dt = True
 
     def __init__(self, mission, settings: NMPCSettings | None = None, action_scale=None, params=None,
-                 control_dt=0.05, duration=None, fallback_gains: GeometricGains | None = None):  # fmt: skip
+                 control_dt=0.05, duration=None, fallback_gains: GeometricGains | None = None, thrusters=None,
+                 preview=()):  # fmt: skip
         super().__init__(mission, action_scale, params)
+        if thrusters is not None and not isinstance(thrusters, ThrusterSet):
+            raise ValueError(f"thrusters must be an auv_gym.thrusters.ThrusterSet or None, got {thrusters!r}")
+        self.thrusters = thrusters
+        self.preview = tuple(positive_number(h, "preview horizon", "s") for h in preview)
+        if self.preview and (self.attitude_only or list(self.preview) != sorted(set(self.preview))):
+            raise ValueError(f"preview must be distinct increasing horizons (s) on an SE(3) mission, got {preview!r}")
         if self.mission.reference is None:  # pragma: no cover - every Mission has one
             raise ValueError("mission: the NMPC needs the mission's reference")
         settings = NMPCSettings() if settings is None else settings
@@ -354,20 +439,32 @@ class NMPCController(ObservationPolicy):
             which = "tuned" if has_tuned_gains(self.mission.gains) else "thesis"
             fallback_gains = load_gains(self.mission.gains, which)
         self.fallback_gains = fallback_gains
-        self.model = PredictionModel(self.params, self.action_scale, self.attitude_only)
+        self.model = PredictionModel(self.params, self.action_scale, self.attitude_only, thrusters)
+        self._lag_size = 0 if thrusters is None else thrusters.n
+        if thrusters is not None:
+            self._control_lag_factors = thrusters.lag_factors(self.control_dt)
         steps = [settings.step] * settings.horizon
         self.node_times = np.concatenate([[0.0], np.cumsum(steps)])
         self._build(steps)
         self.last_info: dict = {}
 
     @classmethod
-    def for_env(cls, env, **kwargs):
-        """The controller for the mission, limits, layout, control interval and duration of ``env``.
-        Raises ``ValueError`` for AUVTrack-v0 (its reference is drawn per episode, see the module docstring)."""
+    def for_env(cls, env, thrusters: bool = False, **kwargs):
+        """The controller for the mission, limits, layout, control interval and duration of ``env``; with
+        ``thrusters``, on the env's thrusters (the env must be in ``action_mode="thrusters"``). On AUVTrack-v0
+        it reads the reference from the observation's preview; ``ValueError`` if the env has none."""
         core = env_core(env)
         if getattr(core, "references", None) is not None:
-            raise ValueError("the nmpc controller needs the mission's reference; AUVTrack-v0 draws one per "
-                             "episode (known only through the preview), which it does not read")  # fmt: skip
+            if not core.preview:
+                raise ValueError("preview_horizons: the nmpc controller reads AUVTrack-v0's reference from the "
+                                 "observation's preview, and this env has none; make it with preview_horizons, "
+                                 "e.g. the default (0.5, 1.0, 2.0)")  # fmt: skip
+            kwargs.setdefault("preview", core.preview)
+        if thrusters:
+            if core.action_mode != "thrusters":
+                raise ValueError(f"thrusters: the env must be in action_mode='thrusters' (one command per thruster), "
+                                 f"not {core.action_mode!r}")  # fmt: skip
+            kwargs.setdefault("thrusters", core.vehicle.thrusters)
         kwargs.setdefault("duration", core.duration)
         vehicle, gains = core.options["vehicle"], core.mission.gains  # the fallback: the vehicle's own tuned law
         which = "tuned" if has_tuned_gains(gains, vehicle) else "thesis"
@@ -431,13 +528,16 @@ class NMPCController(ObservationPolicy):
         self._s_index = np.array([k * (nx + nu) + j for k in range(N + 1) for j in range(nx)]).reshape(N + 1, nx)
         lbw = np.full(self._nw, -np.inf)
         ubw = np.full(self._nw, np.inf)
-        lbw[self._u_index.ravel()] = -1.0
-        ubw[self._u_index.ravel()] = 1.0
+        lower, upper = m.control_bounds
+        lbw[self._u_index], ubw[self._u_index] = lower, upper
+        box = STATE_BOX[self.attitude_only]
+        if self.thrusters is not None:  # the lagged thrusts, normalised: inside the control bounds on any path
+            box = np.concatenate([box, np.full(self.thrusters.n, LAG_STATE_BOX)])
         # Loose boxes on the predicted states keep the solver's trial points where RK4 stays finite (an unbounded
         # trial step overflowed to NaN); the env terminates far inside them (docs/nmpc.md).
         for k in range(1, N + 1):
             index = self._s_index[k]
-            lbw[index], ubw[index] = -STATE_BOX[self.attitude_only], STATE_BOX[self.attitude_only]
+            lbw[index], ubw[index] = -box, box
         self._bounds = dict(lbx=lbw, ubx=ubw, lbg=0.0, ubg=0.0)
         nlp = {"x": W, "p": P, "f": cost, "g": ca.vertcat(*constraints)}
         # IPOPT solves the cold starts in either mode: full SQP steps from a guess far from the optimum diverged
@@ -515,6 +615,48 @@ class NMPCController(ObservationPolicy):
         ref = self.mission.reference(times)
         return np.concatenate([ref["b"], ref["R"].reshape(-1, 9), ref["nu"], ref["Omega"]], axis=1)
 
+    def preview_reference_rows(self, f: dict, obs: np.ndarray, i: int) -> tuple[dict, np.ndarray]:
+        """Vehicle ``i``'s reference from its observation alone (AUVTrack-v0): (the reference now, batched
+        (1, ...), and the node rows (N + 1, 18) for :meth:`solve`).
+
+        The frame: the vehicle at b = 0 with an attitude R whose R^T e3 is the observed gravity direction g, its
+        yaw arbitrary (the model and the cost are invariant under translations and rotations about e3). In it
+        the reference now is R_r = R Q^T, b_r = -R_r x (from the errors), nu_r and Omega_r as observed, and at
+        each preview horizon h the pose b_r = R p_h, R_r = R P_h (P_h projected onto SO(3): float32, clipped).
+        Between the knots (0 and the horizons): the position a cubic Hermite spline (the derivative at 0 the
+        observed velocity R_r nu_r, inside centred differences, at the last knot the last segment's), the
+        attitude the geodesic of each segment at its constant body rate; beyond the last horizon both are
+        extrapolated at the last knot's velocity and the last segment's rate. The nodes' nu_r is R_r^T of the
+        spline's derivative, their Omega_r the segment's rate."""
+        from scipy.interpolate import CubicHermiteSpline
+
+        R = _frame_from_gravity(f["g"][i])
+        R_r0 = R @ f["Q"][i].T
+        knots = np.array((0.0, *self.preview))
+        positions = [-R_r0 @ f["x"][i]]
+        attitudes = [R_r0]
+        for h in self.preview:
+            positions.append(R @ obs[i, self.fields[f"b_r+{h:g}s"]])
+            attitudes.append(R @ so3.project(obs[i, self.fields[f"R_r+{h:g}s"]].reshape(3, 3)))
+        positions = np.array(positions)
+        slopes = np.empty_like(positions)
+        slopes[0] = R_r0 @ f["nu_r"][i]
+        slopes[1:-1] = (positions[2:] - positions[:-2]) / (knots[2:] - knots[:-2])[:, None]
+        slopes[-1] = (positions[-1] - positions[-2]) / (knots[-1] - knots[-2])
+        spline = CubicHermiteSpline(knots, positions, slopes, axis=0)
+        T = self.node_times
+        inside = np.minimum(T, knots[-1])
+        b = spline(inside) + (T - inside)[:, None] * slopes[-1]
+        db = np.where((T > knots[-1])[:, None], slopes[-1], spline(inside, 1))
+        rates = np.array([so3.log(attitudes[j].T @ attitudes[j + 1]) / (knots[j + 1] - knots[j])
+                          for j in range(len(knots) - 1)])  # fmt: skip
+        segment = np.clip(np.searchsorted(knots, T, side="right") - 1, 0, len(knots) - 2)
+        R_nodes = np.array(attitudes)[segment] @ so3.exp((T - knots[segment])[:, None] * rates[segment])
+        nu = np.einsum("kji,kj->ki", R_nodes, db)
+        rows = np.concatenate([b, R_nodes.reshape(-1, 9), nu, rates[segment]], axis=1)
+        ref0 = {"b": positions[:1], "R": R_r0[None], "nu": f["nu_r"][i : i + 1], "Omega": f["Omega_r"][i : i + 1]}
+        return ref0, rows
+
     def _fallback_forces(self, f: dict) -> tuple[np.ndarray, np.ndarray]:
         return geometric_control_from_errors(
             f["x"], f["Q"], f["v"], f["omega"], f["g"], f["nu_r"], f["Omega_r"], f["dnu_r"], f["dOmega_r"],
@@ -524,6 +666,36 @@ class NMPCController(ObservationPolicy):
     def _normalised(self, force, torque) -> np.ndarray:
         u = torque if self.attitude_only else np.concatenate([force, torque], axis=1)
         return np.clip(u / self.action_scale, -1.0, 1.0)
+
+    def _fallback_actions(self, f: dict) -> tuple[np.ndarray, np.ndarray]:
+        """(the fallback law's actions (n, action dim), its controls (n, nu) for the cold guess). Thruster mode:
+        the law's float32 actions (as the geometric controller returns them) times the wrench limits, through the
+        allocator with uniform scaling (``geometric+alloc`` exactly); its controls, the steady thrusts normalised."""
+        actions = self._normalised(*self._fallback_forces(f))
+        if self.thrusters is None:
+            return actions, actions
+        wrench = actions.astype(np.float32).astype(np.float64) * self.action_scale
+        if self.attitude_only:
+            wrench = np.concatenate([np.zeros_like(wrench), wrench], axis=1)
+        allocation = allocate(self.thrusters, wrench, "scale")
+        return allocation.commands, allocation.thrust / self.model.thrust_scale
+
+    def _applied(self, controls: np.ndarray) -> np.ndarray:
+        """The action of a solution's first controls: clipped to the box (wrench mode), or the commands of the
+        thrusts (clipped to the thrust limits, through the inverse thrust curve: thruster mode)."""
+        if self.thrusters is None:
+            return np.clip(controls, -1.0, 1.0)
+        lower, upper = self.thrusters.limits
+        thrust = np.clip(controls * self.model.thrust_scale, lower, upper)
+        return np.clip(command_for_thrust(self.thrusters, thrust[None])[0], -1.0, 1.0)
+
+    def _advance_lag(self, lag: np.ndarray, commands: np.ndarray) -> np.ndarray:
+        """The lagged thrusts (n, thrusters), normalised, one control step after ``commands``: the env's lag
+        (:func:`~auv_gym.thrusters.advance_thrust` of the commands' steady thrusts) replayed, from zero at an
+        episode's start as the env resets it; exact on the nominal thrusters, and a failure (which scales the
+        thrust after the lag) leaves it exact too. The observation has no thrust: the controller keeps this."""
+        target = steady_thrust(self.thrusters, commands) / self.model.thrust_scale
+        return advance_thrust(lag, target, self._control_lag_factors)
 
     def _cold_start(self, s0: np.ndarray, u0: np.ndarray) -> np.ndarray:
         """An initial guess: the fallback law's action ``u0`` at ``s0`` held over the horizon, every node at
@@ -566,11 +738,13 @@ class NMPCController(ObservationPolicy):
         guess["lam_g0"] = self._shift_nodes(lam_g_prev.reshape(-1, nx)).ravel()
         return guess
 
-    def solve(self, s0: np.ndarray, t: float, guess: dict, cold: bool = False) -> tuple[np.ndarray, dict]:
+    def solve(self, s0: np.ndarray, t: float, guess: dict, cold: bool = False, rows=None) -> tuple[np.ndarray, dict]:
         """One solve from the packed state ``s0`` at time ``t`` with the initial guess ``guess`` (``x0``
         and optionally the multipliers ``lam_x0``, ``lam_g0``): (the solution and its multipliers
-        concatenated as the recurrent memory, {"success", "status", "iterations", "solve_time", "cpu_time"})."""
-        p = np.concatenate([s0, self.reference_rows(t).ravel()])
+        concatenated as the recurrent memory, {"success", "status", "iterations", "solve_time", "cpu_time"}).
+        ``rows``: the reference at the nodes (N + 1, 18) (default: :meth:`reference_rows` at ``t``)."""
+        rows = self.reference_rows(t) if rows is None else rows
+        p = np.concatenate([s0, rows.ravel()])
         start, cpu = time.perf_counter(), time.process_time()
         solver = self._cold_solver if cold else self._solver
         result = solver(p=p, **guess, **self._bounds)
@@ -586,8 +760,16 @@ class NMPCController(ObservationPolicy):
                         "solve_time": elapsed, "cpu_time": cpu}  # fmt: skip
 
     def state_size(self) -> int:
-        """The recurrent state's size per vehicle: a validity flag, the solution and its multipliers."""
-        return 1 + 2 * self._nw + self._ng
+        """The recurrent state's size per vehicle: a validity flag, (thruster mode) the lagged thrusts, the
+        solution and its multipliers."""
+        return 1 + self._lag_size + 2 * self._nw + self._ng
+
+    def _initial_reference(self, f: dict, obs: np.ndarray, i: int, t: float) -> tuple[dict, np.ndarray | None]:
+        """(the reference at the vehicle's time, batched (1, ...), and the node rows for :meth:`solve`): the
+        mission's (rows None: :meth:`reference_rows`), or the preview's (:meth:`preview_reference_rows`)."""
+        if not self.preview:
+            return {key: value[None] for key, value in self.mission.reference(min(t, self.duration)).items()}, None
+        return self.preview_reference_rows(f, obs, i)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Normalised actions and the new recurrent state for one observation (dim,) or a batch (N, dim)."""
@@ -598,28 +780,33 @@ class NMPCController(ObservationPolicy):
         t = np.minimum(obs[:, self.fields["phase"]].ravel(), 1.0) * self.duration
         x = np.zeros((n, 3)) if self.attitude_only else f["x"]
         v = np.zeros((n, 3)) if self.attitude_only else f["v"]
-        actions = self._normalised(*self._fallback_forces(f))
+        actions, fallback_controls = self._fallback_actions(f)
         info = {"nmpc_fallback": np.zeros(n, dtype=bool), "nmpc_status": [], "nmpc_iterations": np.zeros(n, int),
                 "nmpc_solve_time": np.zeros(n), "nmpc_cpu_time": np.zeros(n)}  # fmt: skip
+        lag, kept = slice(1, 1 + self._lag_size), slice(1 + self._lag_size, None)
         for i in range(n):
-            ref0 = {key: value[None] for key, value in self.mission.reference(min(t[i], self.duration)).items()}
+            ref0, rows = self._initial_reference(f, obs, i, t[i])
             Q = f["Q"][i : i + 1]
             s0 = self.model.pack(state_from_errors(ref0, x[i : i + 1], Q, v[i : i + 1], f["omega"][i : i + 1]))[0]
+            s0 = np.concatenate([s0, memory[i, lag]])  # thruster mode: the lagged thrusts; else nothing
             valid = memory[i, 0] == 1.0
-            guess = self._shifted(memory[i, 1:], s0) if valid else {"x0": self._cold_start(s0, actions[i])}
-            solution, report = self.solve(s0, t[i], guess, cold=not valid)
+            guess = self._shifted(memory[i, kept], s0) if valid else {"x0": self._cold_start(s0, fallback_controls[i])}
+            solution, report = self.solve(s0, t[i], guess, cold=not valid, rows=rows)
             info["nmpc_status"].append(report["status"])
             info["nmpc_iterations"][i] = report["iterations"]
             info["nmpc_solve_time"][i] = report["solve_time"]
             info["nmpc_cpu_time"][i] = report["cpu_time"]
             if report["success"]:
-                actions[i] = np.clip(solution[self._u_index[0]], -1.0, 1.0)
-                memory[i, 0], memory[i, 1:] = 1.0, solution
+                actions[i] = self._applied(solution[self._u_index[0]])
+                memory[i, 0], memory[i, kept] = 1.0, solution
             else:  # the geometric law's action (already in place); restart from a fresh guess next step
                 info["nmpc_fallback"][i] = True
                 memory[i, 0] = 0.0
+        if self.thrusters is not None:
+            memory[:, lag] = self._advance_lag(memory[:, lag], actions)
         self.last_info = info
-        actions = actions.astype(np.float32)
+        # Wrench mode: float32 as the other controllers; thruster commands float64, as the allocator's.
+        actions = actions.astype(np.float32) if self.thrusters is None else actions
         return (actions[0], memory[0]) if single else (actions, memory)
 
     def step_report(self) -> dict:

@@ -129,7 +129,7 @@ def _observe(X, REF, phase, offsets, obs, err, write_obs=True, write_err=True):
     position error is taken as zero, as the attitude-only plant has no translation. ``write_obs=False``
     leaves obs alone, ``write_err=False`` err (the estimated observation wants the estimate's rows and
     the truth's norms: run-time flags, as cheap as constants here; a per-vehicle helper called from two
-    loops measured 1.45x slower, its scratch arrays' reference counts kept live per vehicle)."""
+    loops measured 1.45x slower, likely for the reference counting of its scratch arrays)."""
     Q = np.empty((3, 3))
     w = np.empty(3)
     v = np.empty(3)

@@ -5,7 +5,7 @@ this script answers the obvious counter-question: would an agent trained on the 
 carry on? Each of the 5 shipped agents (agents/ppo/direct/AUVAttitude-v0/seed*) flies the registered
 600 s episode (the env's own phase field, t / 600 s) from the evaluation seeds, deterministic, nominal
 world. Writes docs/results/edition2/attitude-full/extrapolated_60s.json (atomically) and prints a line
-per agent. About 2 minutes of CPU an episode here (12,000 steps through one env and the network).
+per agent. Two episodes of an agent took 7 s here once the machine was free, 4-5 minutes at load 8.
 
     python scripts/attitude_full_extrapolation.py --episodes 2
 """

@@ -303,10 +303,10 @@ def main():
         sync = vector_throughput(
             gym.make_vec("AUVHeave-v0", num_envs=n, vectorization_mode="sync"), max(2, steps // 20)
         )
-        target = ">= 50x" if n == 1024 else ""
         print(f"| native vector env, N = {n} | {native:,.0f} env-steps/s | |")
         print(f"| SyncVectorEnv of {n} single envs | {sync:,.0f} env-steps/s | |")
-        print(f"| speed-up, N = {n} | {native / sync:.0f}x | {target} |")
+        # (no target: the single env's fused path moved this ratio's baseline, docs/performance.md)
+        print(f"| speed-up, N = {n} | {native / sync:.0f}x | |")
     for n in (16, 256):
         print(f"| SB3 VecEnv, N = {n} | {sb3_throughput(n, 4096 // n * 10):,.0f} env-steps/s | |")
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())

@@ -350,11 +350,11 @@ def test_thruster_mode_converges_on_heave_and_repeats_itself():
 # --- AUVTrack-v0: the reference from the observation's preview ------------------------------------------------
 
 
-def _track_core(**kwargs):
+def _track_core(seed=3, **kwargs):
     from auv_gym.envs.track import make_track_core
 
     core = make_track_core(1, **kwargs)
-    core.rngs[0], _ = seeding.np_random(3)
+    core.rngs[0], _ = seeding.np_random(seed)
     core.reset_one(0)
     return core
 
@@ -363,18 +363,19 @@ def test_the_preview_reference_is_the_track_reference_in_the_body_frame():
     """The nodes' reference built from AUVTrack-v0's observation alone (default preview 0.5, 1, 2 s; the default
     grid's nodes every 0.25 s up to 2 s) against the env's reference at t + t_k, both relative to the vehicle in
     its body frame (the controller's frame has an arbitrary yaw; relative quantities do not see it), after 4 s of
-    flight under the geometric law. At the knots (0, 0.5, 1, 2 s) position and attitude agree to the float32 of
-    the observation (1e-5); between them the interpolation's error, measured 2.5 mm and 3 mrad on this episode
-    (the references' curvature over 0.5-1 s), is held under 2 cm and 0.02 rad; the nodes' velocities come from
-    the interpolant (measured within 0.02 m/s, held under 0.05)."""
+    flight under the geometric law, on a train reference that turns (|Omega_r| up to 0.38 rad/s there). At the
+    knots (0, 0.5, 1, 2 s) position and attitude agree to the float32 of the observation (1e-5); between them is
+    the interpolation's error, measured 5.6 mm and 17 mrad (the 1-2 s segment's geodesic against the turning
+    reference), held under 2 cm and 0.03 rad; the nodes' velocities come from the interpolant (measured within
+    0.025 m/s and 0.054 rad/s, held under 0.05 and 0.1)."""
     from auv_gym import so3
 
-    core = _track_core()
+    core = _track_core(seed=0)
     nmpc = NMPCController.for_env(core)
     geometric = GeometricController.for_env(core)
     assert nmpc.preview == (0.5, 1.0, 2.0)
     for _ in range(80):
-        core.step(geometric.predict(core.obs.copy())[0][None])
+        core.step(geometric.predict(core.obs.copy())[0])
     f = nmpc.parse(core.obs.astype(np.float64))
     _, rows = nmpc.preview_reference_rows(f, core.obs.astype(np.float64), 0)
     frame = rows[0, 3:12].reshape(3, 3) @ f["Q"][0]  # R_r(t) Q: the controller's vehicle attitude
@@ -389,8 +390,10 @@ def test_the_preview_reference_is_the_track_reference_in_the_body_frame():
     assert knots.sum() == 4
     np.testing.assert_allclose(body_b[knots], true_b[knots], rtol=0, atol=1e-5)
     assert np.max(attitude_gap[knots]) < 1e-5
-    assert np.max(np.linalg.norm(body_b - true_b, axis=1)) < 0.02 and np.max(attitude_gap) < 0.02
+    assert np.max(np.linalg.norm(body_b - true_b, axis=1)) < 0.02 and np.max(attitude_gap) < 0.03
+    assert np.max(attitude_gap) > 1e-3  # the reference turns: the attitude's interpolation is exercised
     np.testing.assert_allclose(rows[:, 12:15], true[:, 12:15], rtol=0, atol=0.05)
+    np.testing.assert_allclose(rows[:, 15:18], true[:, 15:18], rtol=0, atol=0.1)
 
 
 @pytest.mark.slow  # 100 NMPC steps on AUVTrack-v0

@@ -52,6 +52,8 @@ SPEC_FOLDERS = {
     "nmpc+alloc": OUT / "alloc",
 }
 """Each NMPC spec's result folder."""
+BESIDE = {SPEC_FOLDERS["nmpc+alloc"]: SPEC_FOLDERS["nmpc-thrusters"]}
+"""Folders whose controllers beside them are another folder's (``baselines/``): both thruster-mode NMPCs."""
 RESULTS_SPECS = ("nmpc", "nmpc-tuned")
 """The specs of docs/results.md's block: the wrench NMPC on the thesis missions (the thruster-mode specs have
 their own section in docs/nmpc.md)."""
@@ -190,15 +192,18 @@ def table(out: Path = OUT, pages: bool = True) -> str:
                 f"| {m['real_time_factor']['median']:.2f} / {m['real_time_factor']['p99']:.2f} "
                 f"| {m['evaluation_wall_s']:.0f} / {cpu_s:.0f} | {load} |"
             )
-            beside = env not in ENVS or (out / "baselines").is_dir()  # thruster mode: its own controllers
-            published = _beside(out, world, env) if beside else _published(env, world)
+            root = BESIDE.get(out, out)  # thruster mode: the controllers evaluated on thrusters beside it
+            beside = env not in ENVS or (root / "baselines").is_dir()
+            published = _beside(root, world, env) if beside else _published(env, world)
             best = published.pop("best agent", ("-", float("nan")))
             cells = " | ".join(f"{published[c]:.1f}" if c in published else "-" for c in COMPARED)
             best = "-" if best[0] == "-" else f"{best[1]:.1f} ({best[0]})"
             versus.append(f"| {env} | {world} | {s['return']['mean']:.1f} | {cells} | {best} |")
     source = "the published controllers' and the best published agent's (docs/results/summary.json"
-    if (out / "baselines").is_dir():
-        source = f"the controllers' evaluated beside it ({(out / 'baselines').relative_to(DOCS.parent)}"
+    if (BESIDE.get(out, out) / "baselines").is_dir():
+        source = (
+            f"the controllers' evaluated beside it ({(BESIDE.get(out, out) / 'baselines').relative_to(DOCS.parent)}"
+        )
     text = "\n".join(lines) + f"\n\nMean return beside {source}, same seeds and worlds):\n\n" + "\n".join(versus) + "\n"
     write_atomic(out / "table.md", text)
     if not pages:

@@ -524,7 +524,7 @@ class TrackingCore:
         self._one_action = (self.action_dim,)
         self._ref = np.empty((self.num_envs, REF_SIZE))
         self.reward = reward_module.SO3_REWARD if self.attitude_only else reward_module.SE3_REWARD
-        if o["reward_weights"] is not None:  # the reward's ablation (docs/results.md, "The reward, examined")
+        if o["reward_weights"] is not None:  # the reward's ablation (docs/edition2.md, "The reward, examined")
             self.reward = self.reward.reweighted(o["reward_weights"])
         self._reward_weights, self._reward_scales = self.reward.arrays()
         if references is None:  # drawn references are checked when drawn

@@ -127,23 +127,28 @@ def test_a_failed_solve_falls_back_to_the_geometric_law_with_the_flag_set():
     np.testing.assert_array_equal(out["nmpc_fallbacks"], out["steps"])
 
 
+def _seeded_actions(policy, core, seed: int, steps: int = 6) -> np.ndarray:
+    """The policy's actions (steps, n, dim) over ``steps`` control steps of ``core``'s vehicles, vehicle i
+    reset from seed + i, the policy's memory reset by episode_start at the first step."""
+    for i in range(core.num_envs):
+        core.rngs[i], _ = seeding.np_random(seed + i)
+        core.reset_one(i)
+    state, start, out = None, np.ones(core.num_envs, bool), []
+    for _ in range(steps):
+        a, state = policy.predict(core.obs.copy(), state=state, episode_start=start)
+        start = np.zeros(core.num_envs, bool)
+        out.append(a)
+        core.step(a)
+    return np.array(out)
+
+
 @pytest.mark.slow  # 24 solves per run, three runs
 def test_same_seed_same_actions(heave_nmpc):
     """Two runs of 6 steps from the same seed (fresh cores, the policy's memory reset by episode_start) give
     the same actions to the bit: the NMPC is deterministic (iteration limits, not wall-clock deadlines)."""
 
     def actions(seed):
-        core = TrackingCore("heave", num_envs=2)
-        for i in range(2):
-            core.rngs[i], _ = seeding.np_random(seed + i)
-            core.reset_one(i)
-        state, start, out = None, np.ones(2, bool), []
-        for _ in range(6):
-            a, state = heave_nmpc.predict(core.obs.copy(), state=state, episode_start=start)
-            start = np.zeros(2, bool)
-            out.append(a)
-            core.step(a)
-        return np.array(out)
+        return _seeded_actions(heave_nmpc, TrackingCore("heave", num_envs=2), seed)
 
     first = actions(7)
     assert first.tobytes() == actions(7).tobytes()
@@ -330,17 +335,7 @@ def test_thruster_mode_converges_on_heave_and_repeats_itself():
     assert out["nmpc_fallbacks"][0] == 0
 
     def commands(seed):
-        core = _thruster_core(num_envs=2)
-        for i in range(2):
-            core.rngs[i], _ = seeding.np_random(seed + i)
-            core.reset_one(i)
-        state, start, out = None, np.ones(2, bool), []
-        for _ in range(6):
-            a, state = policy.predict(core.obs.copy(), state=state, episode_start=start)
-            start = np.zeros(2, bool)
-            out.append(a)
-            core.step(a)
-        return np.array(out)
+        return _seeded_actions(policy, _thruster_core(num_envs=2), seed)
 
     first = commands(7)
     # Not to the bit: two runs of one seed in one process differed in the last bits (measured: one ulp-level

@@ -579,6 +579,9 @@ def main(argv=None) -> int:
     parser.add_argument("--add-agents", action="store_true", help="only fly the shipped agents of --envs, merged in")
     args = parser.parse_args(argv)
     if args.add_agents:
+        unknown = [env for env in args.envs.split(",") if env not in AGENTS]
+        if unknown:
+            parser.error(f"--add-agents: no shipped agents are listed for {unknown}; listed: {list(AGENTS)}")
         for env in args.envs.split(","):
             shipped = [(spec, mode) for spec, mode in AGENTS[env] if _shipped(spec)]
             add_runs(env, shipped, args.out, progress=lambda s: print(s, flush=True))

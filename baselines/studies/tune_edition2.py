@@ -1,0 +1,129 @@
+"""The second edition's equal-budget RL searches (issue 27, "one tuning machine for everyone").
+
+Every (algorithm, mode) gets its own ``auv-gym tune-rl`` search on every thesis mission, at the
+controllers' budget (``auv-gym tune --method optuna``, docs/tuning.md): 32 trials x 3 training seeds
+per trial, no trial stopped early, Optuna's TPE guided after its start-up trials. Each training run
+has the first edition's per-trial length (PPO 300,000 steps; ``scripts/tune_benchmark.py``), so the
+only change from the first edition's search is its size in trials x seeds (8 x 1 there). The attitude
+mission is searched on the 60 s episode its agents train on. Entries are written to
+``sweeps/edition2/tuned-rl/ALGO[-MODE].yml``, every search's trials and budget beside them in
+``..._ENV_trials.json``; an env without a search of its own (the almost-global tasks, the BlueROV2
+Heavy's ids, AUVTrack-v0) takes its mission's entry (AUVTrack-v0: surge's, as in the first edition).
+
+    python scripts/tune_edition2.py --only ppo        # the searches not yet done (resumable per search)
+    python scripts/tune_edition2.py --status          # what is done, with each search's budget
+
+A search is the unit of resumption: one that finished (its ``_trials.json`` exists) is skipped, one
+interrupted starts again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import yaml
+
+from auv_gym.envs.registry import ENV_IDS, ENVS
+
+from ..harness.tune_rl import trials_record, tune_rl
+from ..io import write_atomic
+from . import REPO_ROOT
+
+OUT_DIR = REPO_ROOT / "sweeps" / "edition2" / "tuned-rl"
+TRIALS, SEEDS_PER_TRIAL = 32, 3
+"""The equal budget: the controllers' Optuna search's trials x seeds per trial (docs/tuning.md)."""
+
+RUN_STEPS = {"ppo": 300_000}
+"""Env steps of each training run of a trial: the first edition's per-trial length."""
+
+MODES = {"ppo": ("direct", "residual")}
+"""The (algorithm, modes) searched; SBX's SAC and TD3 join when their searches are run."""
+
+EPISODE_OPTIONS = {"AUVAttitude-v0": {"duration": 60.0}}
+"""The episode each mission's agents train on (sweeps/benchmark.yml's env_options)."""
+
+TRACK_SOURCE = "AUVSurge-v0"
+"""AUVTrack-v0 has no mission of its own: it takes the surge search's entry, as in the first edition."""
+
+
+def stem(algo: str, mode: str) -> str:
+    """The file stem of an (algorithm, mode): ``ppo``, ``ppo-residual``..."""
+    return algo if mode == "direct" else f"{algo}-{mode}"
+
+
+def searches():
+    """Every search of the plan, in the order run: (algo, mode, env id, env options)."""
+    for algo, modes in MODES.items():
+        for mode in modes:
+            for env_id in ENV_IDS.values():
+                yield algo, mode, env_id, dict(EPISODE_OPTIONS.get(env_id, {}))
+
+
+def record_path(algo: str, mode: str, env_id: str) -> Path:
+    """The trials-and-budget record of one search."""
+    return trials_record(OUT_DIR / f"{stem(algo, mode)}.yml", env_id)
+
+
+def source_env(env_id: str) -> str:
+    """The env whose search gives ``env_id`` its entry: its mission's thesis env (itself for those)."""
+    mission = ENVS[env_id].mission
+    return TRACK_SOURCE if mission is None else ENV_IDS[mission]
+
+
+def write_table(algo: str, mode: str) -> Path:
+    """Rewrite ``ALGO[-MODE].yml`` from the search records: each env the best of its mission's search,
+    envs whose mission has no finished search left out (a sweep naming one fails, naming the env)."""
+    best = {}
+    for env_id in ENVS:
+        record = record_path(algo, mode, source_env(env_id))
+        if record.exists():
+            best[env_id] = json.loads(record.read_text())["best"]
+    path = OUT_DIR / f"{stem(algo, mode)}.yml"
+    header = (
+        f"# {algo} ({mode}) hyperparameters of the second edition's equal-budget searches, rl-zoo3 format:\n"
+        f"# {TRIALS} trials x {SEEDS_PER_TRIAL} training seeds per mission (scripts/tune_edition2.py); each entry\n"
+        "# is its mission's search's best; every trial and the budget in the _ENV_trials.json beside it.\n"
+    )
+    write_atomic(path, header + yaml.safe_dump(best, sort_keys=False, width=1000))
+    return path
+
+
+def status_lines() -> list[str]:
+    """One line per search: done with its budget and best validation return, or still to run."""
+    lines = []
+    for algo, mode, env_id, _ in searches():
+        record = record_path(algo, mode, env_id)
+        if not record.exists():
+            lines.append(f"{stem(algo, mode)} on {env_id}: to run")
+            continue
+        data = json.loads(record.read_text())
+        b = data["budget"]
+        lines.append(f"{stem(algo, mode)} on {env_id}: done, best validation return {data['best_val_return']:.1f}; "
+                     f"{b['training_runs']} runs, {b['env_steps']:,} env steps, {b['wall_time_s'] / 60:.0f} min wall")
+    return lines
+
+
+def main(argv=None) -> None:
+    """Run the searches not yet done (optionally one algorithm's, one mode's or one env's), then the status."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--only", choices=sorted(MODES), help="one algorithm's searches")
+    parser.add_argument("--mode", choices=sorted({m for modes in MODES.values() for m in modes}), help="one mode's")
+    parser.add_argument("--env", choices=sorted(ENV_IDS.values()), help="one mission's")
+    parser.add_argument("--max-concurrent", type=int, default=1, help="trials at a time (default 1)")
+    parser.add_argument("--status", action="store_true", help="print what is done and stop")
+    args = parser.parse_args(argv)
+    OUT_DIR.mkdir(parents=True, exist_ok=True)
+    for algo, mode, env_id, options in [] if args.status else searches():
+        wanted = all(want in (None, got) for want, got in ((args.only, algo), (args.mode, mode), (args.env, env_id)))
+        if not wanted or record_path(algo, mode, env_id).exists():
+            continue
+        print(f"{stem(algo, mode)} on {env_id}: {TRIALS} trials x {SEEDS_PER_TRIAL} seeds of {RUN_STEPS[algo]:,} "
+              f"steps {options or ''}", flush=True)  # fmt: skip
+        tune_rl(algo, env_id, TRIALS, timesteps=RUN_STEPS[algo], out=OUT_DIR / f"{stem(algo, mode)}.yml",
+                action_mode=mode, duration=options.get("duration"), seeds_per_trial=SEEDS_PER_TRIAL,
+                max_concurrent=args.max_concurrent, num_cpus=args.max_concurrent,
+                echo=lambda line: print(line, flush=True))  # fmt: skip
+        write_table(algo, mode)
+    print("\n".join(status_lines()))

@@ -100,8 +100,10 @@ def status_lines() -> list[str]:
             continue
         data = json.loads(record.read_text())
         b = data["budget"]
-        lines.append(f"{stem(algo, mode)} on {env_id}: done, best validation return {data['best_val_return']:.1f}; "
-                     f"{b['training_runs']} runs, {b['env_steps']:,} env steps, {b['wall_time_s'] / 60:.0f} min wall")
+        lines.append(
+            f"{stem(algo, mode)} on {env_id}: done, best validation return {data['best_val_return']:.1f}; "
+            f"{b['training_runs']} runs, {b['env_steps']:,} env steps, {b['wall_time_s'] / 60:.0f} min wall"
+        )
     return lines
 
 

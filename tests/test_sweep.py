@@ -472,13 +472,18 @@ def test_the_second_editions_publisher_ships_refreshes_and_restores(smoke_out, t
 
 
 @pytest.mark.slow
-def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, capsys):
+def test_tune_rl_trains_every_seed_and_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, capsys):
+    """One search end to end (one Ray Tune run serves every check: each costs 30-40 s on the CI machine):
+    with the second edition's seeds per trial every trial trains all its seeds (no early stop), its
+    score the mean of their final validation returns, the record counts trials x seeds training runs,
+    and the rl-zoo3 file it writes keeps the other envs' entries and is what ``train`` reads. The first
+    edition's ASHA path differs only in its scheduler (test_tune_rl_never_prunes_before_the_first_gradient_step)."""
     from baselines.harness.training import load_hyperparams, model_kwargs
 
     out = tmp_path / "ppo.yml"
     out.write_text(yaml.safe_dump({"AUVSurge-v0": {"n_envs": 8}}))  # another env's entry is kept
-    rc = main(["tune-rl", "--algo", "ppo", "--env", "AUVHeave-v0", "--trials", "2", "--timesteps", "2048",
-               "--reports", "2", "--duration", "4", "--out", str(out)])  # fmt: skip
+    rc = main(["tune-rl", "--algo", "ppo", "--env", "AUVHeave-v0", "--trials", "1", "--timesteps", "2048",
+               "--seeds-per-trial", "2", "--duration", "4", "--out", str(out)])  # fmt: skip
     assert rc == 0
     table = yaml.safe_load(out.read_text())
     assert set(table) == {"AUVHeave-v0", "AUVSurge-v0"}
@@ -486,28 +491,18 @@ def test_tune_rl_writes_an_rl_zoo3_file_that_train_reads(local_ray, tmp_path, ca
     assert hp["n_envs"] == 16 and "learning_rate" in hp
     assert "net_arch" in model_kwargs(hp, 6)["policy_kwargs"]
     record = json.loads((tmp_path / "ppo_AUVHeave-v0_trials.json").read_text())
-    assert record["validation_seeds"] == list(range(500, 510)) and len(record["trials"]) == 2
-    assert record["budget"]["env_steps"] > 0 and record["budget"]["validation_episodes"] >= 10
+    assert record["validation_seeds"] == list(range(500, 510)) and len(record["trials"]) == 1
     assert record["best"] == table["AUVHeave-v0"]
-    # Trials train and validate on 4 s episodes (80 control steps), and the budget counts in them.
-    assert record["env_options"] == {"duration": 4.0} and record["budget"]["episode_steps"] == 80
-    assert record["budget"]["train_episodes_approx"] == record["budget"]["env_steps"] // 80
-
-
-@pytest.mark.slow
-def test_tune_rl_with_seeds_per_trial_trains_every_seed_of_every_trial(local_ray, tmp_path, capsys):
-    """The second edition's budget: every trial trains all its seeds (no early stop), its score the mean of
-    their final validation returns, and the record counts trials x seeds training runs."""
-    out = tmp_path / "ppo.yml"
-    rc = main(["tune-rl", "--algo", "ppo", "--env", "AUVHeave-v0", "--trials", "1", "--timesteps", "2048",
-               "--seeds-per-trial", "3", "--duration", "4", "--out", str(out)])  # fmt: skip
-    assert rc == 0
-    record = json.loads((tmp_path / "ppo_AUVHeave-v0_trials.json").read_text())
     budget = record["budget"]
-    assert budget["seeds_per_trial"] == 3 and budget["training_runs"] == 3 and budget["asha_grace_reports"] is None
+    assert budget["seeds_per_trial"] == 2 and budget["training_runs"] == 2 and budget["asha_grace_reports"] is None
     assert budget["wall_time_s"] > 0 and budget["tpe_startup_trials"] == 1
+    assert budget["validation_episodes"] == 2 * 10  # each run scored on the 10 validation seeds at its end
     for t in record["trials"]:
-        assert t["reports"] == 3 and t["timesteps"] >= 3 * 2048  # one report per seed trained
+        assert t["reports"] == 2 and t["timesteps"] >= 2 * 2048  # one report per seed trained
+        assert len(t["seed_returns"]) == 2 and t["val_return"] == pytest.approx(np.mean(t["seed_returns"]))
+    # Trials train and validate on 4 s episodes (80 control steps), and the budget counts in them.
+    assert record["env_options"] == {"duration": 4.0} and budget["episode_steps"] == 80
+    assert budget["train_episodes_approx"] == budget["env_steps"] // 80
 
 
 def test_tune_rl_never_prunes_before_the_first_gradient_step():
@@ -521,6 +516,14 @@ def test_tune_rl_never_prunes_before_the_first_gradient_step():
         if grace < reports:  # ASHA may cut at the end of the grace period: after the first update
             assert grace * (timesteps // reports) > first_update(algo, n_envs)
     assert grace_reports("td3", 4, 20_000, 8) == 5  # 2,500 steps per report: the first after 10,004 is the 5th
+    from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
+
+    from baselines.harness.tune_rl import trial_scheduler
+
+    asha = trial_scheduler("td3", 4, 20_000, 8, seeds_per_trial=1)
+    assert isinstance(asha, ASHAScheduler) and asha._max_t == 8  # private: pinned to the installed Ray
+    assert [milestone for milestone, _ in asha._brackets[0]._rungs] == [5]  # its only cut: at the 5th report
+    assert isinstance(trial_scheduler("td3", 4, 20_000, 8, seeds_per_trial=3), FIFOScheduler)
     assert [startup_trials(n) for n in (1, 4, 8, 32, 100)] == [1, 1, 2, 8, 10]  # always fewer than the trials
     # (but one trial: it is its own start-up)
 

@@ -120,6 +120,18 @@ def grace_reports(algo: str, n_envs: int, timesteps: int, reports: int) -> int:
     return min(reports, max(1, reports // 4, after_update))
 
 
+def trial_scheduler(algo: str, n_envs: int, timesteps: int, reports: int, seeds_per_trial: int):
+    """Ray Tune's scheduler of a search: ASHA (reduction factor 3, no cut before
+    :func:`grace_reports`) for one seed per trial; FIFO, which stops no trial, for several."""
+    from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
+
+    if seeds_per_trial > 1:
+        return FIFOScheduler()
+    grace = grace_reports(algo, n_envs, timesteps, reports)
+    return ASHAScheduler(metric="val_return", mode="max", time_attr="training_iteration", max_t=reports,
+                         grace_period=grace, reduction_factor=3)  # fmt: skip
+
+
 def _native(value):
     """A sampled value as a plain Python scalar (YAML and JSON safe)."""
     return value.item() if isinstance(value, np.generic) else value
@@ -379,15 +391,11 @@ def _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_se
     """Run the Tuner; every trial's sampled config, last scores and error."""
     import optuna
     from ray import tune
-    from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search.optuna import OptunaSearch
 
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=startup_trials(trials))
     searcher = OptunaSearch(metric="val_return", mode="max", sampler=sampler)
-    scheduler = ASHAScheduler(
-        metric="val_return", mode="max", time_attr="training_iteration", max_t=reports,
-        grace_period=grace_reports(algo, n_envs, timesteps, reports), reduction_factor=3,
-    ) if seeds_per_trial == 1 else tune.schedulers.FIFOScheduler()  # fmt: skip
+    scheduler = trial_scheduler(algo, n_envs, timesteps, reports, seeds_per_trial)
     fixed = {
         "algo": algo,
         "env_id": env_id,
@@ -420,6 +428,7 @@ def _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_se
             "config": {k: _native(v) for k, v in (r.config or {}).items()},
             "val_return": m.get("val_return"), "val_rms_position_error": m.get("val_rms_position_error"),
             "reports": int(m.get("training_iteration", 0) or 0), "timesteps": m.get("timesteps"),
+            "seed_returns": m.get("seed_returns"),  # seeds_per_trial > 1: each run's final score
             "error": None if r.error is None else " ".join(str(r.error).split())[-300:],
         })  # fmt: skip
     return results

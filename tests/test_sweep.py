@@ -3,6 +3,7 @@ a 4-run grid completes, a failing run is retried, a worker death is retried, a r
 seconds, Ctrl-C keeps finished runs, and every bad input is a one-line error with exit 2 before Ray starts."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -387,15 +388,33 @@ def test_worker_death_is_retried_by_ray(local_ray, tmp_path):
     assert list((tmp_path / "out").glob(".crash_once-*"))  # the first attempt did die
 
 
-def _default_sigint() -> None:
-    """In the child, before exec: SIGINT back to its default. A pytest-xdist worker ignores SIGINT, a child
-    inherits an ignored signal, and Python then never raises KeyboardInterrupt: Ctrl-C would do nothing."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+def _ignore_sigint() -> None:
+    """In the child, before exec: SIGINT ignored, as a shell starts a command in the background (and as a
+    pytest-xdist worker's children inherit it). Python then installs no Ctrl-C handler of its own: the
+    sweep's driver must install one."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def test_sigterm_and_sigint_raise_keyboard_interrupt_in_the_driver_and_the_handlers_come_back():
+    """The driver's signal handlers (in-process): SIGTERM, and SIGINT even where it was ignored, raise
+    KeyboardInterrupt while the jobs run; the previous handlers are restored after."""
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    term = signal.getsignal(signal.SIGTERM)
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with pytest.raises(KeyboardInterrupt, match=signal.Signals(sig).name):
+                with sw._stop_signals_interrupt():
+                    os.kill(os.getpid(), sig)
+                    time.sleep(5)  # the handler runs between bytecodes: at once
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN and signal.getsignal(signal.SIGTERM) is term
+    finally:
+        signal.signal(signal.SIGINT, before)
 
 
 @pytest.mark.slow
 def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
-    """SIGINT after the first run finished: that run is kept, the one in flight is cancelled, exit 130.
+    """SIGINT after the first run finished: that run is kept, the one in flight is cancelled, exit 130;
+    the sweep starts with SIGINT ignored, as one started in the background (``auv-gym sweep ... &``).
     The second run asks for 10M steps (an hour on this machine), so it is still training when the signal
     arrives however loaded the machine is: the test waits for an event, never for a duration."""
     spec = write_spec(tmp_path, envs=["AUVHeave-v0", "AUVSurge-v0"], controllers=["geometric"],
@@ -404,7 +423,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_finished_runs(tmp_path):
     cmd = [sys.executable, "-m", "baselines.cli", "sweep", str(spec), "--out", str(out), "--no-progress",
            "--max-concurrent", "1", "--num-cpus", "1"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path,
-                            preexec_fn=_default_sigint)  # fmt: skip
+                            preexec_fn=_ignore_sigint)  # fmt: skip
     first = out / "ppo/direct/AUVHeave-v0/nominal/seed0" / sw.MARKER
     deadline = time.time() + 240
     while not first.exists() and proc.poll() is None and time.time() < deadline:

@@ -11,7 +11,8 @@ completion marker, so a re-run skips it and the nodes of a cluster need no share
 
 Failures: an exception inside a job is retried ``retries`` times by the driver; a worker that dies is
 retried ``retries`` times by Ray (``max_retries``); a job that still fails is reported and the others
-go on. Ctrl-C cancels the pending tasks, shuts Ray down and leaves every finished job intact.
+go on. Ctrl-C (SIGINT) or SIGTERM cancels the pending tasks, shuts Ray down and leaves every finished
+job intact, also for a sweep started in the background (:func:`_stop_signals_interrupt`).
 
 When the jobs end, :func:`~baselines.harness.aggregates.aggregate` turns every completed job's
 evaluation into ``summary.json`` (entries in the format of docs/results/summary.json: IQM and 95 %
@@ -21,11 +22,14 @@ evaluation world) and learning curves under ``figures/``.
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 from collections import deque
 from datetime import datetime, timezone
@@ -221,7 +225,8 @@ def run_sweep(spec_path, out, *, address=None, max_concurrent=None, dry_run=Fals
             out.mkdir(parents=True, exist_ok=True)
             # Cancel on Ctrl-C unless this call started a local Ray (its shutdown ends the workers).
             local = started and address is None
-            _drive(sweep, todo, out, max_concurrent, report, progress, echo, cancel_on_interrupt=not local)
+            with _stop_signals_interrupt():
+                _drive(sweep, todo, out, max_concurrent, report, progress, echo, cancel_on_interrupt=not local)
         finally:
             if started:
                 import ray
@@ -241,6 +246,27 @@ def run_sweep(spec_path, out, *, address=None, max_concurrent=None, dry_run=Fals
     for path, error in report["failed"]:
         echo(f"  failed: {path}: {error}")
     return report
+
+
+@contextlib.contextmanager
+def _stop_signals_interrupt():
+    """While the jobs run, SIGINT and SIGTERM both raise KeyboardInterrupt in the driver (the previous
+    handlers come back after): the same clean stop for Ctrl-C, for ``kill PID``, and for a sweep that
+    a shell started in the background, which starts with SIGINT ignored, so that Python never installs
+    its own Ctrl-C handler. Signal handlers belong to the main thread; elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _drive(sweep: Sweep, todo: list[Job], out: Path, max_concurrent, report: dict, progress: bool, echo,

@@ -8,6 +8,8 @@
   (``scripts/track_generalisation.py``);
 - :mod:`.tune_benchmark`: the benchmark's RL hyperparameter searches (``scripts/tune_benchmark.py``);
 - :mod:`.tune_edition2`: the second edition's equal-budget RL searches (``scripts/tune_edition2.py``);
+- :mod:`.equal_tuning`: PPO tuned by its equal-budget search against the first edition's
+  (``scripts/equal_tuning.py``);
 - :mod:`.publish_benchmark`: a benchmark sweep's agents, summary, tables and figures
   (``scripts/publish_benchmark.py``);
 - :mod:`.publish_edition2`: the same for the second edition's sweeps, ``sweeps/edition2/``

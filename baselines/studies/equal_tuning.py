@@ -1,0 +1,105 @@
+"""What equal tuning changes: PPO tuned by its own equal-budget search against the first edition's PPO.
+
+The ``equal-tuning`` sweep (``sweeps/edition2/equal-tuning.yml``) trains PPO with the hyperparameters of
+the mission's own search at the controllers' budget (32 trials x 3 seeds, :mod:`.tune_edition2`). The
+first edition's PPO agents on the same mission (``agents/ppo/direct/ENV/seed*``, tuned by 8 trials x 1
+seed on AUVSurge-v0) are flown here on the sweep's evaluation (the same seeds, worlds and function as
+its jobs, so the same episodes), and the two groups compared on paired episodes: mean return and success
+with 95 % two-stage bootstrap CIs, and P(equal-tuned > first edition) (docs/statistics.md).
+
+    python scripts/publish_edition2.py equal-tuning   # first: the sweep's published summary
+    python scripts/equal_tuning.py                    # then: the comparison (docs/results/edition2/equal-tuning/)
+
+The first edition's agents' episodes are cached in ``first_edition_ENV.json`` there (each agent flown once); the
+comparison is recomputed from it and the summary on every call.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..harness.aggregates import mean_of_runs, paired_probability_of_improvement, two_stage_ci
+from ..harness.sweep import _evaluate_worlds
+from ..harness.sweep_spec import load_sweep
+from ..io import write_json_atomic
+from . import REPO_ROOT
+
+SWEEP = "equal-tuning"
+SPEC = REPO_ROOT / "sweeps" / "edition2" / f"{SWEEP}.yml"
+RESULTS = REPO_ROOT / "docs" / "results" / "edition2" / SWEEP
+FIRST_EDITION_AGENTS = "agents/ppo/direct/{env}/seed{seed}"
+FIRST_EDITION_SEEDS = range(5)
+
+
+def first_edition_episodes(env_id: str, evaluate: dict, cache: Path, echo=print) -> dict:
+    """Per world, the first edition's PPO agents' per-episode returns and success flags (runs, E): read
+    from ``cache`` where it holds this evaluation, else flown and written there."""
+    if cache.exists():
+        record = json.loads(cache.read_text())
+        if record["env"] == env_id and record["evaluate"] == evaluate:
+            return record["worlds"]
+    worlds = {world: {"return": [], "success_window": []} for world in evaluate["worlds"]}
+    agents = [FIRST_EDITION_AGENTS.format(env=env_id, seed=seed) for seed in FIRST_EDITION_SEEDS]
+    for agent in agents:
+        echo(f"  evaluating {agent} on {evaluate['episodes']} seeds from {evaluate['seed']}, {evaluate['worlds']}")
+        for world, result in _evaluate_worlds(f"ppo:{REPO_ROOT / agent}", env_id, evaluate, {}).items():
+            for key in worlds[world]:
+                worlds[world][key].append(result["episodes"][key])
+    write_json_atomic(cache, {"env": env_id, "evaluate": evaluate, "agents": agents, "worlds": worlds})
+    return worlds
+
+
+def compare(summary: dict, first: dict, env_id: str) -> list[dict]:
+    """Per evaluation world: each group's mean return and success rate with their CIs, and P(equal-tuned >
+    first edition), from the equal-tuned PPO's entry of ``summary`` and the first edition's episodes."""
+    rows = []
+    for world, old in first.items():
+        (entry,) = [e for e in summary["entries"] if e["env"] == env_id and e["world"] == world and e["policy"] == "ppo"]
+        new_r, old_r = np.asarray(entry["episode_returns"]), np.asarray(old["return"])
+        new_s, old_s = np.asarray(entry["episode_success_window"], float), np.asarray(old["success_window"], float)
+        p, p_ci = paired_probability_of_improvement(new_r, old_r)
+        groups = {}
+        for name, returns, success in (("equal-tuned", new_r, new_s), ("first-edition", old_r, old_s)):
+            mean, ci = two_stage_ci(mean_of_runs, returns)
+            rate, rate_ci = two_stage_ci(mean_of_runs, success)
+            groups[name] = {"runs": len(returns), "mean_return": mean, "ci95_return": ci,
+                            "success_rate": rate, "ci95_success": rate_ci}  # fmt: skip
+        rows.append({"world": world, "groups": groups, "p_improvement": p, "ci95_p_improvement": p_ci})
+    return rows
+
+
+def table(rows: list[dict], env_id: str) -> str:
+    """The comparison as a markdown table."""
+    lines = [f"| {env_id}, world | PPO tuning | runs | mean return [95% CI] | success [95% CI] | P(equal-tuned > first) |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for row in rows:
+        for i, (name, g) in enumerate(row["groups"].items()):
+            p = f"{row['p_improvement']:.2f} [{row['ci95_p_improvement'][0]:.2f}, {row['ci95_p_improvement'][1]:.2f}]"
+            lines.append(
+                f"| {row['world'] if i == 0 else ''} | {name} | {g['runs']} | {g['mean_return']:.1f} "
+                f"[{g['ci95_return'][0]:.1f}, {g['ci95_return'][1]:.1f}] | {100 * g['success_rate']:.0f}% "
+                f"[{100 * g['ci95_success'][0]:.0f}, {100 * g['ci95_success'][1]:.0f}] | {p if i == 0 else ''} |"
+            )
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    """Fly the first edition's agents on the sweep's episodes (once), compare, write and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.parse_args(argv)
+    sweep = load_sweep(SPEC)
+    summary_path = RESULTS / "summary.json"
+    if not summary_path.exists():
+        raise SystemExit(f"{summary_path}: not published yet; run python scripts/publish_edition2.py {SWEEP}")
+    summary = json.loads(summary_path.read_text())
+    evaluate = dict(sweep.jobs[0].config["evaluate"])
+    out = {}
+    for env_id in sorted({job.config["env"] for job in sweep.jobs}):
+        first = first_edition_episodes(env_id, evaluate, RESULTS / f"first_edition_{env_id}.json")
+        out[env_id] = compare(summary, first, env_id)
+        print(table(out[env_id], env_id))
+    write_json_atomic(RESULTS / "comparison.json", out)

@@ -1,0 +1,48 @@
+"""baselines/studies/equal_tuning.py: the first edition's agents flown once on the sweep's episodes
+(cached), and the paired comparison of the two PPO groups (synthetic episodes here: the real ones are
+in docs/results/edition2/equal-tuning/)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.studies import equal_tuning as eq
+
+EVALUATE = {"episodes": 3, "seed": 1000, "worlds": ["nominal", "ocean"]}
+
+
+def test_the_first_editions_agents_are_flown_once_then_read_from_the_cache(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_worlds(spec, env, evaluate, env_options):
+        calls.append(spec)
+        episodes = {"return": [1.0, 2.0, 3.0], "success_window": [True, False, True]}
+        return {world: {"episodes": episodes} for world in evaluate["worlds"]}
+
+    monkeypatch.setattr(eq, "_evaluate_worlds", fake_worlds)
+    cache = tmp_path / "first.json"
+    worlds = eq.first_edition_episodes("AUVHeave-v0", EVALUATE, cache)
+    assert len(calls) == 5 and calls[0].startswith("ppo:") and calls[0].endswith("agents/ppo/direct/AUVHeave-v0/seed0")
+    assert np.shape(worlds["ocean"]["return"]) == (5, 3)
+    assert eq.first_edition_episodes("AUVHeave-v0", EVALUATE, cache) == worlds and len(calls) == 5
+    eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, cache)  # another evaluation: flown again
+    assert len(calls) == 10 and json.loads(cache.read_text())["evaluate"]["episodes"] == 4
+
+
+def test_paired_comparison_of_the_two_groups():
+    rng = np.random.default_rng(0)
+    old = rng.normal(100.0, 5.0, size=(5, 50))
+    new = old.mean(axis=0) + 10.0 + rng.normal(0.0, 1.0, size=(10, 50))  # better on every seed
+    summary = {"entries": [{"env": "AUVHeave-v0", "world": "nominal", "policy": "ppo", "episode_returns": new.tolist(),
+                            "episode_success_window": np.ones((10, 50), bool).tolist()}]}  # fmt: skip
+    first = {"nominal": {"return": old.tolist(), "success_window": np.zeros((5, 50), bool).tolist()}}
+    (row,) = eq.compare(summary, first, "AUVHeave-v0")
+    assert row["p_improvement"] > 0.95 and row["ci95_p_improvement"][0] > 0.9
+    new_g, old_g = row["groups"]["equal-tuned"], row["groups"]["first-edition"]
+    assert (new_g["runs"], old_g["runs"]) == (10, 5)
+    assert new_g["mean_return"] == pytest.approx(new.mean()) and old_g["mean_return"] == pytest.approx(old.mean())
+    assert new_g["ci95_return"][0] <= new_g["mean_return"] <= new_g["ci95_return"][1]
+    assert (new_g["success_rate"], old_g["success_rate"]) == (1.0, 0.0)
+    text = eq.table([row], "AUVHeave-v0")
+    assert text.count("\n") == 3 and "| nominal | equal-tuned | 10 |" in text and "| 100% [100, 100] |" in text

@@ -58,7 +58,7 @@ def compare(summary: dict, first: dict, env_id: str) -> list[dict]:
     first edition), from the equal-tuned PPO's entry of ``summary`` and the first edition's episodes."""
     rows = []
     for world, old in first.items():
-        (entry,) = [e for e in summary["entries"] if e["env"] == env_id and e["world"] == world and e["policy"] == "ppo"]
+        (entry,) = [e for e in summary["entries"] if (e["env"], e["world"], e["policy"]) == (env_id, world, "ppo")]
         new_r, old_r = np.asarray(entry["episode_returns"]), np.asarray(old["return"])
         new_s, old_s = np.asarray(entry["episode_success_window"], float), np.asarray(old["success_window"], float)
         p, p_ci = paired_probability_of_improvement(new_r, old_r)
@@ -74,8 +74,8 @@ def compare(summary: dict, first: dict, env_id: str) -> list[dict]:
 
 def table(rows: list[dict], env_id: str) -> str:
     """The comparison as a markdown table."""
-    lines = [f"| {env_id}, world | PPO tuning | runs | mean return [95% CI] | success [95% CI] | P(equal-tuned > first) |",
-             "|---|---|---|---|---|---|"]  # fmt: skip
+    header = f"| {env_id}, world | PPO tuning | runs | mean return [95% CI] | success [95% CI] | P(equal > first) |"
+    lines = [header, "|---|---|---|---|---|---|"]
     for row in rows:
         for i, (name, g) in enumerate(row["groups"].items()):
             p = f"{row['p_improvement']:.2f} [{row['ci95_p_improvement'][0]:.2f}, {row['ci95_p_improvement'][1]:.2f}]"

@@ -12,6 +12,7 @@ Heavy's ids, AUVTrack-v0) takes its mission's entry (AUVTrack-v0: surge's, as in
 
     python scripts/tune_edition2.py --only ppo        # the searches not yet done (resumable per search)
     python scripts/tune_edition2.py --status          # what is done, with each search's budget
+    python scripts/tune_edition2.py --address auto --max-concurrent 32   # on a Ray cluster
 
 A search is the unit of resumption: one that finished (its ``_trials.json`` exists) is skipped, one
 interrupted starts again.
@@ -114,6 +115,7 @@ def main(argv=None) -> None:
     parser.add_argument("--mode", choices=sorted({m for modes in MODES.values() for m in modes}), help="one mode's")
     parser.add_argument("--env", choices=sorted(ENV_IDS.values()), help="one mission's")
     parser.add_argument("--max-concurrent", type=int, default=1, help="trials at a time (default 1)")
+    parser.add_argument("--address", help="join a Ray cluster (auto, or ray://HOST:10001); default a local Ray")
     parser.add_argument("--status", action="store_true", help="print what is done and stop")
     args = parser.parse_args(argv)
     OUT_DIR.mkdir(parents=True, exist_ok=True)
@@ -125,7 +127,8 @@ def main(argv=None) -> None:
               f"steps {options or ''}", flush=True)  # fmt: skip
         tune_rl(algo, env_id, TRIALS, timesteps=RUN_STEPS[algo], out=OUT_DIR / f"{stem(algo, mode)}.yml",
                 action_mode=mode, duration=options.get("duration"), seeds_per_trial=SEEDS_PER_TRIAL,
-                max_concurrent=args.max_concurrent, num_cpus=args.max_concurrent,
+                max_concurrent=args.max_concurrent, address=args.address,
+                num_cpus=None if args.address else args.max_concurrent,
                 echo=lambda line: print(line, flush=True))  # fmt: skip
         write_table(algo, mode)
     print("\n".join(status_lines()))

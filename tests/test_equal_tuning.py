@@ -46,3 +46,15 @@ def test_paired_comparison_of_the_two_groups():
     assert (new_g["success_rate"], old_g["success_rate"]) == (1.0, 0.0)
     text = eq.table([row], "AUVHeave-v0")
     assert text.count("\n") == 3 and "| nominal | equal-tuned | 10 |" in text and "| 100% [100, 100] |" in text
+
+
+def test_the_published_comparison_is_what_the_study_computes_and_what_the_page_shows():
+    """docs/results/edition2/equal-tuning/comparison.json recomputes from the sweep's summary and the first
+    edition's cached episodes (the bootstrap is seeded: exactly), and docs/edition2.md shows its table."""
+    comparison = json.loads((eq.RESULTS / "comparison.json").read_text())
+    summary = json.loads((eq.RESULTS / "summary.json").read_text())
+    page = (eq.REPO_ROOT / "docs" / "edition2.md").read_text()
+    for env_id, rows in comparison.items():
+        first = json.loads((eq.RESULTS / f"first_edition_{env_id}.json").read_text())["worlds"]
+        assert json.loads(json.dumps(eq.compare(summary, first, env_id))) == rows
+        assert eq.table(rows, env_id) in page

@@ -527,7 +527,9 @@ def test_tune_rl_trains_every_seed_and_writes_an_rl_zoo3_file_that_train_reads(l
 def test_tune_rl_never_prunes_before_the_first_gradient_step():
     """ASHA's grace period ends at the first report after every configuration's first update: PPO's
     longest rollout (512 steps x n_envs), SAC's and TD3's latest learning_starts (10,000) plus a step."""
-    from baselines.harness.tune_rl import first_update, grace_reports, startup_trials
+    from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
+
+    from baselines.harness.tune_rl import first_update, grace_reports, startup_trials, trial_scheduler
 
     assert first_update("ppo", 16) == 512 * 16 and first_update("sac", 4) == 10_004 == first_update("td3", 4)
     for algo, n_envs, timesteps, reports in (("ppo", 16, 200_000, 10), ("sac", 4, 80_000, 5), ("td3", 4, 20_000, 8)):
@@ -535,16 +537,13 @@ def test_tune_rl_never_prunes_before_the_first_gradient_step():
         if grace < reports:  # ASHA may cut at the end of the grace period: after the first update
             assert grace * (timesteps // reports) > first_update(algo, n_envs)
     assert grace_reports("td3", 4, 20_000, 8) == 5  # 2,500 steps per report: the first after 10,004 is the 5th
-    from ray.tune.schedulers import ASHAScheduler, FIFOScheduler
-
-    from baselines.harness.tune_rl import trial_scheduler
-
-    asha = trial_scheduler("td3", 4, 20_000, 8, seeds_per_trial=1)
-    assert isinstance(asha, ASHAScheduler) and asha._max_t == 8  # private: pinned to the installed Ray
-    assert [milestone for milestone, _ in asha._brackets[0]._rungs] == [5]  # its only cut: at the 5th report
-    assert isinstance(trial_scheduler("td3", 4, 20_000, 8, seeds_per_trial=3), FIFOScheduler)
     assert [startup_trials(n) for n in (1, 4, 8, 32, 100)] == [1, 1, 2, 8, 10]  # always fewer than the trials
     # (but one trial: it is its own start-up)
+    # The scheduler a search runs under: ASHA's only cut at that grace report; FIFO with several seeds.
+    asha = trial_scheduler("td3", 4, 20_000, 8, seeds_per_trial=1)
+    assert isinstance(asha, ASHAScheduler) and asha._max_t == 8  # private: pinned to the installed Ray
+    assert [milestone for milestone, _ in asha._brackets[0]._rungs] == [5]
+    assert isinstance(trial_scheduler("td3", 4, 20_000, 8, seeds_per_trial=3), FIFOScheduler)
 
 
 @pytest.mark.parametrize(

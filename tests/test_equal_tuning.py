@@ -34,16 +34,19 @@ def test_paired_comparison_of_the_two_groups():
     rng = np.random.default_rng(0)
     old = rng.normal(100.0, 5.0, size=(5, 50))
     new = old.mean(axis=0) + 10.0 + rng.normal(0.0, 1.0, size=(10, 50))  # better on every seed
+    from baselines.harness.aggregates import two_stage_estimates
+
+    estimates = two_stage_estimates(new, np.ones((10, 50)))  # what the sweep's summary stores
     summary = {"entries": [{"env": "AUVHeave-v0", "world": "nominal", "policy": "ppo", "episode_returns": new.tolist(),
-                            "episode_success_window": np.ones((10, 50), bool).tolist()}]}  # fmt: skip
+                            "two_stage": estimates}]}  # fmt: skip
     first = {"nominal": {"return": old.tolist(), "success_window": np.zeros((5, 50), bool).tolist()}}
     (row,) = eq.compare(summary, first, "AUVHeave-v0")
     assert row["p_improvement"] > 0.95 and row["ci95_p_improvement"][0] > 0.9
     new_g, old_g = row["groups"]["equal-tuned"], row["groups"]["first-edition"]
     assert (new_g["runs"], old_g["runs"]) == (10, 5)
     assert new_g["mean_return"] == pytest.approx(new.mean()) and old_g["mean_return"] == pytest.approx(old.mean())
-    assert new_g["ci95_return"][0] <= new_g["mean_return"] <= new_g["ci95_return"][1]
-    assert (new_g["success_rate"], old_g["success_rate"]) == (1.0, 0.0)
+    assert new_g["ci95_mean_return"][0] <= new_g["mean_return"] <= new_g["ci95_mean_return"][1]
+    assert (new_g["success_window_rate"], old_g["success_window_rate"]) == (1.0, 0.0)
     text = eq.table([row], "AUVHeave-v0")
     assert text.count("\n") == 3 and "| nominal | equal-tuned | 10 |" in text and "| 100% [100, 100] |" in text
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..harness.aggregates import mean_of_runs, paired_probability_of_improvement, two_stage_ci
+from ..harness.aggregates import paired_probability_of_improvement, two_stage_estimates
 from ..harness.sweep import _evaluate_worlds
 from ..harness.sweep_spec import load_sweep
 from ..io import write_json_atomic
@@ -60,14 +60,10 @@ def compare(summary: dict, first: dict, env_id: str) -> list[dict]:
     for world, old in first.items():
         (entry,) = [e for e in summary["entries"] if (e["env"], e["world"], e["policy"]) == (env_id, world, "ppo")]
         new_r, old_r = np.asarray(entry["episode_returns"]), np.asarray(old["return"])
-        new_s, old_s = np.asarray(entry["episode_success_window"], float), np.asarray(old["success_window"], float)
         p, p_ci = paired_probability_of_improvement(new_r, old_r)
-        groups = {}
-        for name, returns, success in (("equal-tuned", new_r, new_s), ("first-edition", old_r, old_s)):
-            mean, ci = two_stage_ci(mean_of_runs, returns)
-            rate, rate_ci = two_stage_ci(mean_of_runs, success)
-            groups[name] = {"runs": len(returns), "mean_return": mean, "ci95_return": ci,
-                            "success_rate": rate, "ci95_success": rate_ci}  # fmt: skip
+        # The summary's own estimates for the sweep's group; the same function's for the first edition's.
+        groups = {"equal-tuned": entry["two_stage"],
+                  "first-edition": two_stage_estimates(old_r, np.asarray(old["success_window"], float))}  # fmt: skip
         rows.append({"world": world, "groups": groups, "p_improvement": p, "ci95_p_improvement": p_ci})
     return rows
 
@@ -81,8 +77,9 @@ def table(rows: list[dict], env_id: str) -> str:
             p = f"{row['p_improvement']:.2f} [{row['ci95_p_improvement'][0]:.2f}, {row['ci95_p_improvement'][1]:.2f}]"
             lines.append(
                 f"| {row['world'] if i == 0 else ''} | {name} | {g['runs']} | {g['mean_return']:.1f} "
-                f"[{g['ci95_return'][0]:.1f}, {g['ci95_return'][1]:.1f}] | {100 * g['success_rate']:.0f}% "
-                f"[{100 * g['ci95_success'][0]:.0f}, {100 * g['ci95_success'][1]:.0f}] | {p if i == 0 else ''} |"
+                f"[{g['ci95_mean_return'][0]:.1f}, {g['ci95_mean_return'][1]:.1f}] | "
+                f"{100 * g['success_window_rate']:.0f}% [{100 * g['ci95_success_window_rate'][0]:.0f}, "
+                f"{100 * g['ci95_success_window_rate'][1]:.0f}] | {p if i == 0 else ''} |"
             )
     return "\n".join(lines)
 

@@ -37,6 +37,13 @@ class Integrator:
     T: np.ndarray | None = None
     c: np.ndarray | None = None
 
+    def __setstate__(self, state: dict) -> None:
+        # A copy or unpickling restores T writable; the kernels compile one specialisation per
+        # writeable flag, so it is read-only again, as the registry's (no recompile for a copied env).
+        self.__dict__.update(state)
+        if self.T is not None:
+            self.T.flags.writeable = False
+
     @property
     def stages(self) -> int:
         """Number of stages (vector-field evaluations) per step."""

@@ -54,7 +54,7 @@ from .disturbances import (
 )
 from .params import ODIN
 from .so3 import log3
-from .validation import nonnegative_number, positive_int, positive_number, real_array
+from .validation import nonnegative_number, positive_int, positive_number, read_only, real_array
 
 STREAMS = ("imu", "dvl", "depth", "fix", "magnetometer", "initial")
 """The per-vehicle random streams, in the order of their seed words (256 bits = 4 words each)."""
@@ -681,8 +681,9 @@ class SensorSuite:
         Call at every clock instant, t = 0 first (the IMU anchors there)."""
         if X.__class__ is not np.ndarray or X.shape != (self.n, 18) or X.dtype != np.float64:
             X = real_array(X, "X", (self.n, 18))
+        X = read_only(X)  # as the envs pass it (Simulator.state_array): one compiled signature
         if t.__class__ is not np.ndarray or t.shape != (self.n,) or t.dtype != np.float64 or not t.flags.c_contiguous:
-            t = np.ascontiguousarray(np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,)))
+            t = np.array(np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,)))  # writable, as the envs' clocks
         if not np.isfinite(t).all():
             raise ValueError("t must be finite episode times (s)")
         _sample(*self.kernel_parts(), t, X, self.readings, self.fresh, self.stamps, self._Z, self._raw)

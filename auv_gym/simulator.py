@@ -209,7 +209,7 @@ class Simulator:
         if index is None:
             if rows.shape[0] not in (1, self.num_envs):
                 raise ValueError(f"params: expected 1 or num_envs={self.num_envs} entries, got {rows.shape[0]}")
-            self._P = np.ascontiguousarray(rows)
+            self._P = np.array(rows, order="C")  # a writable copy, as below: one compiled signature
             return
         if self._P.shape[0] == 1:
             self._P = np.repeat(self._P, self.num_envs, axis=0)
@@ -432,7 +432,7 @@ class Simulator:
         return U
 
     def _params_block(self) -> np.ndarray:
-        return np.ascontiguousarray(np.broadcast_to(self._P, (self.num_envs, self._P.shape[1])).T)
+        return np.array(np.broadcast_to(self._P, (self.num_envs, self._P.shape[1])).T, order="C")  # writable copy
 
     def _cf_step_control(self, control) -> None:
         m, h, N = self.method, self.dt, self.num_envs

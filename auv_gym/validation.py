@@ -95,3 +95,15 @@ def choice(value, name: str, allowed) -> str:
     if not isinstance(value, str) or value not in allowed:
         raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
     return value
+
+
+def read_only(a: np.ndarray) -> np.ndarray:
+    """``a`` itself if it is read-only, else a read-only view of it (no copy). numba compiles one
+    specialisation per writeable flag of an array argument (a compile of seconds each), so the arrays
+    a kernel only reads are passed with one flag whatever made them (a copy or a pickle of an env makes
+    writable ones)."""
+    if not a.flags.writeable:
+        return a
+    view = a.view()
+    view.flags.writeable = False
+    return view

@@ -28,7 +28,7 @@ from ..so3 import log3
 from ..state import unpack_states
 from ..thrusters import allocate
 from ..trajectories import _batch_eval
-from ..validation import choice, nonnegative_number, positive_int, positive_number, real_array
+from ..validation import choice, nonnegative_number, positive_int, positive_number, read_only, real_array
 from ..vehicles import fly, get_vehicle
 from . import reward as reward_module
 from .actuation import ThrusterState
@@ -969,6 +969,7 @@ class TrackingCore:
             X_hat, duration = self.estimator.state, self.episode_duration
         else:
             X_hat, duration, P = self.estimator.state[index], self.episode_duration[index], P[index]
+        X = read_only(X)  # the step's states are; a reset's rows are not (one compiled signature for both)
         _observe_estimates(X, X_hat, ref, t, duration, self._offsets, self.obs_low, self.obs_high, P, obs, err, est)
         self._observe_preview(t, X_hat, obs, index)
 

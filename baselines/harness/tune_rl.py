@@ -247,6 +247,12 @@ def _seeded_runs(algo, env_id, timesteps, n_envs, env_options, hp_file, train_se
                 "timesteps": steps, "seed_returns": list(scores)})  # fmt: skip
 
 
+def file_stem(algo: str, action_mode: str) -> str:
+    """The stem of the rl-zoo3 file a search of ``algo`` in ``action_mode`` writes by default:
+    ``ppo``, ``ppo-residual``..."""
+    return algo if action_mode == "direct" else f"{algo}-{action_mode}"
+
+
 def trials_record(out: os.PathLike, env_id: str) -> Path:
     """Where a search that writes the rl-zoo3 file ``out`` records its trials and budget on ``env_id``."""
     out = Path(out)
@@ -316,7 +322,7 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
     n_envs = int(base.get("n_envs", 8))
     if timesteps < reports * n_envs:
         raise ValueError(f"--timesteps must be >= reports x n_envs = {reports * n_envs}, got {timesteps}")
-    out = Path(out or f"runs/tune-rl/{algo}{'' if action_mode == 'direct' else '-' + action_mode}.yml")
+    out = Path(out or f"runs/tune-rl/{file_stem(algo, action_mode)}.yml")
     env_options = {} if action_mode == "direct" else {"action_mode": action_mode}
     env_options.update(disturbance_options(disturbances))
     if duration is not None:

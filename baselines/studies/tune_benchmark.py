@@ -26,6 +26,7 @@ import yaml
 
 from auv_gym.envs.registry import ENVS
 
+from ..harness.tune_rl import file_stem as stem
 from ..harness.tune_rl import trials_record, tune_rl
 from ..io import write_atomic
 from . import REPO_ROOT
@@ -48,11 +49,6 @@ OWN_SEARCH_ENVS = ("AUVAttitude-v0",)
 """Envs whose direct-mode entries get their own search (the same trials and steps as on the tuning
 mission), with the episode the benchmark trains on (its spec's ``env_options``)."""
 BENCHMARK_SPEC = OUT_DIR.parent / "benchmark.yml"
-
-
-def stem(algo: str, mode: str) -> str:
-    """The file stem of a search: ``ppo``, ``ppo-residual``..."""
-    return algo + ("-residual" if mode == "residual" else "")
 
 
 def record_path(algo: str, mode: str, env_id: str) -> Path:

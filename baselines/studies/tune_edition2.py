@@ -28,6 +28,7 @@ import yaml
 
 from auv_gym.envs.registry import ENV_IDS, ENVS
 
+from ..harness.tune_rl import file_stem as stem
 from ..harness.tune_rl import trials_record, tune_rl
 from ..io import write_atomic
 from . import REPO_ROOT
@@ -47,11 +48,6 @@ EPISODE_OPTIONS = {"AUVAttitude-v0": {"duration": 60.0}}
 
 TRACK_SOURCE = "AUVSurge-v0"
 """AUVTrack-v0 has no mission of its own: it takes the surge search's entry, as in the first edition."""
-
-
-def stem(algo: str, mode: str) -> str:
-    """The file stem of an (algorithm, mode): ``ppo``, ``ppo-residual``..."""
-    return algo if mode == "direct" else f"{algo}-{mode}"
 
 
 def searches():

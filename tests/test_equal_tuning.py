@@ -17,7 +17,9 @@ def test_the_first_editions_agents_are_flown_once_then_read_from_the_cache(tmp_p
 
     def fake_worlds(spec, env, evaluate, env_options):
         calls.append(spec)
-        episodes = {"return": [1.0, 2.0, 3.0], "success_window": [True, False, True]}
+        episodes = {"return": [1.0, 2.0, 3.0], "success_window": [True, False, True], "steps": [8, 8, 8],
+                    "window_position_error": [0.01, 0.2, 0.03],
+                    "window_attitude_error": [0.01, 0.02, 0.03]}  # fmt: skip
         return {world: {"episodes": episodes} for world in evaluate["worlds"]}
 
     monkeypatch.setattr(eq, "_evaluate_worlds", fake_worlds)
@@ -26,8 +28,35 @@ def test_the_first_editions_agents_are_flown_once_then_read_from_the_cache(tmp_p
     assert len(calls) == 5 and calls[0].startswith("ppo:") and calls[0].endswith("agents/ppo/direct/AUVHeave-v0/seed0")
     assert np.shape(worlds["ocean"]["return"]) == (5, 3)
     assert eq.first_edition_episodes("AUVHeave-v0", EVALUATE, cache) == worlds and len(calls) == 5
+    assert set(worlds["nominal"]) == set(eq.KEPT)  # what the comparison and the failure modes read, no more
     eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, cache)  # another evaluation: flown again
     assert len(calls) == 10 and json.loads(cache.read_text())["evaluate"]["episodes"] == 4
+    record = json.loads(cache.read_text())
+    del record["worlds"]["ocean"]["window_attitude_error"]  # a cache of an earlier version: flown again
+    cache.write_text(json.dumps(record))
+    eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, cache)
+    assert len(calls) == 15
+
+
+def test_failure_modes_say_which_tolerance_the_episodes_miss():
+    from baselines.harness.evaluation import WindowCriterion
+
+    criterion = WindowCriterion()  # 0.1 m, 0.05 rad
+    a_errors = {
+        "window_position_error": [[0.05, 0.2], [0.01, 0.03]],
+        "window_attitude_error": [[0.2, 0.01], [0.1, 0.3]],
+    }
+    groups = {
+        "a": {"ocean": a_errors},
+        "b": {"ocean": {"window_position_error": [[0.01]], "window_attitude_error": [[0.01]]}},
+    }
+    a, b = eq.failure_modes(groups, criterion)
+    assert (a["group"], a["episodes"], b["episodes"]) == ("a", 4, 1)
+    assert a["median_position_error"] == pytest.approx(0.04) and a["median_attitude_error"] == pytest.approx(0.15)
+    assert (a["within_position"], a["within_attitude"], a["within_both"]) == (0.75, 0.25, 0.0)
+    assert b["within_both"] == 1.0
+    text = eq.failure_table([a, b], "AUVHeave-v0", criterion)
+    assert "| ocean | a | 4 | 0.040 | 0.150 | 75% | 25% | 0% |" in text and "|  | b | 1 |" in text
 
 
 def test_paired_comparison_of_the_two_groups():
@@ -61,3 +90,19 @@ def test_the_published_comparison_is_what_the_study_computes_and_what_the_page_s
         first = json.loads((eq.RESULTS / f"first_edition_{env_id}.json").read_text())["worlds"]
         assert json.loads(json.dumps(eq.compare(summary, first, env_id))) == rows
         assert eq.table(rows, env_id) in page
+
+
+def test_the_published_failure_modes_are_what_the_shipped_agents_and_the_cache_give():
+    """failure_modes.json recomputes from the shipped equal-tuned agents' evaluations and the first
+    edition's cached episodes, and docs/edition2.md shows its table."""
+    from baselines.harness.evaluation import success_criterion
+    from baselines.harness.sweep_spec import load_sweep
+
+    failures = json.loads((eq.RESULTS / "failure_modes.json").read_text())
+    page = (eq.REPO_ROOT / "docs" / "edition2.md").read_text()
+    sweep = load_sweep(eq.SPEC)
+    for env_id, rows in failures.items():
+        first = json.loads((eq.RESULTS / f"first_edition_{env_id}.json").read_text())["worlds"]
+        groups = {"equal-tuned": eq.equal_tuned_window_errors(sweep, env_id), "first-edition": first}
+        assert eq.failure_modes(groups, success_criterion(env_id)) == rows
+        assert eq.failure_table(rows, env_id, success_criterion(env_id)) in page

@@ -11,7 +11,8 @@ with 95 % two-stage bootstrap CIs, and P(equal-tuned > first edition) (docs/stat
     python scripts/equal_tuning.py                    # then: the comparison (docs/results/edition2/equal-tuning/)
 
 The first edition's agents' episodes are cached in ``first_edition_ENV.json`` there (each agent flown once); the
-comparison is recomputed from it and the summary on every call.
+comparison is recomputed from it and the summary on every call. Beside it, ``failure_modes.json`` says which
+tolerance of the success window each group's episodes miss (median window errors, shares within each).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..harness.aggregates import paired_probability_of_improvement, two_stage_estimates
+from ..harness.evaluation import success_criterion
 from ..harness.sweep import _evaluate_worlds
 from ..harness.sweep_spec import load_sweep
 from ..io import write_json_atomic
@@ -33,16 +35,22 @@ SPEC = REPO_ROOT / "sweeps" / "edition2" / f"{SWEEP}.yml"
 RESULTS = REPO_ROOT / "docs" / "results" / "edition2" / SWEEP
 FIRST_EDITION_AGENTS = "agents/ppo/direct/{env}/seed{seed}"
 FIRST_EDITION_SEEDS = range(5)
+WINDOW_ERRORS = ("window_position_error", "window_attitude_error")
+"""Each episode's largest position (m) and attitude (rad) errors over the success window."""
+KEPT = ("return", "success_window", *WINDOW_ERRORS)
+"""The per-episode values kept of the first edition's agents."""
 
 
 def first_edition_episodes(env_id: str, evaluate: dict, cache: Path, echo=print) -> dict:
-    """Per world, the first edition's PPO agents' per-episode returns and success flags (runs, E): read
-    from ``cache`` where it holds this evaluation, else flown and written there."""
+    """Per world, the first edition's PPO agents' per-episode :data:`KEPT` values (runs, E): read from
+    ``cache`` where it holds them for this evaluation, else flown and written there."""
     if cache.exists():
         record = json.loads(cache.read_text())
-        if record["env"] == env_id and record["evaluate"] == evaluate:
+        if (record["env"], record["evaluate"]) == (env_id, evaluate) and all(
+            set(KEPT) <= set(episodes) for episodes in record["worlds"].values()
+        ):
             return record["worlds"]
-    worlds = {world: {"return": [], "success_window": []} for world in evaluate["worlds"]}
+    worlds = {world: {key: [] for key in KEPT} for world in evaluate["worlds"]}
     agents = [FIRST_EDITION_AGENTS.format(env=env_id, seed=seed) for seed in FIRST_EDITION_SEEDS]
     for agent in agents:
         echo(f"  evaluating {agent} on {evaluate['episodes']} seeds from {evaluate['seed']}, {evaluate['worlds']}")
@@ -66,6 +74,52 @@ def compare(summary: dict, first: dict, env_id: str) -> list[dict]:
                   "first-edition": two_stage_estimates(old_r, np.asarray(old["success_window"], float))}  # fmt: skip
         rows.append({"world": world, "groups": groups, "p_improvement": p, "ci95_p_improvement": p_ci})
     return rows
+
+
+def equal_tuned_window_errors(sweep, env_id: str) -> dict:
+    """Per world, the :data:`WINDOW_ERRORS` (runs, E) of the sweep's PPO runs on ``env_id``, from the
+    evaluation each shipped agent carries (``agents/edition2/equal-tuning/JOB/evaluation.json``)."""
+    worlds: dict = {}
+    for job in sweep.jobs:
+        if job.kind != "train" or (job.config["algo"], job.config["env"]) != ("ppo", env_id):
+            continue
+        evaluation = json.loads((REPO_ROOT / "agents" / "edition2" / SWEEP / job.path / "evaluation.json").read_text())
+        for world, result in evaluation["worlds"].items():
+            for key in WINDOW_ERRORS:
+                worlds.setdefault(world, {k: [] for k in WINDOW_ERRORS})[key].append(result["episodes"][key])
+    return worlds
+
+
+def failure_modes(groups: dict, criterion) -> list[dict]:
+    """Which tolerance each group's episodes miss: per world and group (``groups[name][world]`` holds the
+    :data:`WINDOW_ERRORS`, runs x episodes), the median window errors over all episodes and the shares of
+    episodes within the position, the attitude and both tolerances of ``criterion`` (a
+    :class:`~baselines.harness.evaluation.WindowCriterion`)."""
+    rows = []
+    for world in next(iter(groups.values())):
+        for name, worlds in groups.items():
+            position = np.asarray(worlds[world]["window_position_error"], float).ravel()
+            attitude = np.asarray(worlds[world]["window_attitude_error"], float).ravel()
+            within_p, within_a = position < criterion.position, attitude < criterion.attitude
+            rows.append({"world": world, "group": name, "episodes": int(position.size),
+                         "median_position_error": float(np.median(position)),
+                         "median_attitude_error": float(np.median(attitude)),
+                         "within_position": float(within_p.mean()), "within_attitude": float(within_a.mean()),
+                         "within_both": float((within_p & within_a).mean())})  # fmt: skip
+    return rows
+
+
+def failure_table(rows: list[dict], env_id: str, criterion) -> str:
+    """:func:`failure_modes` as a markdown table."""
+    lines = [f"| {env_id}, world | PPO tuning | episodes | median window position error (m) | median window "
+             f"attitude error (rad) | within {criterion.position} m | within {criterion.attitude} rad | both |",
+             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for i, r in enumerate(rows):
+        world = r["world"] if i == 0 or rows[i - 1]["world"] != r["world"] else ""
+        lines.append(f"| {world} | {r['group']} | {r['episodes']} | {r['median_position_error']:.3f} | "
+                     f"{r['median_attitude_error']:.3f} | {100 * r['within_position']:.0f}% | "
+                     f"{100 * r['within_attitude']:.0f}% | {100 * r['within_both']:.0f}% |")  # fmt: skip
+    return "\n".join(lines)
 
 
 def table(rows: list[dict], env_id: str) -> str:
@@ -94,9 +148,13 @@ def main(argv=None) -> None:
         raise SystemExit(f"{summary_path}: not published yet; run python scripts/publish_edition2.py {SWEEP}")
     summary = json.loads(summary_path.read_text())
     evaluate = dict(sweep.jobs[0].config["evaluate"])
-    out = {}
+    out, failures = {}, {}
     for env_id in sorted({job.config["env"] for job in sweep.jobs}):
         first = first_edition_episodes(env_id, evaluate, RESULTS / f"first_edition_{env_id}.json")
         out[env_id] = compare(summary, first, env_id)
         print(table(out[env_id], env_id))
+        groups = {"equal-tuned": equal_tuned_window_errors(sweep, env_id), "first-edition": first}
+        failures[env_id] = failure_modes(groups, success_criterion(env_id))
+        print(failure_table(failures[env_id], env_id, success_criterion(env_id)))
     write_json_atomic(RESULTS / "comparison.json", out)
+    write_json_atomic(RESULTS / "failure_modes.json", failures)

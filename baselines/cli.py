@@ -230,7 +230,7 @@ def cmd_sweep(args) -> None:
 
 
 def cmd_tune_rl(args) -> None:
-    """Search RL hyperparameters on Ray Tune (exit 1 if every trial failed)."""
+    """Search RL hyperparameters on Ray Tune (exit 1 if every trial failed, 130 if interrupted: resumable)."""
     from baselines.harness.tune_rl import tune_rl
 
     try:
@@ -242,6 +242,9 @@ def cmd_tune_rl(args) -> None:
     except RuntimeError as exc:
         print(f"auv-gym: error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
+    except KeyboardInterrupt as exc:
+        print(f"interrupted: {exc}; run the same command again to resume", flush=True)
+        raise SystemExit(130) from None
 
 
 # --------------------------------------------------------------------------- parser

@@ -511,6 +511,7 @@ def test_tune_rl_trains_every_seed_and_writes_an_rl_zoo3_file_that_train_reads(l
     assert "net_arch" in model_kwargs(hp, 6)["policy_kwargs"]
     record = json.loads((tmp_path / "ppo_AUVHeave-v0_trials.json").read_text())
     assert record["validation_seeds"] == list(range(500, 510)) and len(record["trials"]) == 1
+    assert not (tmp_path / "ppo_AUVHeave-v0_trials.partial.json").exists()  # kept while it ran, gone at its end
     assert record["best"] == table["AUVHeave-v0"]
     budget = record["budget"]
     assert budget["seeds_per_trial"] == 2 and budget["training_runs"] == 2 and budget["asha_grace_reports"] is None

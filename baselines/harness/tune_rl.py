@@ -20,6 +20,7 @@ controllers' (:mod:`baselines.harness.tuning`). Optuna's TPE starts from random 
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
@@ -259,6 +260,26 @@ def trials_record(out: os.PathLike, env_id: str) -> Path:
     return out.with_name(f"{out.stem}_{env_id}_trials.json")
 
 
+def partial_record(out: os.PathLike, env_id: str) -> Path:
+    """Where a running search keeps its finished trials (``..._trials.partial.json``, removed when it
+    completes): a rerun of the same search resumes from them."""
+    return trials_record(out, env_id).with_suffix(".partial.json")
+
+
+def resumed_trials(partial: Path, search: dict) -> tuple[list, float]:
+    """The finished trials and the wall time spent so far of an interrupted run of ``search`` (its
+    settings, as :func:`tune_rl` records them), or ``([], 0.0)`` where none was interrupted. A partial
+    record of other settings is refused: it belongs to another search."""
+    if not partial.exists():
+        return [], 0.0
+    record = json.loads(partial.read_text())
+    if record["search"] != search:
+        changed = sorted(k for k in search if record["search"].get(k) != search[k])
+        raise ValueError(f"{partial}: an interrupted search with other settings ({', '.join(changed)}); rerun it "
+                         f"with those settings to resume it, or delete the file to start this one")  # fmt: skip
+    return record["trials"], float(record["wall_time_s"])
+
+
 def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 50_000, out=None,
             action_mode: str = "direct", disturbances: str | None = None, duration: float | None = None,
             hyperparams=None, train_seed: int = 0,
@@ -335,23 +356,44 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
         num_cpus = positive_int(num_cpus, "--num-cpus")
     check_address(address)
 
-    started, start = init_ray(address, num_cpus), time.time()
-    storage = tempfile.mkdtemp(prefix="auv-gym-tune-", dir="/tmp")
-    try:
-        results = _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_seed, val_seeds,
-                          reports, max_concurrent, cpus, seed, storage, seeds_per_trial)  # fmt: skip
-    finally:
-        shutil.rmtree(storage, ignore_errors=True)
-        if started:
-            import ray
+    # Resumable: each finished trial is kept in the partial record as it ends; a rerun of the same search
+    # tells the sampler those trials' results (no retraining) and runs the rest.
+    search = json.loads(json.dumps({
+        "algo": algo, "env": env_id, "env_options": env_options, "base": base, "trials": trials,
+        "timesteps": timesteps, "reports": reports, "seeds_per_trial": seeds_per_trial, "train_seed": train_seed,
+        "validation_seeds": list(val_seeds), "sampler_seed": seed,
+    }))  # fmt: skip
+    partial = partial_record(out, env_id)
+    results, spent = resumed_trials(partial, search)
+    if results:
+        echo(f"resuming from {partial}: {len(results)} of {trials} trials done")
+    start = time.time()
 
-            ray.shutdown()
+    def keep(row: dict) -> None:
+        results.append(row)
+        write_json_atomic(partial, {"search": search, "wall_time_s": spent + time.time() - start, "trials": results})
+
+    if len(results) < trials:
+        started = init_ray(address, num_cpus)
+        storage = tempfile.mkdtemp(prefix="auv-gym-tune-", dir="/tmp")
+        try:
+            _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_seed, val_seeds, reports,
+                    max_concurrent, cpus, seed, storage, seeds_per_trial,
+                    done=list(results), on_trial_end=keep)  # fmt: skip
+        finally:
+            shutil.rmtree(storage, ignore_errors=True)
+            if started:
+                import ray
+
+                ray.shutdown()
+    if len(results) < trials:  # Ray Tune stops on Ctrl-C and returns what finished
+        raise KeyboardInterrupt(f"{len(results)} of {trials} trials finished, kept in {partial}")
 
     finished = [t for t in results if t["error"] is None and t["val_return"] is not None]
     if not finished:
         errors = {t["error"] for t in results if t["error"]}
         raise RuntimeError(f"every trial failed; first error: {sorted(errors)[0] if errors else 'no score reported'}")
-    wall = time.time() - start
+    wall = spent + time.time() - start
     complete = [t for t in finished if t["reports"] == reports] or finished  # ASHA-stopped ones scored less far
     best = max(complete, key=lambda t: t["val_return"])
     entry = to_entry(algo, base, best["config"])
@@ -387,20 +429,26 @@ def tune_rl(algo: str, env: str, trials: int, *, address=None, timesteps: int = 
               "validation_seeds": list(val_seeds), "sampler_seed": seed, "best": entry,
               "best_val_return": best["val_return"], "budget": budget, "trials": results}  # fmt: skip
     write_json_atomic(trials_record(out, env_id), record)
+    partial.unlink(missing_ok=True)
     echo(f"best of {trials} trials: validation return {best['val_return']:.1f} ({best['reports']} reports); "
          f"{env_steps} env steps in all; wrote {out}")  # fmt: skip
     return {"best": entry, "best_val_return": best["val_return"], "trials": results, "budget": budget, "out": str(out)}
 
 
 def _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_seed, val_seeds, reports,
-            max_concurrent, cpus, seed, storage, seeds_per_trial=1) -> list[dict]:  # fmt: skip
-    """Run the Tuner; every trial's sampled config, last scores and error."""
+            max_concurrent, cpus, seed, storage, seeds_per_trial=1, *, done=(), on_trial_end) -> None:  # fmt: skip
+    """Run the Tuner for the ``trials - len(done)`` trials not ``done`` (:func:`_trial_row`'s rows of an
+    interrupted run, told to the sampler as evaluated); ``on_trial_end(row)`` is called in the driver
+    as each trial finishes or fails."""
     import optuna
     from ray import tune
     from ray.tune.search.optuna import OptunaSearch
 
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=startup_trials(trials))
-    searcher = OptunaSearch(metric="val_return", mode="max", sampler=sampler)
+    scored = [t for t in done if t["error"] is None and t["val_return"] is not None]
+    searcher = OptunaSearch(metric="val_return", mode="max", sampler=sampler,
+                            points_to_evaluate=[t["config"] for t in scored] or None,
+                            evaluated_rewards=[t["val_return"] for t in scored] or None)  # fmt: skip
     scheduler = trial_scheduler(algo, n_envs, timesteps, reports, seeds_per_trial)
     fixed = {
         "algo": algo,
@@ -416,25 +464,41 @@ def _search(algo, env_id, trials, timesteps, n_envs, env_options, base, train_se
         "seeds_per_trial": seeds_per_trial,
     }
     trainable = tune.with_resources(tune.with_parameters(trial, **fixed), {"cpu": cpus})
+
+    class KeepEachTrial(tune.Callback):
+        def on_trial_complete(self, iteration, trials, trial, **info):
+            on_trial_end(_trial_row(trial.config, trial.last_result, None))
+
+        def on_trial_error(self, iteration, trials, trial, **info):
+            on_trial_end(_trial_row(trial.config, trial.last_result, trial.get_error()))
+
     tuner = tune.Tuner(
         trainable,
         param_space=search_space(algo),
         tune_config=tune.TuneConfig(
-            search_alg=searcher, scheduler=scheduler, num_samples=trials, max_concurrent_trials=max_concurrent
+            search_alg=searcher,
+            scheduler=scheduler,
+            num_samples=trials - len(done),
+            max_concurrent_trials=max_concurrent,
         ),
         run_config=tune.RunConfig(
-            name=f"{algo}-{env_id}", storage_path=storage, verbose=1, failure_config=tune.FailureConfig(max_failures=1)
+            name=f"{algo}-{env_id}",
+            storage_path=storage,
+            verbose=1,
+            failure_config=tune.FailureConfig(max_failures=1),
+            callbacks=[KeepEachTrial()],
         ),
     )
-    grid = tuner.fit()
-    results = []
-    for r in grid:
-        m = r.metrics or {}
-        results.append({
-            "config": {k: _native(v) for k, v in (r.config or {}).items()},
-            "val_return": m.get("val_return"), "val_rms_position_error": m.get("val_rms_position_error"),
-            "reports": int(m.get("training_iteration", 0) or 0), "timesteps": m.get("timesteps"),
-            "seed_returns": m.get("seed_returns"),  # seeds_per_trial > 1: each run's final score
-            "error": None if r.error is None else " ".join(str(r.error).split())[-300:],
-        })  # fmt: skip
-    return results
+    tuner.fit()
+
+
+def _trial_row(config, metrics, error) -> dict:
+    """A trial as the record keeps it: its sampled config, last scores and error (the last 300 characters)."""
+    m = metrics or {}
+    return {
+        "config": {k: _native(v) for k, v in (config or {}).items()},
+        "val_return": m.get("val_return"), "val_rms_position_error": m.get("val_rms_position_error"),
+        "reports": int(m.get("training_iteration", 0) or 0), "timesteps": m.get("timesteps"),
+        "seed_returns": m.get("seed_returns"),  # seeds_per_trial > 1: each run's final score
+        "error": None if error is None else " ".join(str(error).split())[-300:],
+    }  # fmt: skip

@@ -29,7 +29,7 @@ import yaml
 from auv_gym.envs.registry import ENV_IDS, ENVS
 
 from ..harness.tune_rl import file_stem as stem
-from ..harness.tune_rl import trials_record, tune_rl
+from ..harness.tune_rl import partial_record, trials_record, tune_rl
 from ..io import write_atomic
 from . import REPO_ROOT
 
@@ -93,7 +93,10 @@ def status_lines() -> list[str]:
     for algo, mode, env_id, _ in searches():
         record = record_path(algo, mode, env_id)
         if not record.exists():
-            lines.append(f"{stem(algo, mode)} on {env_id}: to run")
+            partial = partial_record(OUT_DIR / f"{stem(algo, mode)}.yml", env_id)
+            kept = len(json.loads(partial.read_text())["trials"]) if partial.exists() else 0
+            state = f"interrupted, {kept} of {TRIALS} trials kept (a rerun resumes)" if kept else "to run"
+            lines.append(f"{stem(algo, mode)} on {env_id}: {state}")
             continue
         data = json.loads(record.read_text())
         b = data["budget"]

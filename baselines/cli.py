@@ -243,7 +243,7 @@ def cmd_tune_rl(args) -> None:
         print(f"auv-gym: error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
     except KeyboardInterrupt as exc:
-        print(f"interrupted: {exc}; run the same command again to resume", flush=True)
+        print(f"interrupted{f': {exc}' if str(exc) else ''}; run the same command again to resume", flush=True)
         raise SystemExit(130) from None
 
 

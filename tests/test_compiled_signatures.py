@@ -2,7 +2,7 @@
 
 numba compiles one specialisation per argument type, and an array's writeable flag is part of its
 type: a read-only and a writable table of the same shape are two compiles of the kernel (10-35 s each
-for the physics kernels on the 2-core CI machine). These tests pin the flag of each argument that
+for the physics kernels, measured on the 2-core development machine). These tests pin the flag of each argument that
 used to arrive both ways, without compiling anything: they compare ``numba.typeof`` of the arguments.
 """
 

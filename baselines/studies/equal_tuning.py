@@ -153,8 +153,11 @@ def main(argv=None) -> None:
         first = first_edition_episodes(env_id, evaluate, RESULTS / f"first_edition_{env_id}.json")
         out[env_id] = compare(summary, first, env_id)
         print(table(out[env_id], env_id))
-        groups = {"equal-tuned": equal_tuned_window_errors(sweep, env_id), "first-edition": first}
-        failures[env_id] = failure_modes(groups, success_criterion(env_id))
-        print(failure_table(failures[env_id], env_id, success_criterion(env_id)))
+        groups, criterion = (
+            {"equal-tuned": equal_tuned_window_errors(sweep, env_id), "first-edition": first},
+            success_criterion(env_id),
+        )
+        failures[env_id] = failure_modes(groups, criterion)
+        print(failure_table(failures[env_id], env_id, criterion))
     write_json_atomic(RESULTS / "comparison.json", out)
     write_json_atomic(RESULTS / "failure_modes.json", failures)

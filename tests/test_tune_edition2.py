@@ -7,6 +7,8 @@ import json
 import pytest
 import yaml
 
+from baselines.harness.tune_rl import first_update
+from baselines.studies import REPO_ROOT
 from baselines.studies import tune_edition2 as plan
 
 
@@ -26,9 +28,22 @@ def test_every_mission_gets_its_own_search_at_the_equal_budget():
     searched = {(algo, mode, env_id) for algo, mode, env_id, _ in plan.searches()}
     assert {env_id for *_, env_id in searched} == {"AUVAttitude-v0", "AUVHeave-v0", "AUVSurge-v0", "AUVSurvey-v0"}
     assert ("ppo", "residual", "AUVSurvey-v0") in searched
+    assert ("sbx-td3", "direct", "AUVAttitude-v0") in searched and ("sbx-sac", "residual", "AUVHeave-v0") not in searched
     assert (plan.TRIALS, plan.SEEDS_PER_TRIAL) == (32, 3)
     options = {env_id: o for _, _, env_id, o in plan.searches()}
     assert options["AUVAttitude-v0"] == {"duration": 60.0} and options["AUVHeave-v0"] == {}
+
+
+def test_a_trials_run_is_the_same_fraction_of_every_algorithms_benchmark_run():
+    """PPO's 300,000 of the equal-tuning sweep's 1M; SAC's and TD3's of their SBX files' 10-minute budgets.
+    Every configuration of the search space makes its first gradient step well before a run ends."""
+    sweep = yaml.safe_load((REPO_ROOT / "sweeps/edition2/equal-tuning.yml").read_text())
+    assert plan.BENCHMARK_STEPS["ppo"] == sweep["timesteps"]["ppo"]
+    for algo in ("sbx-sac", "sbx-td3"):
+        entry = yaml.safe_load((REPO_ROOT / f"baselines/hyperparams/{algo}.yml").read_text())["AUVHeave-v0"]
+        assert plan.BENCHMARK_STEPS[algo] == entry["n_timesteps"]
+        assert first_update(algo, entry["n_envs"]) < plan.RUN_STEPS[algo] / 5
+    assert plan.RUN_STEPS == {"ppo": 300_000, "sbx-sac": 75_000, "sbx-td3": 90_000}
 
 
 def test_an_env_takes_its_missions_entry_and_unsearched_missions_are_left_out(out_dir):
@@ -57,3 +72,7 @@ def test_main_runs_only_what_is_selected_and_not_done(out_dir, monkeypatch, caps
     assert "ppo on AUVHeave-v0: done, best validation return 140.0; 96 runs, 28,800,000 env steps, 60 min" in out
     assert "ppo-residual on AUVHeave-v0: to run" in out
     assert set(yaml.safe_load((out_dir / "ppo.yml").read_text())) >= {"AUVAttitude-v0", "AUVSurvey-v0"}
+    calls.clear()
+    plan.main(["--only", "sbx-sac", "--env", "AUVSurge-v0"])
+    assert calls == [("sbx-sac", "direct", "AUVSurge-v0", 32, 3, None, 75_000)]
+    assert "sbx-td3 on AUVAttitude-v0: to run" in capsys.readouterr().out

@@ -3,19 +3,21 @@
 Every (algorithm, mode) gets its own ``auv-gym tune-rl`` search on every thesis mission, at the
 controllers' budget (``auv-gym tune --method optuna``, docs/tuning.md): 32 trials x 3 training seeds
 per trial, no trial stopped early, Optuna's TPE guided after its start-up trials. Each training run
-has the first edition's per-trial length (PPO 300,000 steps; ``scripts/tune_benchmark.py``), so the
-only change from the first edition's search is its size in trials x seeds (8 x 1 there). The attitude
+is 30 % of the algorithm's benchmark run: PPO 300,000 steps, the first edition's per-trial length
+(``scripts/tune_benchmark.py``), so the only change from PPO's first search is its size in trials x
+seeds (8 x 1 there); SAC and TD3 on SBX 75,000 and 90,000 steps of their 250,000 and 300,000. The attitude
 mission is searched on the 60 s episode its agents train on. Entries are written to
 ``sweeps/edition2/tuned-rl/ALGO[-MODE].yml``, every search's trials and budget beside them in
 ``..._ENV_trials.json``; an env without a search of its own (the almost-global tasks, the BlueROV2
 Heavy's ids, AUVTrack-v0) takes its mission's entry (AUVTrack-v0: surge's, as in the first edition).
 
-    python scripts/tune_edition2.py --only ppo        # the searches not yet done (resumable per search)
+    python scripts/tune_edition2.py --only ppo --max-concurrent 2   # the PPO searches not yet done
+    python scripts/tune_edition2.py --only sbx-sac                  # SAC on SBX
     python scripts/tune_edition2.py --status          # what is done, with each search's budget
     python scripts/tune_edition2.py --address auto --max-concurrent 32   # on a Ray cluster
 
-A search is the unit of resumption: one that finished (its ``_trials.json`` exists) is skipped, one
-interrupted starts again.
+A search that finished (its ``_trials.json`` exists) is skipped; one interrupted resumes from its
+finished trials (``_trials.partial.json``, docs/tuning.md, "Resumable part-way").
 """
 
 from __future__ import annotations
@@ -37,11 +39,21 @@ OUT_DIR = REPO_ROOT / "sweeps" / "edition2" / "tuned-rl"
 TRIALS, SEEDS_PER_TRIAL = 32, 3
 """The equal budget: the controllers' Optuna search's trials x seeds per trial (docs/tuning.md)."""
 
-RUN_STEPS = {"ppo": 300_000}
-"""Env steps of each training run of a trial: the first edition's per-trial length."""
+BENCHMARK_STEPS = {"ppo": 1_000_000, "sbx-sac": 250_000, "sbx-td3": 300_000}
+"""Env steps of one of the algorithm's runs in the second edition's sweeps (PPO: equal-tuning.yml;
+SAC and TD3 on SBX: baselines/hyperparams/sbx-*.yml, the 10-minute cap of one core)."""
 
-MODES = {"ppo": ("direct", "residual")}
-"""The (algorithm, modes) searched; SBX's SAC and TD3 join when their searches are run."""
+RUN_FRACTION = 0.3
+"""A trial's training run is this fraction of the algorithm's benchmark run: the first edition's PPO
+search ran 300,000 of 1M (its SAC and TD3 searches 30,000 of 80,000, 0.375). Keeping the fraction, not
+the first edition's 30,000 steps, keeps the SBX searches' proxy as close to the benchmark as PPO's."""
+
+RUN_STEPS = {algo: round(RUN_FRACTION * steps) for algo, steps in BENCHMARK_STEPS.items()}
+"""Env steps of each training run of a trial: PPO 300,000, SAC 75,000, TD3 90,000."""
+
+MODES = {"ppo": ("direct", "residual"), "sbx-sac": ("direct",), "sbx-td3": ("direct",)}
+"""The (algorithm, modes) searched, in the order run. SAC and TD3 on SBX (the offpolicy sweep's backend)
+in direct mode, the one that sweep trains."""
 
 EPISODE_OPTIONS = {"AUVAttitude-v0": {"duration": 60.0}}
 """The episode each mission's agents train on (sweeps/benchmark.yml's env_options)."""

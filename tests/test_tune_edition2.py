@@ -28,7 +28,8 @@ def test_every_mission_gets_its_own_search_at_the_equal_budget():
     searched = {(algo, mode, env_id) for algo, mode, env_id, _ in plan.searches()}
     assert {env_id for *_, env_id in searched} == {"AUVAttitude-v0", "AUVHeave-v0", "AUVSurge-v0", "AUVSurvey-v0"}
     assert ("ppo", "residual", "AUVSurvey-v0") in searched
-    assert ("sbx-td3", "direct", "AUVAttitude-v0") in searched and ("sbx-sac", "residual", "AUVHeave-v0") not in searched
+    assert ("sbx-td3", "direct", "AUVAttitude-v0") in searched
+    assert ("sbx-sac", "residual", "AUVHeave-v0") not in searched
     assert (plan.TRIALS, plan.SEEDS_PER_TRIAL) == (32, 3)
     options = {env_id: o for _, _, env_id, o in plan.searches()}
     assert options["AUVAttitude-v0"] == {"duration": 60.0} and options["AUVHeave-v0"] == {}

@@ -77,3 +77,23 @@ def test_main_runs_only_what_is_selected_and_not_done(out_dir, monkeypatch, caps
     plan.main(["--only", "sbx-sac", "--env", "AUVSurge-v0"])
     assert calls == [("sbx-sac", "direct", "AUVSurge-v0", 32, 3, None, 75_000)]
     assert "sbx-td3 on AUVAttitude-v0: to run" in capsys.readouterr().out
+
+
+def test_rescore_runs_on_finished_searches_only_and_writes_the_rescored_table(out_dir, monkeypatch, capsys):
+    calls = []
+
+    def fake_rescore(record, base, *, top, timesteps, workers, echo):
+        calls.append((record.name, top, timesteps, workers, base["n_envs"]))
+        plan.rescore_record(record).write_text(json.dumps({
+            "settings": {"timesteps": timesteps}, "best": {"learning_rate": 5e-4}, "chosen_rank": 2,
+            "best_score": 150.0, "runs": [], "budget": {"wall_time_s": 600.0}}))  # fmt: skip
+
+    monkeypatch.setattr(plan, "rescore", fake_rescore)
+    monkeypatch.setattr(plan, "tune_rl", lambda *a, **k: pytest.fail("--rescore must not search"))
+    _record("ppo", "direct", "AUVHeave-v0", 1e-4)
+    plan.main(["--rescore", "--only", "ppo", "--max-concurrent", "2"])
+    assert calls == [("ppo_AUVHeave-v0_trials.json", plan.RESCORE_TOP, 1_000_000, 2, 16)]
+    table = yaml.safe_load((out_dir / "ppo-rescored.yml").read_text())
+    assert table["AUVHeaveGlobal-v0"] == {"learning_rate": 5e-4} and "AUVSurge-v0" not in table
+    assert not (out_dir / "ppo.yml").exists()  # the search's table is not rewritten by a rescore
+    assert ("rescored at 1,000,000 steps: trial ranked 2 chosen, 150.0, 10 min wall") in capsys.readouterr().out

@@ -30,6 +30,8 @@ import yaml
 
 from auv_gym.envs.registry import ENV_IDS, ENVS
 
+from ..harness.rescore_rl import rescore, rescore_record
+from ..harness.training import load_hyperparams
 from ..harness.tune_rl import file_stem as stem
 from ..harness.tune_rl import partial_record, trials_record, tune_rl
 from ..io import write_atomic
@@ -58,6 +60,10 @@ in direct mode, the one that sweep trains."""
 EPISODE_OPTIONS = {"AUVAttitude-v0": {"duration": 60.0}}
 """The episode each mission's agents train on (sweeps/benchmark.yml's env_options)."""
 
+RESCORE_TOP = 3
+"""Trials of each finished search re-scored at the benchmark's run length (``--rescore``): 3 x 3 runs, a
+third of the search's 96 runs in env steps for PPO (9M against 28.8M)."""
+
 TRACK_SOURCE = "AUVSurge-v0"
 """AUVTrack-v0 has no mission of its own: it takes the surge search's entry, as in the first edition."""
 
@@ -81,26 +87,34 @@ def source_env(env_id: str) -> str:
     return TRACK_SOURCE if mission is None else ENV_IDS[mission]
 
 
-def write_table(algo: str, mode: str) -> Path:
+def write_table(algo: str, mode: str, rescored: bool = False) -> Path:
     """Rewrite ``ALGO[-MODE].yml`` from the search records: each env the best of its mission's search,
-    envs whose mission has no finished search left out (a sweep naming one fails, naming the env)."""
+    envs whose mission has no finished search left out (a sweep naming one fails, naming the env). With
+    ``rescored``, ``ALGO[-MODE]-rescored.yml`` from the finished rescores (each the best at the full length)."""
     best = {}
     for env_id in ENVS:
         record = record_path(algo, mode, source_env(env_id))
-        if record.exists():
-            best[env_id] = json.loads(record.read_text())["best"]
-    path = OUT_DIR / f"{stem(algo, mode)}.yml"
+        record = rescore_record(record) if rescored else record
+        data = json.loads(record.read_text()) if record.exists() else {}
+        if "best" in data:
+            best[env_id] = data["best"]
+    path = OUT_DIR / f"{stem(algo, mode)}{'-rescored' if rescored else ''}.yml"
+    if rescored:
+        chosen = f"is the best of its search's top {RESCORE_TOP} re-scored at the benchmark's run length"
+        where = "the runs in the _ENV_rescore.json"
+    else:
+        chosen, where = "is its mission's search's best", "every trial and the budget in the _ENV_trials.json"
     header = (
         f"# {algo} ({mode}) hyperparameters of the second edition's equal-budget searches, rl-zoo3 format:\n"
         f"# {TRIALS} trials x {SEEDS_PER_TRIAL} training seeds per mission (scripts/tune_edition2.py); each entry\n"
-        "# is its mission's search's best; every trial and the budget in the _ENV_trials.json beside it.\n"
+        f"# {chosen}; {where} beside it.\n"
     )
     write_atomic(path, header + yaml.safe_dump(best, sort_keys=False, width=1000))
     return path
 
 
 def status_lines() -> list[str]:
-    """One line per search: done with its budget and best validation return, or still to run."""
+    """One line per search: done with its budget and best validation return (and its rescore), or still to run."""
     lines = []
     for algo, mode, env_id, _ in searches():
         record = record_path(algo, mode, env_id)
@@ -115,31 +129,53 @@ def status_lines() -> list[str]:
         lines.append(
             f"{stem(algo, mode)} on {env_id}: done, best validation return {data['best_val_return']:.1f}; "
             f"{b['training_runs']} runs, {b['env_steps']:,} env steps, {b['wall_time_s'] / 60:.0f} min wall"
+            + _rescore_status(rescore_record(record))
         )
     return lines
 
 
+def _rescore_status(path: Path) -> str:
+    """The rescore's part of a status line: not run, part-way, or which trial it chose and its score."""
+    if not path.exists():
+        return "; not rescored"
+    data = json.loads(path.read_text())
+    if "best" not in data:
+        return f"; rescore interrupted, {len(data['runs'])} runs kept"
+    return (f"; rescored at {data['settings']['timesteps']:,} steps: trial ranked {data['chosen_rank']} chosen, "
+            f"{data['best_score']:.1f}, {data['budget']['wall_time_s'] / 60:.0f} min wall")  # fmt: skip
+
+
 def main(argv=None) -> None:
-    """Run the searches not yet done (optionally one algorithm's, one mode's or one env's), then the status."""
+    """Run the searches not yet done (optionally one algorithm's, one mode's or one env's), or with ``--rescore``
+    re-score the finished ones at the benchmark's run length; then print the status."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--only", choices=sorted(MODES), help="one algorithm's searches")
     parser.add_argument("--mode", choices=sorted({m for modes in MODES.values() for m in modes}), help="one mode's")
     parser.add_argument("--env", choices=sorted(ENV_IDS.values()), help="one mission's")
-    parser.add_argument("--max-concurrent", type=int, default=1, help="trials at a time (default 1)")
+    parser.add_argument("--max-concurrent", type=int, default=1, help="trials (or rescore runs) at a time (default 1)")
     parser.add_argument("--address", help="join a Ray cluster (auto, or ray://HOST:10001); default a local Ray")
+    parser.add_argument("--rescore", action="store_true",
+                        help=f"re-score the top {RESCORE_TOP} trials of each finished search at the benchmark's run "
+                             "length (on this machine), instead of searching")  # fmt: skip
     parser.add_argument("--status", action="store_true", help="print what is done and stop")
     args = parser.parse_args(argv)
     OUT_DIR.mkdir(parents=True, exist_ok=True)
+    echo = lambda line: print(line, flush=True)  # noqa: E731
     for algo, mode, env_id, options in [] if args.status else searches():
         wanted = all(want in (None, got) for want, got in ((args.only, algo), (args.mode, mode), (args.env, env_id)))
-        if not wanted or record_path(algo, mode, env_id).exists():
+        record = record_path(algo, mode, env_id)
+        if not wanted or record.exists() != args.rescore:
+            continue
+        if args.rescore:
+            rescore(record, load_hyperparams(algo, env_id), top=RESCORE_TOP, timesteps=BENCHMARK_STEPS[algo],
+                    workers=args.max_concurrent, echo=echo)  # fmt: skip
+            write_table(algo, mode, rescored=True)
             continue
         print(f"{stem(algo, mode)} on {env_id}: {TRIALS} trials x {SEEDS_PER_TRIAL} seeds of {RUN_STEPS[algo]:,} "
               f"steps {options or ''}", flush=True)  # fmt: skip
         tune_rl(algo, env_id, TRIALS, timesteps=RUN_STEPS[algo], out=OUT_DIR / f"{stem(algo, mode)}.yml",
                 action_mode=mode, duration=options.get("duration"), seeds_per_trial=SEEDS_PER_TRIAL,
                 max_concurrent=args.max_concurrent, address=args.address,
-                num_cpus=None if args.address else args.max_concurrent,
-                echo=lambda line: print(line, flush=True))  # fmt: skip
+                num_cpus=None if args.address else args.max_concurrent, echo=echo)  # fmt: skip
         write_table(algo, mode)
     print("\n".join(status_lines()))

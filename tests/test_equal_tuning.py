@@ -13,10 +13,11 @@ EVALUATE = {"episodes": 3, "seed": 1000, "worlds": ["nominal", "ocean"]}
 
 
 def test_the_first_editions_agents_are_flown_once_then_read_from_the_cache(tmp_path, monkeypatch):
-    calls = []
+    calls, options = [], []
 
     def fake_worlds(spec, env, evaluate, env_options):
         calls.append(spec)
+        options.append(env_options)
         episodes = {"return": [1.0, 2.0, 3.0], "success_window": [True, False, True], "steps": [8, 8, 8],
                     "window_position_error": [0.01, 0.2, 0.03],
                     "window_attitude_error": [0.01, 0.02, 0.03]}  # fmt: skip
@@ -24,18 +25,21 @@ def test_the_first_editions_agents_are_flown_once_then_read_from_the_cache(tmp_p
 
     monkeypatch.setattr(eq, "_evaluate_worlds", fake_worlds)
     cache = tmp_path / "first.json"
-    worlds = eq.first_edition_episodes("AUVHeave-v0", EVALUATE, cache)
+    worlds = eq.first_edition_episodes("AUVHeave-v0", EVALUATE, {}, cache)
     assert len(calls) == 5 and calls[0].startswith("ppo:") and calls[0].endswith("agents/ppo/direct/AUVHeave-v0/seed0")
     assert np.shape(worlds["ocean"]["return"]) == (5, 3)
-    assert eq.first_edition_episodes("AUVHeave-v0", EVALUATE, cache) == worlds and len(calls) == 5
+    assert eq.first_edition_episodes("AUVHeave-v0", EVALUATE, {}, cache) == worlds and len(calls) == 5
     assert set(worlds["nominal"]) == set(eq.KEPT)  # what the comparison and the failure modes read, no more
-    eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, cache)  # another evaluation: flown again
+    eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, {}, cache)  # another evaluation: flown again
     assert len(calls) == 10 and json.loads(cache.read_text())["evaluate"]["episodes"] == 4
     record = json.loads(cache.read_text())
     del record["worlds"]["ocean"]["window_attitude_error"]  # a cache of an earlier version: flown again
     cache.write_text(json.dumps(record))
-    eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, cache)
+    eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, {}, cache)
     assert len(calls) == 15
+    eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, {"duration": 4.0}, cache)  # other options
+    assert len(calls) == 20 and options[-1] == {"duration": 4.0} and options[0] == {}
+    assert json.loads(cache.read_text())["env_options"] == {"duration": 4.0}
 
 
 def test_failure_modes_say_which_tolerance_the_episodes_miss():

@@ -41,23 +41,24 @@ KEPT = ("return", "success_window", *WINDOW_ERRORS)
 """The per-episode values kept of the first edition's agents."""
 
 
-def first_edition_episodes(env_id: str, evaluate: dict, cache: Path, echo=print) -> dict:
-    """Per world, the first edition's PPO agents' per-episode :data:`KEPT` values (runs, E): read from
-    ``cache`` where it holds them for this evaluation, else flown and written there."""
+def first_edition_episodes(env_id: str, evaluate: dict, env_options: dict, cache: Path, echo=print) -> dict:
+    """Per world, the first edition's PPO agents' per-episode :data:`KEPT` values (runs, E), flown with the
+    sweep's ``env_options`` for the env (the attitude mission's 60 s episode): read from ``cache`` where it
+    holds them for this evaluation, else flown and written there."""
     if cache.exists():
         record = json.loads(cache.read_text())
-        if (record["env"], record["evaluate"]) == (env_id, evaluate) and all(
-            set(KEPT) <= set(episodes) for episodes in record["worlds"].values()
-        ):
+        same = (record["env"], record["evaluate"], record.get("env_options", {})) == (env_id, evaluate, env_options)
+        if same and all(set(KEPT) <= set(episodes) for episodes in record["worlds"].values()):
             return record["worlds"]
     worlds = {world: {key: [] for key in KEPT} for world in evaluate["worlds"]}
     agents = [FIRST_EDITION_AGENTS.format(env=env_id, seed=seed) for seed in FIRST_EDITION_SEEDS]
     for agent in agents:
         echo(f"  evaluating {agent} on {evaluate['episodes']} seeds from {evaluate['seed']}, {evaluate['worlds']}")
-        for world, result in _evaluate_worlds(f"ppo:{REPO_ROOT / agent}", env_id, evaluate, {}).items():
+        for world, result in _evaluate_worlds(f"ppo:{REPO_ROOT / agent}", env_id, evaluate, env_options).items():
             for key in worlds[world]:
                 worlds[world][key].append(result["episodes"][key])
-    write_json_atomic(cache, {"env": env_id, "evaluate": evaluate, "agents": agents, "worlds": worlds})
+    record = {"env": env_id, "evaluate": evaluate, "env_options": env_options, "agents": agents, "worlds": worlds}
+    write_json_atomic(cache, record)
     return worlds
 
 
@@ -150,7 +151,8 @@ def main(argv=None) -> None:
     evaluate = dict(sweep.jobs[0].config["evaluate"])
     out, failures = {}, {}
     for env_id in sorted({job.config["env"] for job in sweep.jobs}):
-        first = first_edition_episodes(env_id, evaluate, RESULTS / f"first_edition_{env_id}.json")
+        options = next(job.config["env_options"] for job in sweep.jobs if job.config["env"] == env_id)
+        first = first_edition_episodes(env_id, evaluate, options, RESULTS / f"first_edition_{env_id}.json")
         out[env_id] = compare(summary, first, env_id)
         print(table(out[env_id], env_id))
         groups, criterion = (

@@ -1,7 +1,8 @@
 # The comparison's second edition (issue 27), thrusters (docs/thrusters.md): PPO commanding the eight
 # thrusters of ODIN and of the BlueROV2 Heavy directly, and as a residual on the allocated geometric law,
 # trained in the nominal world and in the thruster-failure world (one thruster, drawn per episode, fails
-# at 1-6 s), evaluated in both on the same 50 seeds beside the controllers through the allocator.
+# at 1-6 s), evaluated in both on the same 50 seeds beside the controllers through the allocator (nmpc+alloc:
+# the wrench NMPC through it, docs/nmpc.md, its default settings; its prediction model knows no failure).
 #   auv-gym sweep sweeps/edition2/thrusters.yml --out runs/edition2/thrusters
 description: PPO on thrusters (ODIN and BlueROV2 Heavy), with and without a thruster failure, 5 seeds
 algos: [ppo]
@@ -14,7 +15,7 @@ timesteps:
 hyperparams:
   ppo: ../tuned/ppo.yml
   ppo/residual-thrusters: ../tuned/ppo-residual.yml
-controllers: [open-loop+alloc, pid+alloc, geometric+alloc, geometric-tuned+alloc, geometric-integral+alloc]
+controllers: [open-loop+alloc, pid+alloc, geometric+alloc, geometric-tuned+alloc, geometric-integral+alloc, nmpc+alloc]
 evaluate:
   episodes: 50
   seed: 1000

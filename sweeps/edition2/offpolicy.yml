@@ -11,7 +11,7 @@ modes: [direct]
 worlds: [nominal, ocean-train]
 seeds: [0, 1, 2, 3, 4]
 env_options: {AUVAttitude-v0: {duration: 60}}
-controllers: [open-loop, pid, geometric, geometric-tuned, geometric-integral]
+controllers: [open-loop, pid, geometric, geometric-tuned, geometric-integral, nmpc-tuned]
 evaluate:
   episodes: 50
   seed: 1000

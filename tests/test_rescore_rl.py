@@ -1,6 +1,6 @@
 """The rescore of a tune-rl search (baselines/harness/rescore_rl.py): its best trials trained again at
 the full run length and chosen on that score. Stand-in runs check the choice, the budget and the
-part-way resumption; one real run of two tiny trainings checks the whole path, processes included."""
+part-way resumption, worker processes included; one real tiny training checks score_run."""
 
 import json
 
@@ -92,10 +92,24 @@ def test_other_settings_and_another_base_are_refused(tmp_path):
         rr.rescore(source, BASE, top=0, timesteps=1000)
 
 
-def test_two_real_runs_in_worker_processes(tmp_path):
-    """score_run trains and scores for real, two at a time in spawned processes (2,048 steps each)."""
+def _stand_in_run(algo, env_id, entry, timesteps, seed, env_options, val_seeds):
+    """A module-level run (picklable into a worker process): its score says which entry and seed it had."""
+    score = 1e6 * entry["learning_rate"] + seed
+    return {"val_return": score, "val_rms_position_error": 0.1, "timesteps": timesteps, "seconds": 0.0}
+
+
+def test_runs_in_worker_processes(tmp_path):
+    """workers > 1: the runs go to spawned processes and come back to their candidates."""
+    source = _search_record(tmp_path / "ppo_AUVHeave-v0_trials.json", seeds_per_trial=2)
+    record = rr.rescore(source, BASE, top=2, timesteps=100, workers=2, run=_stand_in_run, echo=lambda line: None)
+    assert [c["seed_returns"] for c in record["candidates"]] == [[200.0, 300.0], [300.0, 400.0]]
+    assert record["chosen_rank"] == 2 and record["best"] == to_entry("ppo", BASE, CONFIGS[2])
+
+
+def test_a_real_run_is_trained_and_scored_as_a_search_scores_it(tmp_path):
+    """score_run trains for real (2,048 steps) and scores the run at its end on the validation seeds."""
     source = _search_record(tmp_path / "ppo_AUVHeave-v0_trials.json", seeds_per_trial=1)
-    record = rr.rescore(source, BASE, top=2, timesteps=2048, workers=2, echo=lambda line: None)
-    assert [len(c["seed_returns"]) for c in record["candidates"]] == [1, 1]
-    assert all(0 < r["val_return"] < 200 and r["timesteps"] >= 2048 for r in record["runs"])
-    assert record["budget"]["training_runs"] == 2 and record["best"] in [to_entry("ppo", BASE, c) for c in CONFIGS[1:3]]
+    record = rr.rescore(source, BASE, top=1, timesteps=2048, echo=lambda line: None)
+    (run,) = record["runs"]
+    assert 0 < run["val_return"] < 200 and run["timesteps"] >= 2048 and run["seconds"] > 0
+    assert record["best"] == to_entry("ppo", BASE, CONFIGS[1]) and record["budget"]["env_steps"] == run["timesteps"]

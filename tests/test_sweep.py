@@ -388,6 +388,21 @@ def test_worker_death_is_retried_by_ray(local_ray, tmp_path):
     assert list((tmp_path / "out").glob(".crash_once-*"))  # the first attempt did die
 
 
+def _thread_niceness() -> set:
+    """The nice values of this process's threads (field 19 of /proc/PID/task/TID/stat)."""
+    tasks = Path(f"/proc/{os.getpid()}/task")
+    return {int((t / "stat").read_text().rsplit(")", 1)[1].split()[16]) for t in tasks.iterdir()}
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="Linux /proc")
+def test_ray_workers_run_at_the_drivers_niceness(local_ray):
+    """Ray's default starts some worker threads at nice 15 (a trial's training thread among them), which
+    starved trials beside any ordinary process; init_ray sets RAY_worker_niceness=0 (ray_runtime._ray_env)."""
+    import ray
+
+    assert ray.get(ray.remote(_thread_niceness).remote()) == {os.nice(0)}
+
+
 def _ignore_sigint() -> None:
     """In the child, before exec: SIGINT ignored, as a shell starts a command in the background (and as a
     pytest-xdist worker's children inherit it). Python then installs no Ctrl-C handler of its own: the

@@ -28,8 +28,14 @@ def check_address(address: str | None) -> None:
 
 
 def _ray_env() -> None:
+    """Ray's settings for a local Ray, read when it starts (each left as the caller set it)."""
     os.environ.setdefault("RAY_DISABLE_USAGE_STATS", "1")
     os.environ.setdefault("RAY_DEDUP_LOGS", "1")
+    # Ray starts its workers' threads at nice 15, the training thread of a Tune trial among them (measured:
+    # 4 of a trial worker's 23 threads), so any ordinary process beside a sweep or a search took nearly all
+    # the CPU from it (a trial at 7 % of a core beside two nice-0 jobs here). At 0 runs share the cores
+    # fairly, and a run's wall time says what it cost.
+    os.environ.setdefault("RAY_worker_niceness", "0")
 
 
 def init_ray(address: str | None, num_cpus: int | None) -> bool:

@@ -73,8 +73,10 @@ def test_paired_comparison_of_the_two_groups():
     summary = {"entries": [{"env": "AUVHeave-v0", "world": "nominal", "policy": "ppo", "episode_returns": new.tolist(),
                             "two_stage": estimates}]}  # fmt: skip
     first = {"nominal": {"return": old.tolist(), "success_window": np.zeros((5, 50), bool).tolist()}}
-    (row,) = eq.compare(summary, first, "AUVHeave-v0")
-    assert row["p_improvement"] > 0.95 and row["ci95_p_improvement"][0] > 0.9
+    other = {"entries": [{**summary["entries"][0], "env": "AUVSurvey-v0"}]}  # a group without heave: left out
+    (row,) = eq.compare({"equal-tuned": summary, "equal-tuned, rescored": other}, first, "AUVHeave-v0")
+    assert list(row["groups"]) == ["equal-tuned", "first-edition"] and list(row["p_improvement"]) == ["equal-tuned"]
+    assert row["p_improvement"]["equal-tuned"] > 0.95 and row["ci95_p_improvement"]["equal-tuned"][0] > 0.9
     new_g, old_g = row["groups"]["equal-tuned"], row["groups"]["first-edition"]
     assert (new_g["runs"], old_g["runs"]) == (10, 5)
     assert new_g["mean_return"] == pytest.approx(new.mean()) and old_g["mean_return"] == pytest.approx(old.mean())
@@ -88,11 +90,11 @@ def test_the_published_comparison_is_what_the_study_computes_and_what_the_page_s
     """docs/results/edition2/equal-tuning/comparison.json recomputes from the sweep's summary and the first
     edition's cached episodes (the bootstrap is seeded: exactly), and docs/edition2.md shows its table."""
     comparison = json.loads((eq.RESULTS / "comparison.json").read_text())
-    summary = json.loads((eq.RESULTS / "summary.json").read_text())
+    summaries = {label: summary for label, (_, summary) in eq.published_groups().items()}
     page = (eq.REPO_ROOT / "docs" / "edition2.md").read_text()
     for env_id, rows in comparison.items():
         first = json.loads((eq.RESULTS / f"first_edition_{env_id}.json").read_text())["worlds"]
-        assert json.loads(json.dumps(eq.compare(summary, first, env_id))) == rows
+        assert json.loads(json.dumps(eq.compare(summaries, first, env_id))) == rows
         assert eq.table(rows, env_id) in page
 
 
@@ -100,13 +102,14 @@ def test_the_published_failure_modes_are_what_the_shipped_agents_and_the_cache_g
     """failure_modes.json recomputes from the shipped equal-tuned agents' evaluations and the first
     edition's cached episodes, and docs/edition2.md shows its table."""
     from baselines.harness.evaluation import success_criterion
-    from baselines.harness.sweep_spec import load_sweep
 
     failures = json.loads((eq.RESULTS / "failure_modes.json").read_text())
     page = (eq.REPO_ROOT / "docs" / "edition2.md").read_text()
-    sweep = load_sweep(eq.SPEC)
+    published = eq.published_groups()
     for env_id, rows in failures.items():
         first = json.loads((eq.RESULTS / f"first_edition_{env_id}.json").read_text())["worlds"]
-        groups = {"equal-tuned": eq.equal_tuned_window_errors(sweep, env_id), "first-edition": first}
+        groups = {label: eq.equal_tuned_window_errors(sweep, env_id, eq.GROUPS[label])
+                  for label, (sweep, _) in published.items()}  # fmt: skip
+        groups["first-edition"] = first
         assert eq.failure_modes(groups, success_criterion(env_id)) == rows
         assert eq.failure_table(rows, env_id, success_criterion(env_id)) in page

@@ -1,13 +1,14 @@
 """What equal tuning changes: PPO tuned by its own equal-budget search against the first edition's PPO.
 
 The ``equal-tuning`` sweep (``sweeps/edition2/equal-tuning.yml``) trains PPO with the hyperparameters of
-the mission's own search at the controllers' budget (32 trials x 3 seeds, :mod:`.tune_edition2`). The
+the mission's own search at the controllers' budget (32 trials x 3 seeds, :mod:`.tune_edition2`);
+``equal-tuning-rescored`` with the entry that search's rescore chose at 1M steps (:data:`GROUPS`). The
 first edition's PPO agents on the same mission (``agents/ppo/direct/ENV/seed*``, tuned by 8 trials x 1
-seed on AUVSurge-v0) are flown here on the sweep's evaluation (the same seeds, worlds and function as
-its jobs, so the same episodes), and the two groups compared on paired episodes: mean return and success
-with 95 % two-stage bootstrap CIs, and P(equal-tuned > first edition) (docs/statistics.md).
+seed on AUVSurge-v0) are flown here on the sweeps' evaluation (the same seeds, worlds and function as
+their jobs, so the same episodes), and the groups compared on paired episodes: mean return and success
+with 95 % two-stage bootstrap CIs, and each equal-tuned group's P(> first edition) (docs/statistics.md).
 
-    python scripts/publish_edition2.py equal-tuning   # first: the sweep's published summary
+    python scripts/publish_edition2.py equal-tuning   # first: the sweeps' published summaries
     python scripts/equal_tuning.py                    # then: the comparison (docs/results/edition2/equal-tuning/)
 
 The first edition's agents' episodes are cached in ``first_edition_ENV.json`` there (each agent flown once); the
@@ -33,6 +34,9 @@ from . import REPO_ROOT
 SWEEP = "equal-tuning"
 SPEC = REPO_ROOT / "sweeps" / "edition2" / f"{SWEEP}.yml"
 RESULTS = REPO_ROOT / "docs" / "results" / "edition2" / SWEEP
+GROUPS = {"equal-tuned": SWEEP, "equal-tuned, rescored": "equal-tuning-rescored"}
+"""The equal-budget PPO groups set beside the first edition's: label -> sweep (sweeps/edition2/NAME.yml).
+"rescored" takes the entry its search's rescore chose at 1M steps (:mod:`.tune_edition2`, ``--rescore``)."""
 FIRST_EDITION_AGENTS = "agents/ppo/direct/{env}/seed{seed}"
 FIRST_EDITION_SEEDS = range(5)
 WINDOW_ERRORS = ("window_position_error", "window_attitude_error")
@@ -62,29 +66,44 @@ def first_edition_episodes(env_id: str, evaluate: dict, env_options: dict, cache
     return worlds
 
 
-def compare(summary: dict, first: dict, env_id: str) -> list[dict]:
-    """Per evaluation world: each group's mean return and success rate with their CIs, and P(equal-tuned >
-    first edition), from the equal-tuned PPO's entry of ``summary`` and the first edition's episodes."""
+def published_groups() -> dict:
+    """label -> (sweep, summary) of each of :data:`GROUPS` whose sweep is published
+    (``docs/results/edition2/NAME/summary.json``)."""
+    out = {}
+    for label, name in GROUPS.items():
+        path = RESULTS.parent / name / "summary.json"
+        if path.exists():
+            out[label] = (load_sweep(SPEC.parent / f"{name}.yml"), json.loads(path.read_text()))
+    return out
+
+
+def compare(summaries: dict, first: dict, env_id: str) -> list[dict]:
+    """Per evaluation world: each group's mean return and success rate with their CIs, and each equal-tuned
+    group's P(> first edition), from the PPO entries of ``summaries`` (label -> a sweep's summary; a
+    summary without ``env_id`` is left out) and the first edition's episodes."""
     rows = []
     for world, old in first.items():
-        (entry,) = [e for e in summary["entries"] if (e["env"], e["world"], e["policy"]) == (env_id, world, "ppo")]
-        new_r, old_r = np.asarray(entry["episode_returns"]), np.asarray(old["return"])
-        p, p_ci = paired_probability_of_improvement(new_r, old_r)
-        # The summary's own estimates for the sweep's group; the same function's for the first edition's.
-        groups = {"equal-tuned": entry["two_stage"],
-                  "first-edition": two_stage_estimates(old_r, np.asarray(old["success_window"], float))}  # fmt: skip
-        rows.append({"world": world, "groups": groups, "p_improvement": p, "ci95_p_improvement": p_ci})
+        old_r = np.asarray(old["return"])
+        groups, p, ci = {}, {}, {}
+        for label, summary in summaries.items():
+            found = [e for e in summary["entries"] if (e["env"], e["world"], e["policy"]) == (env_id, world, "ppo")]
+            if found:
+                (entry,) = found
+                groups[label] = entry["two_stage"]  # the summary's own estimates for the sweep's group
+                p[label], ci[label] = paired_probability_of_improvement(np.asarray(entry["episode_returns"]), old_r)
+        groups["first-edition"] = two_stage_estimates(old_r, np.asarray(old["success_window"], float))
+        rows.append({"world": world, "groups": groups, "p_improvement": p, "ci95_p_improvement": ci})
     return rows
 
 
-def equal_tuned_window_errors(sweep, env_id: str) -> dict:
-    """Per world, the :data:`WINDOW_ERRORS` (runs, E) of the sweep's PPO runs on ``env_id``, from the
-    evaluation each shipped agent carries (``agents/edition2/equal-tuning/JOB/evaluation.json``)."""
+def equal_tuned_window_errors(sweep, env_id: str, name: str = SWEEP) -> dict:
+    """Per world, the :data:`WINDOW_ERRORS` (runs, E) of the PPO runs on ``env_id`` of the sweep ``name``,
+    from the evaluation each shipped agent carries (``agents/edition2/NAME/JOB/evaluation.json``)."""
     worlds: dict = {}
     for job in sweep.jobs:
         if job.kind != "train" or (job.config["algo"], job.config["env"]) != ("ppo", env_id):
             continue
-        evaluation = json.loads((REPO_ROOT / "agents" / "edition2" / SWEEP / job.path / "evaluation.json").read_text())
+        evaluation = json.loads((REPO_ROOT / "agents" / "edition2" / name / job.path / "evaluation.json").read_text())
         for world, result in evaluation["worlds"].items():
             for key in WINDOW_ERRORS:
                 worlds.setdefault(world, {k: [] for k in WINDOW_ERRORS})[key].append(result["episodes"][key])
@@ -125,40 +144,46 @@ def failure_table(rows: list[dict], env_id: str, criterion) -> str:
 
 def table(rows: list[dict], env_id: str) -> str:
     """The comparison as a markdown table."""
-    header = f"| {env_id}, world | PPO tuning | runs | mean return [95% CI] | success [95% CI] | P(equal > first) |"
+    header = f"| {env_id}, world | PPO tuning | runs | mean return [95% CI] | success [95% CI] | P(> first edition) |"
     lines = [header, "|---|---|---|---|---|---|"]
     for row in rows:
         for i, (name, g) in enumerate(row["groups"].items()):
-            p = f"{row['p_improvement']:.2f} [{row['ci95_p_improvement'][0]:.2f}, {row['ci95_p_improvement'][1]:.2f}]"
+            p = ""
+            if name in row["p_improvement"]:
+                low, high = row["ci95_p_improvement"][name]
+                p = f"{row['p_improvement'][name]:.2f} [{low:.2f}, {high:.2f}]"
             lines.append(
                 f"| {row['world'] if i == 0 else ''} | {name} | {g['runs']} | {g['mean_return']:.1f} "
                 f"[{g['ci95_mean_return'][0]:.1f}, {g['ci95_mean_return'][1]:.1f}] | "
                 f"{100 * g['success_window_rate']:.0f}% [{100 * g['ci95_success_window_rate'][0]:.0f}, "
-                f"{100 * g['ci95_success_window_rate'][1]:.0f}] | {p if i == 0 else ''} |"
+                f"{100 * g['ci95_success_window_rate'][1]:.0f}] | {p} |"
             )
     return "\n".join(lines)
 
 
 def main(argv=None) -> None:
-    """Fly the first edition's agents on the sweep's episodes (once), compare, write and print the table."""
+    """Fly the first edition's agents on the sweeps' episodes (once), compare, write and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.parse_args(argv)
-    sweep = load_sweep(SPEC)
-    summary_path = RESULTS / "summary.json"
-    if not summary_path.exists():
-        raise SystemExit(f"{summary_path}: not published yet; run python scripts/publish_edition2.py {SWEEP}")
-    summary = json.loads(summary_path.read_text())
-    evaluate = dict(sweep.jobs[0].config["evaluate"])
+    published = published_groups()
+    if "equal-tuned" not in published:
+        raise SystemExit(f"{RESULTS / 'summary.json'}: not published; run python scripts/publish_edition2.py {SWEEP}")
+    evaluate = dict(published["equal-tuned"][0].jobs[0].config["evaluate"])
+    for label, (sweep, _) in published.items():
+        if dict(sweep.jobs[0].config["evaluate"]) != evaluate:
+            raise SystemExit(f"{GROUPS[label]}: evaluated on other episodes than {SWEEP}; the groups must be paired")
+    jobs = [(label, job) for label, (sweep, _) in published.items() for job in sweep.jobs]
+    summaries = {label: summary for label, (_, summary) in published.items()}
     out, failures = {}, {}
-    for env_id in sorted({job.config["env"] for job in sweep.jobs}):
-        options = next(job.config["env_options"] for job in sweep.jobs if job.config["env"] == env_id)
+    for env_id in sorted({job.config["env"] for _, job in jobs}):
+        options = next(job.config["env_options"] for _, job in jobs if job.config["env"] == env_id)
         first = first_edition_episodes(env_id, evaluate, options, RESULTS / f"first_edition_{env_id}.json")
-        out[env_id] = compare(summary, first, env_id)
+        out[env_id] = compare(summaries, first, env_id)
         print(table(out[env_id], env_id))
-        groups, criterion = (
-            {"equal-tuned": equal_tuned_window_errors(sweep, env_id), "first-edition": first},
-            success_criterion(env_id),
-        )
+        groups = {label: equal_tuned_window_errors(sweep, env_id, GROUPS[label]) for label, (sweep, _) in
+                  published.items() if any(job.config["env"] == env_id for job in sweep.jobs)}  # fmt: skip
+        groups["first-edition"] = first
+        criterion = success_criterion(env_id)
         failures[env_id] = failure_modes(groups, criterion)
         print(failure_table(failures[env_id], env_id, criterion))
     write_json_atomic(RESULTS / "comparison.json", out)

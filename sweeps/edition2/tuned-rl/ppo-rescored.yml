@@ -1,0 +1,45 @@
+# ppo (direct) hyperparameters of the second edition's equal-budget searches, rl-zoo3 format:
+# 32 trials x 3 training seeds per mission (scripts/tune_edition2.py); each entry
+# is the best of its search's top 3 re-scored at the benchmark's run length; the runs in the _ENV_rescore.json beside it.
+AUVHeave-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 256
+  gamma: 0.98
+  gae_lambda: 0.95
+  n_epochs: 10
+  ent_coef: 1.6356690397993522e-05
+  learning_rate: 0.00046726551354677435
+  clip_range: 0.3
+  policy_kwargs: dict(log_std_init=-0.25659708490815125, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+AUVHeaveGlobal-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 256
+  gamma: 0.98
+  gae_lambda: 0.95
+  n_epochs: 10
+  ent_coef: 1.6356690397993522e-05
+  learning_rate: 0.00046726551354677435
+  clip_range: 0.3
+  policy_kwargs: dict(log_std_init=-0.25659708490815125, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+BlueROV2Heave-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 256
+  gamma: 0.98
+  gae_lambda: 0.95
+  n_epochs: 10
+  ent_coef: 1.6356690397993522e-05
+  learning_rate: 0.00046726551354677435
+  clip_range: 0.3
+  policy_kwargs: dict(log_std_init=-0.25659708490815125, net_arch=dict(pi=[64, 64], vf=[64, 64]))

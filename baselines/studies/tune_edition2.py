@@ -10,9 +10,13 @@ mission is searched on the 60 s episode its agents train on. Entries are written
 ``sweeps/edition2/tuned-rl/ALGO[-MODE].yml``, every search's trials and budget beside them in
 ``..._ENV_trials.json``; an env without a search of its own (the almost-global tasks, the BlueROV2
 Heavy's ids, AUVTrack-v0) takes its mission's entry (AUVTrack-v0: surge's, as in the first edition).
+``--rescore`` trains the top :data:`RESCORE_TOP` trials of each finished search again at the benchmark's
+run length and writes the entries chosen there to ``ALGO[-MODE]-rescored.yml`` (records
+``..._ENV_rescore.json``; :mod:`baselines.harness.rescore_rl`).
 
     python scripts/tune_edition2.py --only ppo --max-concurrent 2   # the PPO searches not yet done
     python scripts/tune_edition2.py --only sbx-sac                  # SAC on SBX
+    python scripts/tune_edition2.py --rescore --max-concurrent 2    # each finished search's top 3 at full length
     python scripts/tune_edition2.py --status          # what is done, with each search's budget
     python scripts/tune_edition2.py --address auto --max-concurrent 32   # on a Ray cluster
 

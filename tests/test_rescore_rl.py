@@ -16,11 +16,13 @@ SEARCH_SCORES = [120.0, 141.0, 135.0, 90.0]  # ranks: 2nd config first, then 3rd
 
 
 def _search_record(path, seeds_per_trial=3):
-    trials = [{"config": c, "val_return": v, "error": None} for c, v in zip(CONFIGS, SEARCH_SCORES, strict=True)]
-    trials.append({"config": {"learning_rate": 1e-3}, "val_return": None, "error": "crashed"})
+    trials = [{"config": c, "val_return": v, "error": None, "reports": seeds_per_trial}
+              for c, v in zip(CONFIGS, SEARCH_SCORES, strict=True)]  # fmt: skip
+    trials.append({"config": {"learning_rate": 1e-3}, "val_return": None, "error": "crashed", "reports": 0})
     record = {"algo": "ppo", "env": "AUVHeave-v0", "env_options": {}, "train_seed": 0,
               "validation_seeds": [500, 501], "best": to_entry("ppo", BASE, CONFIGS[1]),
-              "budget": {"seeds_per_trial": seeds_per_trial}, "trials": trials}  # fmt: skip
+              "budget": {"seeds_per_trial": seeds_per_trial, "reports_per_trial": seeds_per_trial},
+              "trials": trials}  # fmt: skip
     path.write_text(json.dumps(record))
     return path
 
@@ -71,6 +73,14 @@ def test_an_interrupted_rescore_resumes_with_the_runs_it_kept(tmp_path):
     record = rr.rescore(source, BASE, top=3, timesteps=1000, run=_fake_run(rest), echo=lambda line: None)
     assert len(rest) == 5 and not set(rest) & set(calls[:4])
     assert record["chosen_rank"] == 3 and record["budget"]["training_runs"] == 9
+
+
+def test_trials_stopped_early_are_not_candidates_as_the_search_did_not_choose_them():
+    record = {"budget": {"reports_per_trial": 5}, "trials": [
+        {"config": {"a": 1}, "val_return": 150.0, "error": None, "reports": 2},  # ASHA-stopped, scored early
+        {"config": {"a": 2}, "val_return": 120.0, "error": None, "reports": 5},
+        {"config": {"a": 3}, "val_return": 130.0, "error": None, "reports": 5}]}  # fmt: skip
+    assert [c["config"]["a"] for c in rr.candidates(record, 3)] == [3, 2]
 
 
 def test_other_settings_and_another_base_are_refused(tmp_path):

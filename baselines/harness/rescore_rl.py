@@ -32,9 +32,11 @@ def rescore_record(trials_json: Path) -> Path:
 
 
 def candidates(record: dict, top: int) -> list[dict]:
-    """The ``top`` best finished trials of a search record, best first (rank 1 is the search's choice)."""
+    """The ``top`` best finished trials of a search record, best first (rank 1 is the search's choice): as
+    the search chose, among the trials scored to the end if any are (an ASHA search stops some early)."""
     finished = [t for t in record["trials"] if t["error"] is None and t["val_return"] is not None]
-    ranked = sorted(finished, key=lambda t: -t["val_return"])[:top]
+    complete = [t for t in finished if t["reports"] == record["budget"]["reports_per_trial"]] or finished
+    ranked = sorted(complete, key=lambda t: -t["val_return"])[:top]
     return [{"rank": i + 1, "config": t["config"], "search_score": t["val_return"]} for i, t in enumerate(ranked)]
 
 

@@ -64,13 +64,14 @@ def rescore(trials_json, base: dict, *, top: int = 3, timesteps: int, workers: i
     """Re-score the ``top`` best trials of the search in ``trials_json`` at ``timesteps`` env steps per run.
 
     Args:
-        trials_json: a ``tune-rl`` search's ``STEM_ENV_trials.json``.
+        trials_json (str | os.PathLike): a ``tune-rl`` search's ``STEM_ENV_trials.json``.
         base (dict): the entry the search started from (its trials' entries are ``to_entry(base, config)``;
             checked against the record's best).
         top: trials re-scored, the search's best first.
         timesteps: env steps of each run (the benchmark's run length).
         workers: runs at once, each in a process of its own (1: in this process, one after the other).
-        run: the function that trains and scores one run (:func:`score_run`; a test passes a stand-in).
+        run (Callable): the function that trains and scores one run (:func:`score_run`; a test passes a
+            stand-in).
 
     Returns:
         The record written to :func:`rescore_record`: each candidate's runs and score (the mean of its runs'

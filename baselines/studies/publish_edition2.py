@@ -27,6 +27,7 @@ from ..harness.aggregates import aggregate, second_edition_tables
 from ..harness.sweep_spec import job_status, load_sweep
 from ..io import write_atomic, write_json_atomic
 from . import REPO_ROOT
+from .edition2_overview import best_rows, overview_table
 from .publish_benchmark import replace_block, restore, ship_agents
 
 SPECS = REPO_ROOT / "sweeps" / "edition2"
@@ -120,9 +121,23 @@ def sweep_block(name: str, summary: dict) -> str:
     return "\n".join(parts)
 
 
+def overview_block(summaries: dict) -> str:
+    """The page's first generated section: the best controller against the best learned policy per task."""
+    rows = best_rows(summaries)
+    if not rows:
+        return ""
+    return "\n".join(["### Overview: the best controller against the best learned policy", "",
+                      "Per sweep, task and evaluation world, the controller and the learned policy with the highest "
+                      "mean return on the sweep's 50 paired episodes (final-window success in brackets), and the "
+                      "paired P(learned > controller) with its 95 % two-stage bootstrap CI "
+                      "(`baselines/studies/edition2_overview.py`). A sweep compares only what it ran.", "",
+                      overview_table(rows), ""])  # fmt: skip
+
+
 def generated_block(summaries: dict) -> str:
-    """The generated part of docs/edition2.md: one section per published sweep."""
-    sections = [sweep_block(name, s) for name, s in summaries.items()]
+    """The generated part of docs/edition2.md: the overview, then one section per published sweep."""
+    overview = overview_block(summaries)
+    sections = ([overview] if overview else []) + [sweep_block(name, s) for name, s in summaries.items()]
     return "\n".join([BEGIN, "", *(sections or ["No sweep of the second edition has finished a job yet.", ""]), END])
 
 

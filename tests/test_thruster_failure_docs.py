@@ -15,6 +15,7 @@ POLICIES = {
     "geometric-integral+alloc": "geometric-integral+alloc",
     "pid+alloc": "pid+alloc",
     "geometric+alloc": "geometric+alloc (thesis gains)",
+    "nmpc+alloc": "nmpc+alloc (the wrench NMPC, default settings)",
     "ppo-thrusters": "PPO on thrusters, trained nominal",
     "ppo-thrusters [thruster-failure]": "PPO on thrusters, trained with failures",
     "ppo-residual-thrusters": "residual PPO on the allocated law, trained nominal",

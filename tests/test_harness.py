@@ -345,11 +345,16 @@ def test_training_reports_progress_and_the_steps_that_ran(runs):
     assert len(lines) >= 2 and all("evaluation return" in x and "training episode return" in x for x in lines)
 
 
-def test_train_command_prints_the_steps_that_ran(tmp_path, capsys):
-    out = tmp_path / "run"
+def test_train_command_prints_the_steps_that_ran(tmp_path, capsys, monkeypatch):
+    import tempfile
+
+    out, scratch = tmp_path / "run", tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where SB3's default logger would make SB3-DATE
     assert main(["train", "--env", ENV, "--timesteps", "300", "--n-envs", "2", "--out", str(out), "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert "for 512 steps (300 asked" in printed and "evaluation return" in printed
+    assert not list(scratch.glob("SB3-*"))  # no empty SB3-DATE folder per run
 
 
 # ---------------------------------------- hyperparameter strings: literals, never code

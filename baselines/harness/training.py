@@ -148,6 +148,7 @@ def train(
     ``n_steps * n_envs``); the config's ``timesteps`` is the number that ran, ``requested_timesteps`` the
     number asked for."""
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from auv_gym.envs.sb3 import AUVSB3VecEnv
@@ -208,6 +209,8 @@ def train(
     with float32_jax(algo):  # (SBX: JAX in float32 whatever the process set)
         model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
                     tensorboard_log=str(out / "tensorboard") if tensorboard else None, **kwargs)  # fmt: skip
+        if not tensorboard:  # SB3's default logger makes an empty /tmp/SB3-DATE folder per run; this one writes nothing
+            model.set_logger(Logger(folder=None, output_formats=[]))
         start = time.time()
         model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=progress_bar)
         wall = time.time() - start

@@ -1,6 +1,20 @@
 # ppo (direct) hyperparameters of the second edition's equal-budget searches, rl-zoo3 format:
 # 32 trials x 3 training seeds per mission (scripts/tune_edition2.py); each entry
 # is its mission's search's best; every trial and the budget in the _ENV_trials.json beside it.
+AUVAttitude-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 128
+  gamma: 0.99
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 8.699393393223558e-06
+  learning_rate: 0.00014699450128242178
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.08346590585405986, net_arch=dict(pi=[64, 64], vf=[64, 64]))
 AUVHeave-v0:
   n_envs: 16
   n_timesteps: 300000.0
@@ -15,6 +29,20 @@ AUVHeave-v0:
   learning_rate: 0.00033556081425776033
   clip_range: 0.3
   policy_kwargs: dict(log_std_init=-0.2173574379357115, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+AUVAttitudeGlobal-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 128
+  gamma: 0.99
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 8.699393393223558e-06
+  learning_rate: 0.00014699450128242178
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.08346590585405986, net_arch=dict(pi=[64, 64], vf=[64, 64]))
 AUVHeaveGlobal-v0:
   n_envs: 16
   n_timesteps: 300000.0
@@ -29,6 +57,20 @@ AUVHeaveGlobal-v0:
   learning_rate: 0.00033556081425776033
   clip_range: 0.3
   policy_kwargs: dict(log_std_init=-0.2173574379357115, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+BlueROV2Attitude-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 128
+  gamma: 0.99
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 8.699393393223558e-06
+  learning_rate: 0.00014699450128242178
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.08346590585405986, net_arch=dict(pi=[64, 64], vf=[64, 64]))
 BlueROV2Heave-v0:
   n_envs: 16
   n_timesteps: 300000.0

@@ -108,8 +108,5 @@ def test_the_published_failure_modes_are_what_the_shipped_agents_and_the_cache_g
     published = eq.published_groups()
     for env_id, rows in failures.items():
         first = json.loads((eq.RESULTS / f"first_edition_{env_id}.json").read_text())["worlds"]
-        groups = {label: eq.equal_tuned_window_errors(sweep, env_id, eq.GROUPS[label])
-                  for label, (sweep, _) in published.items()}  # fmt: skip
-        groups["first-edition"] = first
-        assert eq.failure_modes(groups, success_criterion(env_id)) == rows
+        assert eq.failure_modes(eq.window_groups(published, env_id, first), success_criterion(env_id)) == rows
         assert eq.failure_table(rows, env_id, success_criterion(env_id)) in page

@@ -110,6 +110,14 @@ def equal_tuned_window_errors(sweep, env_id: str, name: str = SWEEP) -> dict:
     return worlds
 
 
+def window_groups(published: dict, env_id: str, first: dict) -> dict:
+    """Per group label, per world, the window errors of its agents on ``env_id`` (the groups whose sweep
+    trains there, in :data:`GROUPS` order), then the first edition's (``first``): what :func:`failure_modes` reads."""
+    groups = {label: equal_tuned_window_errors(sweep, env_id, GROUPS[label]) for label, (sweep, _) in published.items()
+              if any(job.config["env"] == env_id for job in sweep.jobs)}  # fmt: skip
+    return {**groups, "first-edition": first}
+
+
 def failure_modes(groups: dict, criterion) -> list[dict]:
     """Which tolerance each group's episodes miss: per world and group (``groups[name][world]`` holds the
     :data:`WINDOW_ERRORS`, runs x episodes), the median window errors over all episodes and the shares of
@@ -180,11 +188,8 @@ def main(argv=None) -> None:
         first = first_edition_episodes(env_id, evaluate, options, RESULTS / f"first_edition_{env_id}.json")
         out[env_id] = compare(summaries, first, env_id)
         print(table(out[env_id], env_id))
-        groups = {label: equal_tuned_window_errors(sweep, env_id, GROUPS[label]) for label, (sweep, _) in
-                  published.items() if any(job.config["env"] == env_id for job in sweep.jobs)}  # fmt: skip
-        groups["first-edition"] = first
         criterion = success_criterion(env_id)
-        failures[env_id] = failure_modes(groups, criterion)
+        failures[env_id] = failure_modes(window_groups(published, env_id, first), criterion)
         print(failure_table(failures[env_id], env_id, criterion))
     write_json_atomic(RESULTS / "comparison.json", out)
     write_json_atomic(RESULTS / "failure_modes.json", failures)

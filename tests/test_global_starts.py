@@ -1,6 +1,8 @@
 """The almost-global tasks' initial errors (issue 22): Haar-uniform attitude errors, the same starts in
 every front end per seed, the default's draws unchanged, the registered ids."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -66,13 +68,16 @@ def test_global_batched_draw_is_numpys_calls_bit_for_bit(attitude_only):
 
 
 def legacy_default_draw(rng, attitude_only):
-    """The default sampler's numpy calls as they were before ``"global"`` existed (commit 9094d4c)."""
+    """The default sampler's numpy calls as they were before ``"global"`` existed (commit 9094d4c), but for
+    the norm: ``np.linalg.norm`` then, the same sum in order now (``initial_errors._norm3``). Where BLAS's
+    ddot sums in that order (the AMD machines the published numbers were made on) the two are the same
+    bits; on an AVX-512 OpenBLAS kernel (an Intel Xeon here) ``np.linalg.norm`` changed the last bit."""
     angular_velocity = 0.03 if attitude_only else 0.3
     axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
+    axis /= math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
     Q = so3.exp(axis * rng.uniform(0.0, np.radians(75.0)))
     direction = rng.normal(size=3)
-    direction /= np.linalg.norm(direction)
+    direction /= math.sqrt(direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2])
     x = direction * 0.15 * rng.uniform() ** (1 / 3)
     v = rng.uniform(-0.05, 0.05, size=3)
     omega = rng.uniform(-angular_velocity, angular_velocity, size=3)

@@ -105,6 +105,13 @@ def _word_uniform(low, high, word):
     return low + (high - low) * _word_double(word)
 
 
+def _norm3(v) -> float:
+    """|v| of a 3-vector as the batched draw sums it (:func:`_unit_normal3`). Not ``np.linalg.norm``: that
+    is BLAS's ddot, whose AVX-512 kernel (OpenBLAS on an Intel Xeon here) sums in another order and
+    changes the last bit, so the one-at-a-time and the batched draws would differ by the machine."""
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
 @njit(cache=True, error_model="numpy")
 def _unit_normal3(words, at, out):
     """out = three of numpy's ``Generator.normal()`` (0.0 + 1.0 * z, as numpy computes it) divided by
@@ -114,7 +121,7 @@ def _unit_normal3(words, at, out):
         if at < 0:
             return -1
         out[k] = 0.0 + 1.0 * z
-    norm = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])  # np.linalg.norm's sum, in order
+    norm = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])  # _norm3's sum, in order
     for k in range(3):
         out[k] /= norm
     return at
@@ -260,10 +267,10 @@ class InitialErrorSampler:
             Q = Q.reshape(3, 3)
         else:
             axis = rng.normal(size=3)
-            axis /= np.linalg.norm(axis)
+            axis /= _norm3(axis)
             Q = so3.exp(axis * rng.uniform(0.0, self.max_angle))
         direction = rng.normal(size=3)
-        direction /= np.linalg.norm(direction)
+        direction /= _norm3(direction)
         x = direction * self.position_radius * rng.uniform() ** (1 / 3)
         v = rng.uniform(-self.velocity, self.velocity, size=3)
         omega = rng.uniform(-self.angular_velocity, self.angular_velocity, size=3)

@@ -1,8 +1,6 @@
 """The almost-global tasks' initial errors (issue 22): Haar-uniform attitude errors, the same starts in
 every front end per seed, the default's draws unchanged, the registered ids."""
 
-import math
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -74,10 +72,10 @@ def legacy_default_draw(rng, attitude_only):
     bits; on an AVX-512 OpenBLAS kernel (an Intel Xeon here) ``np.linalg.norm`` changed the last bit."""
     angular_velocity = 0.03 if attitude_only else 0.3
     axis = rng.normal(size=3)
-    axis /= math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    axis /= draws._norm3(axis)
     Q = so3.exp(axis * rng.uniform(0.0, np.radians(75.0)))
     direction = rng.normal(size=3)
-    direction /= math.sqrt(direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2])
+    direction /= draws._norm3(direction)
     x = direction * 0.15 * rng.uniform() ** (1 / 3)
     v = rng.uniform(-0.05, 0.05, size=3)
     omega = rng.uniform(-angular_velocity, angular_velocity, size=3)

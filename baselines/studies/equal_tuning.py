@@ -96,7 +96,7 @@ def compare(summaries: dict, first: dict, env_id: str) -> list[dict]:
     return rows
 
 
-def equal_tuned_window_errors(sweep, env_id: str, name: str = SWEEP) -> dict:
+def equal_tuned_window_errors(sweep, env_id: str, name: str) -> dict:
     """Per world, the :data:`WINDOW_ERRORS` (runs, E) of the PPO runs on ``env_id`` of the sweep ``name``,
     from the evaluation each shipped agent carries (``agents/edition2/NAME/JOB/evaluation.json``)."""
     worlds: dict = {}

@@ -162,7 +162,7 @@ def cmd_tune(args) -> None:
         return
     tune_all(args.missions.split(","), controllers, args.iterations, args.population, args.out, method=args.method,
              trials=args.trials, seeds_per_trial=args.seeds_per_trial, vehicle=args.vehicle,
-             resume=args.resume)  # fmt: skip
+             resume=args.resume, disturbances=args.disturbances)  # fmt: skip
     print(f"tuned gains in {args.out}")
 
 
@@ -339,6 +339,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "ids in thruster mode through the allocator; its own tables)")  # fmt: skip
     p.add_argument("--resume", action="store_true",
                    help="skip the entries --out already holds from this method at this budget")  # fmt: skip
+    p.add_argument("--disturbances", default=None,
+                   help="the world the gains are scored in: nominal (default, the shipped gains'), ocean-train "
+                   "(thrusters with a 0.1 s lag among its parts) or any preset of auv_gym.disturbances; "
+                   "recorded in each entry as its world")  # fmt: skip
     p.add_argument("--out", default=TUNE_OUT,
                    help=f"gains file to write or update (default {TUNE_OUT}; a new one starts from the "
                    "shipped table, by optuna empty). "

@@ -115,6 +115,20 @@ def test_cli_tune_rejects_zero_trials(capsys):
     assert "argument --trials: must be > 0" in capsys.readouterr().err
 
 
+def test_cli_tune_scores_the_world_it_is_given(monkeypatch, tmp_path):
+    """``--disturbances`` reaches the search as its world (docs/tuning.md: gains scored without the thrusters'
+    lag lose the ocean), and the default stays the nominal world of the shipped gains."""
+    from baselines.cli import main
+
+    calls = []
+    monkeypatch.setattr(tuning, "tune_all", lambda *args, **kwargs: calls.append(kwargs))
+    out = str(tmp_path / "gains.json")
+    command = ["tune", "--method", "optuna", "--missions", "attitude", "--out", out]
+    assert main([*command, "--disturbances", "ocean-train"]) == 0
+    assert main(command) == 0
+    assert [c["disturbances"] for c in calls] == ["ocean-train", None]
+
+
 # --------------------------------------------------------------------------- vehicle-aware entries
 
 

@@ -1,0 +1,223 @@
+"""Lag margins of the tuned attitude laws: how slow a thruster may be before a law's attitude loop is unstable.
+
+Why: on AUVAttitude-v0 in the ocean world, the geometric-integral and PID gains tuned at the second
+edition's budget (``sweeps/edition2/tuned_gains.json``) collapse (return 184 and 23 of about 1,190) where
+the shipped gains hold. Removing one part of the ocean at a time shows which part breaks them: the
+thrusters' first-order lag (``Actuators.tau`` = 0.15 s, docs/disturbances.md). The gains were tuned in
+the nominal world, whose thrusters act at once, and the search drove the stiffness up until the
+loop had no room left for a lag.
+
+The linear check: per body axis, near the reference, the attitude error theta obeys J theta'' = a (the
+applied torque; at zero rate ODIN's drag is quadratic, so zero; the geometric law cancels the restoring
+torque, and for the PID it is 8.5 Nm/rad beside stiffnesses of 80-490, neglected). Each law is then, to
+first order, the same PID on theta: a = lag(-(k theta + d omega + k_i z)), z the integral of theta, with
+
+- PID: k = kp_torque, d = kd_torque, k_i = ki_torque (isotropic);
+- geometric law: axis i's stiffness is Phi' (tr K - k_i) (the linearised S(Q), docs/model.md), d the
+  diagonal of L_Omega, no integral; geometric-integral: the same plus k_i = K_iQ (tr K - k_i) (it
+  integrates the torque-valued e_Q).
+
+The env samples the law every ``control_dt`` and holds its command; the lag is the env's own discrete
+filter a_k = a_(k-1) + (1 - exp(-dt / tau)) (u_k - a_(k-1)) (``auv_gym.disturbances._load``), and the
+integral is updated before use, as both laws do. Over one step the rigid axis is exact for a held
+torque, so the loop is a linear map of (theta, omega, a_(k-1), z), and it is stable where its spectral
+radius is below 1. The **lag margin** is the smallest tau at which it is not (bisection).
+
+The simulated check: every law and gains table flown on the same 50 episodes of AUVAttitude-v0's 60 s
+episode (the sweeps' seeds 1000-1049) in worlds whose only disturbance is the lag at each tau, and in
+the ocean with and without its thrusters' lag. Outputs (under ``out``, atomically): ``lag_margin.json``
+and ``lag_margin.md`` (docs/results/lag_margin/).
+
+    python scripts/lag_margin.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from auv_gym.control import using_tuned_table
+from auv_gym.disturbances import Actuators, Disturbances
+from auv_gym.params import ODIN
+
+from ..harness.specs import resolve
+from ..io import provenance, write_atomic, write_json_atomic
+from . import REPO_ROOT
+
+ENV = "AUVAttitude-v0"
+DURATION = 60.0
+"""The attitude task as the second edition's sweeps run it (its first 60 s)."""
+
+CONTROL_DT = 0.05
+"""The env's control interval (s)."""
+
+LAWS = ("geometric-tuned", "geometric-integral", "pid")
+"""The tuned laws (``baselines.harness.specs`` names) whose gains a table holds."""
+
+TABLES = {
+    "shipped": "auv_gym/tuned_gains.json",
+    "edition 2 (32 x 3)": "sweeps/edition2/tuned_gains.json",
+    "edition 2, scored in ocean-train": "sweeps/edition2/tuned_gains_attitude_ocean_train.json",
+}
+"""The gains tables compared (paths in the checkout): the shipped (first edition's CEM, nominal world) gains,
+the second edition's Optuna gains (32 x 3, nominal world) and the same search scored in the ``ocean-train``
+world, whose thrusters lag by 0.1 s (``auv-gym tune --method optuna --controllers
+geometric,geometric-integral,pid --missions attitude --disturbances ocean-train``)."""
+
+LAGS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.3)
+"""The thruster time constants (s) flown in the lag-only worlds; 0.15 s is the ocean's."""
+
+OCEAN_WORLDS = {"ocean": "ocean", "ocean without the lag": {"actuators": None}}
+"""The ocean world and the ocean less its thrusters (lag and saturation), on top of ``"ocean"``."""
+
+SEEDS = tuple(range(1000, 1050))
+"""The second edition's 50 evaluation seeds."""
+
+MAX_LAG = 2.0
+"""The bisection's upper end (s): a loop still stable there is reported as ``> MAX_LAG``."""
+
+_TABLE_KEY = {"geometric-tuned": "geometric", "geometric-integral": "geometric-integral", "pid": "pid"}
+
+
+def axis_gains(law: str, gains: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per body axis, the linearised law's stiffness k (Nm/rad), damping d (Nm s/rad) and integral gain
+    k_i (Nm/(rad s)) from a tuned entry's ``gains`` (see the module docstring)."""
+    if law == "pid":
+        return tuple(np.full(3, float(gains[key])) for key in ("kp_torque", "kd_torque", "ki_torque"))
+    if law not in ("geometric-tuned", "geometric-integral"):
+        raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+    K = np.diag(np.asarray(gains["K"], dtype=float)) if np.ndim(gains["K"]) == 1 else np.asarray(gains["K"])
+    k = float(gains.get("phi_slope", 1.0)) * (np.trace(K) - np.diag(K))
+    d = np.diag(np.asarray(gains["L_Omega"], dtype=float))
+    k_iq = np.asarray(gains.get("K_iQ", np.zeros(3)), dtype=float)
+    k_iq = np.diag(k_iq) if k_iq.ndim == 2 else k_iq
+    return k, d, (k_iq * k if law == "geometric-integral" else np.zeros(3))
+
+
+def loop_matrix(k: float, d: float, k_i: float, inertia: float, tau: float, dt: float = CONTROL_DT) -> np.ndarray:
+    """One control step of a linearised attitude axis under the law, the lag and the held command: the
+    map of (theta, omega, a_(k-1), z_(k-1)) (z left out where ``k_i`` is 0, where it would only add an
+    eigenvalue 1 that feeds nothing)."""
+    lag = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
+    # u_k = -(k theta + d omega + k_i (z + theta dt)); a_k = (1 - lag) a_(k-1) + lag u_k
+    a_row = np.array([-lag * (k + k_i * dt), -lag * d, 1.0 - lag, -lag * k_i])
+    rigid = np.array([[1.0, dt, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+    push = np.array([dt * dt / (2.0 * inertia), dt / inertia])  # the held torque's effect over the step
+    m = np.vstack([rigid + np.outer(push, a_row), a_row, [dt, 0.0, 0.0, 1.0]])
+    return m if k_i else m[:3, :3]
+
+
+def spectral_radius(k, d, k_i, inertia, tau, dt=CONTROL_DT) -> float:
+    """The largest eigenvalue modulus of :func:`loop_matrix` (stable below 1)."""
+    return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(k, d, k_i, inertia, tau, dt)))))
+
+
+def lag_margin(k, d, k_i, inertia, dt=CONTROL_DT, tol=1e-4) -> float:
+    """The smallest thruster time constant (s) at which the linearised axis is unstable, to ``tol``; 0
+    if it is unstable without a lag, ``inf`` if it is stable up to :data:`MAX_LAG`. Bisection: the
+    instability sets in once and stays as the lag grows, for the loops checked here (a scan in the test)."""
+    if spectral_radius(k, d, k_i, inertia, 0.0, dt) >= 1.0:
+        return 0.0
+    if spectral_radius(k, d, k_i, inertia, MAX_LAG, dt) < 1.0:
+        return math.inf
+    low, high = 0.0, MAX_LAG
+    while high - low > tol:
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if spectral_radius(k, d, k_i, inertia, mid, dt) < 1.0 else (low, mid)
+    return high
+
+
+def law_margins(law: str, gains: dict, inertia=None) -> dict:
+    """A law's per-axis gains and lag margins, and the law's margin (the smallest axis's)."""
+    inertia = np.diag(ODIN.J) if inertia is None else np.asarray(inertia, dtype=float)
+    k, d, k_i = axis_gains(law, gains)
+    margins = [lag_margin(k[a], d[a], k_i[a], inertia[a]) for a in range(3)]
+    return {"stiffness": k.tolist(), "damping": d.tolist(), "integral": k_i.tolist(),
+            "axis_margins": margins, "margin": min(margins)}  # fmt: skip
+
+
+def fly(law: str, table: dict, disturbances, seeds=SEEDS) -> dict:
+    """Mean return and window success of ``law`` on ``table``'s gains over ``seeds`` (one batch)."""
+    from ..harness.evaluation import run_episodes
+
+    with using_tuned_table(table):
+        policy = resolve(law, ENV, CONTROL_DT, DURATION).policies[0]
+        out = run_episodes(policy, ENV, seeds, {"duration": DURATION, "disturbances": disturbances})
+    return {"mean_return": float(np.mean(out["return"])), "success_window": float(np.mean(out["success_window"])),
+            "returns": out["return"].tolist()}  # fmt: skip
+
+
+def lag_study(tables=None, lags=LAGS, seeds=SEEDS, log=print) -> dict:
+    """Every law on every table: its linear lag margins and its flights in the lag-only and ocean worlds."""
+    if tables is None:
+        tables = {name: json.loads((REPO_ROOT / path).read_text()) for name, path in TABLES.items()}
+    results = {}
+    for name, table in tables.items():
+        for law in LAWS:
+            entry = table[_TABLE_KEY[law]]["attitude"]
+            row = {"table": name, "law": law, **law_margins(law, entry["gains"]), "flights": {}}
+            for tau in lags:
+                row["flights"][f"lag {tau:g} s"] = fly(law, table, Disturbances(actuators=Actuators(tau=tau)), seeds)
+            for world, disturbances in OCEAN_WORLDS.items():
+                row["flights"][world] = fly(law, table, disturbances, seeds)
+            log(f"{name:>20} {law:>18}: margin {row['margin']:.3f} s; "
+                + ", ".join(f"{w} {f['mean_return']:.0f}" for w, f in row["flights"].items()))  # fmt: skip
+            results[f"{name}/{law}"] = row
+    return results
+
+
+def _seconds(value: float) -> str:
+    return f"> {MAX_LAG:g}" if math.isinf(value) else f"{value:.3f}"
+
+
+def lag_table(results: dict) -> str:
+    """The Markdown table: per table and law, the linear margin (axes and law) and the flights' mean
+    return and window success per world."""
+    worlds = list(next(iter(results.values()))["flights"])
+    head = "| gains | law | lag margin per axis (s) | lag margin (s) | " + " | ".join(worlds) + " |"
+    lines = [head, "|" + "---|" * (4 + len(worlds))]
+    for row in results.values():
+        flights = " | ".join(f"{f['mean_return']:.1f} ({f['success_window']:.0%})" for f in row["flights"].values())
+        axes = ", ".join(_seconds(m) for m in row["axis_margins"])
+        lines.append(f"| {row['table']} | {row['law']} | {axes} | {_seconds(row['margin'])} | {flights} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_lag_study(results: dict, out: str | Path, seeds=SEEDS) -> None:
+    """``lag_margin.json`` (results, provenance) and ``lag_margin.md`` under ``out``."""
+    out = Path(out)
+    json_rows = {key: {**row, "axis_margins": [None if math.isinf(m) else m for m in row["axis_margins"]],
+                       "margin": None if math.isinf(row["margin"]) else row["margin"]}
+                 for key, row in results.items()}  # fmt: skip
+    record = {"env": ENV, "duration": DURATION, "tables": TABLES, "results": json_rows,
+              "provenance": provenance(list(seeds))}  # fmt: skip
+    write_json_atomic(out / "lag_margin.json", record)
+    note = (f"# Lag margins of the tuned attitude laws ({ENV}, {DURATION:g} s)\n\n"
+            "Generated by `python scripts/lag_margin.py` (baselines/studies/lag_margin.py has the model). "
+            "Lag margin: the thruster time constant at which the law's linearised attitude loop (sampled "
+            f"every {CONTROL_DT:g} s, the env's lag filter) becomes unstable (null in the JSON: stable to "
+            f"{MAX_LAG:g} s). Flights: mean return (window success) over the {len(seeds)} episodes of seeds "
+            f"{seeds[0]}-{seeds[-1]}, in worlds whose only disturbance is the lag, and the ocean (lag 0.15 s) "
+            "with and without its thrusters.\n\n")  # fmt: skip
+    write_atomic(out / "lag_margin.md", note + lag_table(results))
+
+
+def main(argv=None) -> int:
+    """The command line (``python scripts/lag_margin.py --help``); the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", default="docs/results/lag_margin")
+    parser.add_argument("--episodes", type=int, default=len(SEEDS), help=f"episodes per world (default {len(SEEDS)})")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        print(f"lag_margin: error: --episodes must be >= 1, got {args.episodes}", file=sys.stderr)
+        return 2
+    seeds = SEEDS[0] + np.arange(args.episodes)
+    results = lag_study(seeds=seeds.tolist())
+    write_lag_study(results, args.out, seeds.tolist())
+    print(f"JSON and table in {args.out}")
+    return 0

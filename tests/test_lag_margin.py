@@ -15,16 +15,18 @@ from auv_gym.params import ODIN
 from baselines.policies.geometric_integral import attitude_integrand
 from baselines.studies import REPO_ROOT
 from baselines.studies.lag_margin import (
+    DURATION,
+    ENV,
     LAWS,
     TABLES,
     axis_gains,
-    fly,
     lag_margin,
     lag_table,
     law_margins,
     main,
     spectral_radius,
 )
+from baselines.studies.tuning_world import fly
 
 PUBLISHED = REPO_ROOT / "docs" / "results" / "lag_margin"
 
@@ -72,8 +74,8 @@ def test_the_predicted_margin_is_where_the_simulated_law_breaks():
     table = _table("edition 2 (32 x 3)")
     margin = law_margins("pid", table["pid"]["attitude"]["gains"])["margin"]
     assert 0.1 < margin < 0.15
-    held = fly("pid", table, Disturbances(actuators=Actuators(tau=0.1)), seeds=[1000, 1001, 1002])
-    lost = fly("pid", table, Disturbances(actuators=Actuators(tau=0.15)), seeds=[1000, 1001, 1002])
+    held = fly("pid", table, ENV, Disturbances(actuators=Actuators(tau=0.1)), [1000, 1001, 1002], DURATION)
+    lost = fly("pid", table, ENV, Disturbances(actuators=Actuators(tau=0.15)), [1000, 1001, 1002], DURATION)
     assert held["mean_return"] > 1000.0 and held["success_window"] == 1.0
     assert lost["mean_return"] < 300.0 and lost["success_window"] == 0.0
 

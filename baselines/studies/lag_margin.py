@@ -34,20 +34,18 @@ and ``lag_margin.md`` (docs/results/lag_margin/).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from auv_gym.control import using_tuned_table
 from auv_gym.disturbances import Actuators, Disturbances
 from auv_gym.params import ODIN
 
-from ..harness.specs import resolve
+from ..harness.specs import BUILTIN_TUNED_TABLE
 from ..io import provenance, write_atomic, write_json_atomic
-from . import REPO_ROOT
+from .tuning_world import fly, load_table
 
 ENV = "AUVAttitude-v0"
 DURATION = 60.0
@@ -62,12 +60,11 @@ LAWS = ("geometric-tuned", "geometric-integral", "pid")
 TABLES = {
     "shipped": "auv_gym/tuned_gains.json",
     "edition 2 (32 x 3)": "sweeps/edition2/tuned_gains.json",
-    "edition 2, scored in ocean-train": "sweeps/edition2/tuned_gains_attitude_ocean_train.json",
+    "edition 2, scored in ocean-train": "sweeps/edition2/tuned_gains_ocean_train.json",
 }
 """The gains tables compared (paths in the checkout): the shipped (first edition's CEM, nominal world) gains,
 the second edition's Optuna gains (32 x 3, nominal world) and the same search scored in the ``ocean-train``
-world, whose thrusters lag by 0.1 s (``auv-gym tune --method optuna --controllers
-geometric,geometric-integral,pid --missions attitude --disturbances ocean-train``)."""
+world, whose thrusters lag by 0.1 s (:mod:`baselines.studies.tuning_world`)."""
 
 LAGS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.3)
 """The thruster time constants (s) flown in the lag-only worlds; 0.15 s is the ocean's."""
@@ -80,8 +77,6 @@ SEEDS = tuple(range(1000, 1050))
 
 MAX_LAG = 2.0
 """The bisection's upper end (s): a loop still stable there is reported as ``> MAX_LAG``."""
-
-_TABLE_KEY = {"geometric-tuned": "geometric", "geometric-integral": "geometric-integral", "pid": "pid"}
 
 
 def axis_gains(law: str, gains: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -141,30 +136,19 @@ def law_margins(law: str, gains: dict, inertia=None) -> dict:
             "axis_margins": margins, "margin": min(margins)}  # fmt: skip
 
 
-def fly(law: str, table: dict, disturbances, seeds=SEEDS) -> dict:
-    """Mean return and window success of ``law`` on ``table``'s gains over ``seeds`` (one batch)."""
-    from ..harness.evaluation import run_episodes
-
-    with using_tuned_table(table):
-        policy = resolve(law, ENV, CONTROL_DT, DURATION).policies[0]
-        out = run_episodes(policy, ENV, seeds, {"duration": DURATION, "disturbances": disturbances})
-    return {"mean_return": float(np.mean(out["return"])), "success_window": float(np.mean(out["success_window"])),
-            "returns": out["return"].tolist()}  # fmt: skip
-
-
 def lag_study(tables=None, lags=LAGS, seeds=SEEDS, log=print) -> dict:
     """Every law on every table: its linear lag margins and its flights in the lag-only and ocean worlds."""
-    if tables is None:
-        tables = {name: json.loads((REPO_ROOT / path).read_text()) for name, path in TABLES.items()}
+    tables = {name: load_table(path) for name, path in TABLES.items()} if tables is None else tables
     results = {}
     for name, table in tables.items():
         for law in LAWS:
-            entry = table[_TABLE_KEY[law]]["attitude"]
+            entry = table[BUILTIN_TUNED_TABLE[law]]["attitude"]
             row = {"table": name, "law": law, **law_margins(law, entry["gains"]), "flights": {}}
             for tau in lags:
-                row["flights"][f"lag {tau:g} s"] = fly(law, table, Disturbances(actuators=Actuators(tau=tau)), seeds)
+                lag_only = Disturbances(actuators=Actuators(tau=tau))
+                row["flights"][f"lag {tau:g} s"] = fly(law, table, ENV, lag_only, seeds, DURATION)
             for world, disturbances in OCEAN_WORLDS.items():
-                row["flights"][world] = fly(law, table, disturbances, seeds)
+                row["flights"][world] = fly(law, table, ENV, disturbances, seeds, DURATION)
             log(f"{name:>20} {law:>18}: margin {row['margin']:.3f} s; "
                 + ", ".join(f"{w} {f['mean_return']:.0f}" for w, f in row["flights"].items()))  # fmt: skip
             results[f"{name}/{law}"] = row

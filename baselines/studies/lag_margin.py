@@ -45,17 +45,11 @@ from auv_gym.params import ODIN
 
 from ..harness.specs import BUILTIN_TUNED_TABLE
 from ..io import provenance, write_atomic, write_json_atomic
-from .tuning_world import fly, load_table
+from .tuning_world import CONTROL_DT, LAWS, SEEDS, fly, load_table
 
 ENV = "AUVAttitude-v0"
 DURATION = 60.0
 """The attitude task as the second edition's sweeps run it (its first 60 s)."""
-
-CONTROL_DT = 0.05
-"""The env's control interval (s)."""
-
-LAWS = ("geometric-tuned", "geometric-integral", "pid")
-"""The tuned laws (``baselines.harness.specs`` names) whose gains a table holds."""
 
 TABLES = {
     "shipped": "auv_gym/tuned_gains.json",
@@ -71,9 +65,6 @@ LAGS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.3)
 
 OCEAN_WORLDS = {"ocean": "ocean", "ocean without the lag": {"actuators": None}}
 """The ocean world and the ocean less its thrusters (lag and saturation), on top of ``"ocean"``."""
-
-SEEDS = tuple(range(1000, 1050))
-"""The second edition's 50 evaluation seeds."""
 
 MAX_LAG = 2.0
 """The bisection's upper end (s): a loop still stable there is reported as ``> MAX_LAG``."""

@@ -156,6 +156,8 @@ def cmd_tune(args) -> None:
 
         if controllers != ["nmpc"] or args.method != "optuna":
             raise ValueError("--controllers nmpc is tuned alone, with --method optuna")
+        if args.disturbances is not None:
+            raise ValueError("--controllers nmpc is tuned in the nominal world only: leave out --disturbances")
         out = NMPC_TUNE_OUT if args.out == TUNE_OUT else args.out
         tune_nmpc_all(args.missions.split(","), args.trials, args.seeds_per_trial, out, resume=args.resume)
         print(f"tuned NMPC settings in {out}")

@@ -129,6 +129,22 @@ def test_cli_tune_scores_the_world_it_is_given(monkeypatch, tmp_path):
     assert [c["disturbances"] for c in calls] == ["ocean-train", None]
 
 
+def test_resume_skips_only_entries_scored_in_the_same_world():
+    """An entry scored in ocean-train is not the nominal search's (nor the reverse): ``--resume`` re-tunes it."""
+    optuna = {"method": "optuna-cmaes", "trials": 32, "seeds_per_trial": 3}
+    assert tuning._same_budget(optuna, "optuna", 32, 3, 0)
+    assert not tuning._same_budget({**optuna, "world": "ocean-train"}, "optuna", 32, 3, 0)
+    assert tuning._same_budget({**optuna, "world": "ocean-train"}, "optuna", 32, 3, 0, "ocean-train")
+    assert not tuning._same_budget(optuna, "optuna", 32, 3, 0, "ocean-train")
+
+
+def test_cli_tune_refuses_a_world_for_the_nmpc(capsys):
+    from baselines.cli import main
+
+    assert main(["tune", "--method", "optuna", "--controllers", "nmpc", "--disturbances", "ocean-train"]) != 0
+    assert "nominal world only" in capsys.readouterr().err
+
+
 # --------------------------------------------------------------------------- vehicle-aware entries
 
 

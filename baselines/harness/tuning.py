@@ -416,13 +416,13 @@ def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, 
             return table
         return table.setdefault(VEHICLE_TABLES, {}).setdefault(vehicle, {})
 
-    procedure = _procedure(method, trials, seeds_per_trial)
+    procedure = _procedure(method, trials, seeds_per_trial, disturbances)
     cem_population = CEM_POPULATION if population is None else population
     for controller in controllers:
         for mission in missions:
             done = tables(current()).get(controller, {}).get(mission)
             if resume and done is not None and _same_budget(done, method, trials, seeds_per_trial,
-                                                            1 + iterations * cem_population):  # fmt: skip
+                                                            1 + iterations * cem_population, disturbances):  # fmt: skip
                 progress(f"{controller} {mission}: already in {out}, skipped (resume)")
                 continue
             start_gains = tables(current()).get("geometric", {}).get(mission, {}).get("gains")
@@ -446,18 +446,23 @@ def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, 
     return current()
 
 
-def _procedure(method: str, trials: int, seeds_per_trial: int) -> str:
-    """The ``procedure`` line of a table tuned by ``method``."""
+def _procedure(method: str, trials: int, seeds_per_trial: int, world: str | None = None) -> str:
+    """The ``procedure`` line of a table tuned by ``method`` (in the tuning ``world``; None: the nominal, unnamed)."""
+    where = "" if world is None else f" in the {world!r} world"
     if method == "optuna":
         return (f"Optuna CMA-ES (CmaEsSampler) in log-gain space, {trials} trials x {seeds_per_trial} seeds per "
-                f"trial, on the mean env return over training seeds {list(TRAIN_SEEDS[:seeds_per_trial])} "
+                f"trial, on the mean env return{where} over training seeds {list(TRAIN_SEEDS[:seeds_per_trial])} "
                 "(see baselines/harness/tuning.py, docs/tuning.md)")  # fmt: skip
-    return ("cross-entropy method in log-gain space on the mean env return over training seeds "
+    return (f"cross-entropy method in log-gain space on the mean env return{where} over training seeds "
             f"{list(TRAIN_SEEDS)} (see baselines/harness/tuning.py)")  # fmt: skip
 
 
-def _same_budget(entry: dict, method: str, trials: int, seeds_per_trial: int, cem_evaluations: int) -> bool:
-    """Whether a written ``entry`` came from ``method`` at this budget (what ``resume`` skips)."""
+def _same_budget(entry: dict, method: str, trials: int, seeds_per_trial: int, cem_evaluations: int,
+                 world: str | None = None) -> bool:  # fmt: skip
+    """Whether a written ``entry`` came from ``method`` at this budget in this tuning ``world`` (None: the
+    nominal; what ``resume`` skips)."""
+    if entry.get("world") != world:
+        return False
     if method != "optuna":
         return "method" not in entry and entry.get("evaluations") == cem_evaluations
     budget = (entry.get("method"), entry.get("trials"), entry.get("seeds_per_trial"))

@@ -29,6 +29,34 @@ AUVHeave-v0:
   learning_rate: 0.00046726551354677435
   clip_range: 0.3
   policy_kwargs: dict(log_std_init=-0.25659708490815125, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+AUVSurge-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 256
+  gamma: 0.98
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 3.134608917499108e-05
+  learning_rate: 0.00025886528802248807
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.041784921631370986, net_arch=dict(pi=[128, 128], vf=[128, 128]))
+AUVTrack-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 256
+  gamma: 0.98
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 3.134608917499108e-05
+  learning_rate: 0.00025886528802248807
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.041784921631370986, net_arch=dict(pi=[128, 128], vf=[128, 128]))
 AUVAttitudeGlobal-v0:
   n_envs: 16
   n_timesteps: 300000.0
@@ -85,3 +113,17 @@ BlueROV2Heave-v0:
   learning_rate: 0.00046726551354677435
   clip_range: 0.3
   policy_kwargs: dict(log_std_init=-0.25659708490815125, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+BlueROV2Surge-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 256
+  gamma: 0.98
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 3.134608917499108e-05
+  learning_rate: 0.00025886528802248807
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.041784921631370986, net_arch=dict(pi=[128, 128], vf=[128, 128]))

@@ -29,6 +29,34 @@ AUVHeave-v0:
   learning_rate: 0.00033556081425776033
   clip_range: 0.3
   policy_kwargs: dict(log_std_init=-0.2173574379357115, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+AUVSurge-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 512
+  gamma: 0.98
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 6.927933783204252e-06
+  learning_rate: 0.0004921213844347525
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.3579908296747304, net_arch=dict(pi=[128, 128], vf=[128, 128]))
+AUVTrack-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 512
+  gamma: 0.98
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 6.927933783204252e-06
+  learning_rate: 0.0004921213844347525
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.3579908296747304, net_arch=dict(pi=[128, 128], vf=[128, 128]))
 AUVAttitudeGlobal-v0:
   n_envs: 16
   n_timesteps: 300000.0
@@ -85,3 +113,17 @@ BlueROV2Heave-v0:
   learning_rate: 0.00033556081425776033
   clip_range: 0.3
   policy_kwargs: dict(log_std_init=-0.2173574379357115, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+BlueROV2Surge-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 128
+  batch_size: 512
+  gamma: 0.98
+  gae_lambda: 0.98
+  n_epochs: 10
+  ent_coef: 6.927933783204252e-06
+  learning_rate: 0.0004921213844347525
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.3579908296747304, net_arch=dict(pi=[128, 128], vf=[128, 128]))

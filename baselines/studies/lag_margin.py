@@ -57,7 +57,7 @@ from .tuning_world import (
     SEEDS,
     fly,
     load_table,
-    study_arguments,
+    study_main,
 )
 
 ENV, DURATION = MISSIONS["attitude"]
@@ -221,17 +221,11 @@ def write_lag_study(results: dict, out: str | Path, seeds=SEEDS, tables=TABLES) 
             "Lag margin: the thruster time constant at which the law's linearised attitude loop (sampled "
             f"every {CONTROL_DT:g} s, the env's lag filter) becomes unstable (null in the JSON: stable to "
             f"{MAX_LAG:g} s). Flights: mean return (window success) over the {len(seeds)} episodes of seeds "
-            f"{seeds[0]}-{seeds[-1]}, in worlds whose only disturbance is the lag, and the ocean (lag 0.15 s) "
-            "with and without its thrusters.\n\n")  # fmt: skip
+            f"{seeds[0]}-{seeds[-1]}, in worlds whose only disturbance is the lag, and in the ocean (lag 0.15 s), "
+            "whole and with each of its parts removed in turn.\n\n")  # fmt: skip
     write_atomic(out / "lag_margin.md", note + lag_table(results))
 
 
 def main(argv=None) -> int:
     """The command line (``python scripts/lag_margin.py --help``); the exit code."""
-    parsed = study_arguments(argv, __doc__, "docs/results/lag_margin")
-    if parsed is None:
-        return 2
-    out, seeds = parsed
-    write_lag_study(lag_study(seeds=seeds), out, seeds)
-    print(f"JSON and table in {out}")
-    return 0
+    return study_main(argv, __doc__, "docs/results/lag_margin", lag_study, write_lag_study)

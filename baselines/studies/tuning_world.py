@@ -154,25 +154,23 @@ def write_tuning_world(results: dict, out: str | Path, seeds=SEEDS, tables=TABLE
     )
 
 
-def study_arguments(argv, description: str, out: str) -> tuple[str, list[int]] | None:
+def study_main(argv, description: str, out: str, study, write) -> int:
     """A study's command line: ``--out`` (default ``out``) and ``--episodes`` (the first that many of
-    :data:`SEEDS`' run); None, with the error printed, for a count below 1."""
+    :data:`SEEDS`); runs ``study(seeds=...)`` and ``write(results, out, seeds)``. The exit code: 2, with the
+    error printed, for a count below 1."""
     parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=out)
     parser.add_argument("--episodes", type=int, default=len(SEEDS), help=f"episodes per world (default {len(SEEDS)})")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         print(f"{parser.prog}: error: --episodes must be >= 1, got {args.episodes}", file=sys.stderr)
-        return None
-    return args.out, list(range(SEEDS[0], SEEDS[0] + args.episodes))
+        return 2
+    seeds = list(range(SEEDS[0], SEEDS[0] + args.episodes))
+    write(study(seeds=seeds), args.out, seeds)
+    print(f"JSON and table in {args.out}")
+    return 0
 
 
 def main(argv=None) -> int:
     """The command line (``python scripts/tuning_world.py --help``); the exit code."""
-    parsed = study_arguments(argv, __doc__, "docs/results/tuning_world")
-    if parsed is None:
-        return 2
-    out, seeds = parsed
-    write_tuning_world(tuning_world_study(seeds=seeds), out, seeds)
-    print(f"JSON and table in {out}")
-    return 0
+    return study_main(argv, __doc__, "docs/results/tuning_world", tuning_world_study, write_tuning_world)

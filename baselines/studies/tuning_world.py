@@ -127,7 +127,7 @@ def world_table(results: dict) -> str:
 def cost_table(results: dict) -> str:
     """The Markdown table of what each search cost (episodes, env steps, wall seconds at its load)."""
     lines = [
-        "| mission | law | scored in | episodes | env steps | wall (s) | load (1 min) |",
+        "| mission | law | scored in | episodes | env steps | wall (s) | load (1 min) at start, end |",
         "|---|---|---|---|---|---|---|",
     ]
     for row in results.values():

@@ -6,7 +6,7 @@
 #   auv-gym sweep sweeps/edition2/equal-tuning-rescored.yml --out runs/edition2/equal-tuning-rescored
 description: PPO on its search's entry re-scored at 1M steps, beside the controllers tuned at 32 x 3, 10 PPO seeds
 algos: [ppo]
-envs: [AUVHeave-v0, AUVAttitude-v0, AUVSurge-v0]
+envs: [AUVHeave-v0, AUVAttitude-v0, AUVSurge-v0, AUVSurvey-v0]
 modes: [direct]
 worlds: [nominal]
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

@@ -43,6 +43,20 @@ AUVSurge-v0:
   learning_rate: 0.00025886528802248807
   clip_range: 0.1
   policy_kwargs: dict(log_std_init=-0.041784921631370986, net_arch=dict(pi=[128, 128], vf=[128, 128]))
+AUVSurvey-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 512
+  batch_size: 128
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_epochs: 20
+  ent_coef: 2.874033804165172e-07
+  learning_rate: 0.0001010212715610786
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.3230417852635833, net_arch=dict(pi=[128, 128], vf=[128, 128]))
 AUVTrack-v0:
   n_envs: 16
   n_timesteps: 300000.0
@@ -127,3 +141,17 @@ BlueROV2Surge-v0:
   learning_rate: 0.00025886528802248807
   clip_range: 0.1
   policy_kwargs: dict(log_std_init=-0.041784921631370986, net_arch=dict(pi=[128, 128], vf=[128, 128]))
+BlueROV2Survey-v0:
+  n_envs: 16
+  n_timesteps: 300000.0
+  policy: MlpPolicy
+  normalize: true
+  n_steps: 512
+  batch_size: 128
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_epochs: 20
+  ent_coef: 2.874033804165172e-07
+  learning_rate: 0.0001010212715610786
+  clip_range: 0.1
+  policy_kwargs: dict(log_std_init=-0.3230417852635833, net_arch=dict(pi=[128, 128], vf=[128, 128]))

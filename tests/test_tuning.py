@@ -138,6 +138,23 @@ def test_resume_skips_only_entries_scored_in_the_same_world():
     assert not tuning._same_budget(optuna, "optuna", 32, 3, 0, "ocean-train")
 
 
+def test_the_nominal_world_has_one_name_in_a_table(monkeypatch, tmp_path):
+    """``--disturbances nominal`` (or ``none``) tunes as no option does: the entry records no world, so
+    ``--resume`` and the published nominal entries agree."""
+    seen = []
+
+    def fake_tune_mission(mission, controller, **kwargs):
+        seen.append(kwargs["disturbances"])
+        return {"gains": {}, "provenance": {}, "start_mean_return": 0.0, "train_mean_return": 0.0}
+
+    monkeypatch.setattr(tuning, "tune_mission", fake_tune_mission)
+    for name in ("nominal", "none", None):
+        tuning.tune_all(("heave",), ("pid",), out=tmp_path / f"{name}.json", method="optuna", disturbances=name,
+                        progress=lambda _: None)  # fmt: skip
+    assert seen == [None, None, None]
+    assert "world" not in json.loads((tmp_path / "nominal.json").read_text())["procedure"]
+
+
 def test_cli_tune_refuses_a_world_for_the_nmpc(capsys):
     from baselines.cli import main
 

@@ -65,6 +65,7 @@ from ..policies.geometric import GeometricController
 from ..policies.geometric_integral import GeometricIntegralController, GeometricIntegralGains
 from ..policies.pid import PIDController, PIDGains
 from .evaluation import run_episodes
+from .worlds import NOMINAL_NAMES
 
 TRAIN_SEEDS = tuple(range(8))
 
@@ -387,6 +388,8 @@ def tune_all(missions=TUNABLE_MISSIONS, controllers=CONTROLLERS, iterations=16, 
     run picks up where it stopped). ``episode_duration`` (s): shorter tuning episodes (tests)."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
+    if disturbances in NOMINAL_NAMES:  # one name for the nominal world, so that resume and the entries agree
+        disturbances = None
     if method == "gradient" and (set(controllers) != {"geometric"} or disturbances is not None
                                  or get_vehicle(vehicle).name != DEFAULT_VEHICLE):  # fmt: skip
         raise ValueError("method 'gradient' tunes the geometric law of ODIN in the nominal world only: pass "

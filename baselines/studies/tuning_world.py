@@ -30,7 +30,7 @@ from auv_gym.control import using_tuned_table
 from auv_gym.envs.options import DEFAULTS
 
 from ..harness.aggregates import paired_probability_of_improvement
-from ..harness.specs import BUILTIN_TUNED_TABLE, resolve
+from ..harness.specs import BUILTIN_TUNED_TABLE, evaluate_spec
 from ..io import provenance, write_atomic, write_json_atomic
 from . import REPO_ROOT
 
@@ -66,18 +66,16 @@ def load_table(path: str) -> dict:
 
 
 def fly(law: str, table: dict, env: str, disturbances, seeds=SEEDS, duration: float | None = None) -> dict:
-    """``law`` on ``table``'s gains over ``seeds`` of ``env`` (one batch) in the world ``disturbances`` (a
-    preset name, a dict of parts on top of ``"ocean"`` or a ``Disturbances``): mean return, window success
-    and the per-episode returns."""
-    from ..harness.evaluation import run_episodes
-
+    """``law`` on ``table``'s gains over ``seeds`` of ``env`` in the world ``disturbances`` (a preset name, a
+    dict of parts on top of ``"ocean"`` or a ``Disturbances``): mean return, window success and the
+    per-episode returns."""
     options = {"control_dt": CONTROL_DT, "disturbances": disturbances}
     options.update({} if duration is None else {"duration": duration})
     with using_tuned_table(table):
-        policy = resolve(law, env, CONTROL_DT, duration).policies[0]
-        out = run_episodes(policy, env, seeds, options)
-    return {"mean_return": float(np.mean(out["return"])), "success_window": float(np.mean(out["success_window"])),
-            "returns": out["return"].tolist()}  # fmt: skip
+        episodes = evaluate_spec(law, env, seeds, extra_options=options)["episodes"]
+    return {"mean_return": float(np.mean(episodes["return"])),
+            "success_window": float(np.mean(episodes["success_window"])),
+            "returns": episodes["return"].tolist()}  # fmt: skip
 
 
 def search_cost(entry: dict) -> dict:

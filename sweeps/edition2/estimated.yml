@@ -3,12 +3,16 @@
 # through the invariant EKF), trained in the nominal world, evaluated in the nominal and the ocean worlds
 # on the same 50 seeds; reward and success are scored on the true state.
 #   auv-gym sweep sweeps/edition2/estimated.yml --out runs/edition2/estimated
-description: PPO (direct, residual) and the controllers on the estimated state, 5 seeds
+description: PPO (direct, residual) and the controllers on the estimated state, 10 seeds on the survey, 5 on heave
 algos: [ppo]
 envs: [AUVHeave-v0, AUVSurvey-v0]
 modes: [direct, residual]
 worlds: [nominal]
-seeds: [0, 1, 2, 3, 4]
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+# 10 training seeds where a run is about 3 minutes (issue 27 item 3): the survey's runs took 171-203 s here
+# at load 2-4; the heave runs (238-1218 s recorded, most starved beside other jobs) stay at 5 seeds.
+exclude:
+  - {env: AUVHeave-v0, seed: [5, 6, 7, 8, 9]}
 timesteps:
   ppo: 1000000
 hyperparams:

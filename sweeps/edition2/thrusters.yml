@@ -4,12 +4,17 @@
 # at 1-6 s), evaluated in both on the same 50 seeds beside the controllers through the allocator (nmpc+alloc:
 # the wrench NMPC through it, docs/nmpc.md, its default settings; its prediction model knows no failure).
 #   auv-gym sweep sweeps/edition2/thrusters.yml --out runs/edition2/thrusters
-description: PPO on thrusters (ODIN and BlueROV2 Heavy), with and without a thruster failure, 5 seeds
+description: PPO on thrusters (ODIN and BlueROV2 Heavy), with and without a thruster failure, 10 seeds on the survey, 5 on heave
 algos: [ppo]
 envs: [AUVHeave-v0, BlueROV2Heave-v0, AUVSurvey-v0, BlueROV2Survey-v0]
 modes: [thrusters, residual-thrusters]
 worlds: [nominal, thruster-failure]
-seeds: [0, 1, 2, 3, 4]
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+# 10 training seeds where a run is about 3 minutes (issue 27 item 3): the survey's runs took 161-327 s here
+# (medians 169-213 s per group, two at a time); the heave runs stay at 5 seeds until their own unstarved
+# times are measured (their recorded 192-2020 s were mostly of runs starved beside other jobs).
+exclude:
+  - {env: [AUVHeave-v0, BlueROV2Heave-v0], seed: [5, 6, 7, 8, 9]}
 timesteps:
   ppo: 1000000
 hyperparams:

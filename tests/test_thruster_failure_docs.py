@@ -43,7 +43,7 @@ def failure_table() -> str:
     return "\n".join(lines)
 
 
-def test_section_10_shows_the_published_five_seed_table():
+def test_section_10_shows_the_published_table():
     assert failure_table() in (ROOT / "docs" / "thrusters.md").read_text()
 
 

@@ -10,7 +10,7 @@ envs: [AUVHeave-v0, BlueROV2Heave-v0, AUVSurvey-v0, BlueROV2Survey-v0]
 modes: [thrusters, residual-thrusters]
 worlds: [nominal, thruster-failure]
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
-# 10 training seeds where a run is about 3 minutes (issue 27 item 3): the survey's seeds 5-9 took 118-228 s
+# 10 training seeds where a run is about 3 minutes (issue 27 item 3): the survey's seeds 5-9 took 116-228 s
 # a run here, two at a time with nothing else running; the heave runs stay at 5 seeds until their own
 # unstarved times are measured (their recorded 192-2020 s were mostly of runs starved beside other jobs).
 exclude:

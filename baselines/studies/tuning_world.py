@@ -70,7 +70,8 @@ def fly(law: str, table: dict, env: str, disturbances, seeds=SEEDS, duration: fl
     dict of parts on top of ``"ocean"`` or a ``Disturbances``): mean return, window success and the
     per-episode returns."""
     options = {"control_dt": CONTROL_DT, "disturbances": disturbances}
-    options.update({} if duration is None else {"duration": duration})
+    if duration is not None:
+        options["duration"] = duration
     with using_tuned_table(table):
         episodes = evaluate_spec(law, env, seeds, extra_options=options)["episodes"]
     return {"mean_return": float(np.mean(episodes["return"])),

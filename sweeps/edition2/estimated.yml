@@ -9,8 +9,9 @@ envs: [AUVHeave-v0, AUVSurvey-v0]
 modes: [direct, residual]
 worlds: [nominal]
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
-# 10 training seeds where a run is about 3 minutes (issue 27 item 3): the survey's runs took 171-203 s here
-# at load 2-4; the heave runs (238-1218 s recorded, most starved beside other jobs) stay at 5 seeds.
+# 10 training seeds where a run is about 3 minutes (issue 27 item 3): the survey's seeds 5-9 took 118-207 s
+# a run here, two at a time with nothing else running; the heave runs (238-1218 s recorded, most starved
+# beside other jobs) stay at 5 seeds until their own unstarved times are measured.
 exclude:
   - {env: AUVHeave-v0, seed: [5, 6, 7, 8, 9]}
 timesteps:

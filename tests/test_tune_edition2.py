@@ -97,3 +97,31 @@ def test_rescore_runs_on_finished_searches_only_and_writes_the_rescored_table(ou
     assert table["AUVHeaveGlobal-v0"] == {"learning_rate": 5e-4} and "AUVSurge-v0" not in table
     assert not (out_dir / "ppo.yml").exists()  # the search's table is not rewritten by a rescore
     assert ("rescored at 1,000,000 steps: trial ranked 2 chosen, 150.0, 10 min wall") in capsys.readouterr().out
+
+
+def test_another_tuning_world_trains_there_and_keeps_its_records_apart(out_dir, monkeypatch, capsys):
+    """``--world ocean-train``: every trial trains in that world (tune_rl's ``disturbances``), its record and
+    tables go to their own folder, and the nominal world's records neither count as done there nor change."""
+    worlds = []
+
+    def fake_tune_rl(algo, env_id, trials, *, action_mode, disturbances, out, **kwargs):
+        worlds.append((env_id, disturbances, out.parent.name))
+        out.parent.mkdir(parents=True, exist_ok=True)
+        plan.record_path(algo, action_mode, env_id, "ocean-train").write_text(json.dumps(
+            {"best": {"learning_rate": 2e-4}, "best_val_return": 90.0,
+             "budget": {"training_runs": 96, "env_steps": 28_800_000, "wall_time_s": 60.0}}))  # fmt: skip
+
+    monkeypatch.setattr(plan, "tune_rl", fake_tune_rl)
+    _record("ppo", "direct", "AUVHeave-v0", 1e-4)  # the nominal world's search: not this world's
+    plan.main(["--world", "ocean-train", "--only", "ppo", "--mode", "direct", "--env", "AUVHeave-v0"])
+    assert worlds == [("AUVHeave-v0", "ocean-train", "ocean-train")]
+    table = (out_dir / "ocean-train" / "ppo.yml").read_text()
+    assert "trained and scored in the ocean-train world" in table
+    assert yaml.safe_load(table)["AUVHeave-v0"] == {"learning_rate": 2e-4}
+    assert "ppo on AUVHeave-v0: done, best validation return 90.0" in capsys.readouterr().out
+    assert json.loads(plan.record_path("ppo", "direct", "AUVHeave-v0").read_text())["best_val_return"] == 140.0
+    worlds.clear()
+    plan.main(["--only", "ppo", "--mode", "direct", "--env", "AUVSurge-v0"])  # the default world: no disturbances
+    assert worlds == [("AUVSurge-v0", None, out_dir.name)]
+    with pytest.raises(ValueError, match="--world: unknown tuning world 'ocean'"):
+        plan.out_dir("ocean")

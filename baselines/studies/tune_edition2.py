@@ -22,6 +22,13 @@ run length and writes the entries chosen there to ``ALGO[-MODE]-rescored.yml`` (
 
 A search that finished (its ``_trials.json`` exists) is skipped; one interrupted resumes from its
 finished trials (``_trials.partial.json``, docs/tuning.md, "Resumable part-way").
+
+``--world ocean-train`` runs the same plan with every trial trained and scored in the controllers' second
+tuning world (``auv-gym tune --disturbances ocean-train``, docs/tuning.md, "The tuning world decides more
+than the sampler"), its records and tables in ``tuned-rl/ocean-train/``, so that both sides of the
+comparison can be tuned where they will be tested.
+
+    python scripts/tune_edition2.py --world ocean-train --only ppo --env AUVHeave-v0 --max-concurrent 2
 """
 
 from __future__ import annotations
@@ -68,8 +75,19 @@ RESCORE_TOP = 3
 """Trials of each finished search re-scored at the benchmark's run length (``--rescore``): 3 x 3 runs, a
 third of the search's 96 runs in env steps for PPO (9M against 28.8M)."""
 
+WORLDS = ("nominal", "ocean-train")
+"""The tuning worlds, as the controllers': the benchmark's training world, and the ocean's parts, milder
+(:data:`auv_gym.disturbances.PRESETS`), in which ``sweeps/edition2/tuned_gains_ocean_train.json`` was searched."""
+
 TRACK_SOURCE = "AUVSurge-v0"
 """AUVTrack-v0 has no mission of its own: it takes the surge search's entry, as in the first edition."""
+
+
+def out_dir(world: str = "nominal") -> Path:
+    """Where one tuning world's records and tables go: :data:`OUT_DIR`, or a folder of its own inside it."""
+    if world not in WORLDS:
+        raise ValueError(f"--world: unknown tuning world {world!r}; choose from {list(WORLDS)}")
+    return OUT_DIR if world == "nominal" else OUT_DIR / world
 
 
 def searches():
@@ -80,9 +98,9 @@ def searches():
                 yield algo, mode, env_id, dict(EPISODE_OPTIONS.get(env_id, {}))
 
 
-def record_path(algo: str, mode: str, env_id: str) -> Path:
+def record_path(algo: str, mode: str, env_id: str, world: str = "nominal") -> Path:
     """The trials-and-budget record of one search."""
-    return trials_record(OUT_DIR / f"{stem(algo, mode)}.yml", env_id)
+    return trials_record(out_dir(world) / f"{stem(algo, mode)}.yml", env_id)
 
 
 def source_env(env_id: str) -> str:
@@ -91,18 +109,18 @@ def source_env(env_id: str) -> str:
     return TRACK_SOURCE if mission is None else ENV_IDS[mission]
 
 
-def write_table(algo: str, mode: str, rescored: bool = False) -> Path:
+def write_table(algo: str, mode: str, rescored: bool = False, world: str = "nominal") -> Path:
     """Rewrite ``ALGO[-MODE].yml`` from the search records: each env the best of its mission's search,
     envs whose mission has no finished search left out (a sweep naming one fails, naming the env). With
     ``rescored``, ``ALGO[-MODE]-rescored.yml`` from the finished rescores (each the best at the full length)."""
     best = {}
     for env_id in ENVS:
-        record = record_path(algo, mode, source_env(env_id))
+        record = record_path(algo, mode, source_env(env_id), world)
         record = rescore_record(record) if rescored else record
         data = json.loads(record.read_text()) if record.exists() else {}
         if "best" in data:
             best[env_id] = data["best"]
-    path = OUT_DIR / f"{stem(algo, mode)}{'-rescored' if rescored else ''}.yml"
+    path = out_dir(world) / f"{stem(algo, mode)}{'-rescored' if rescored else ''}.yml"
     if rescored:
         chosen = f"is the best of its search's top {RESCORE_TOP} re-scored at the benchmark's run length"
         where = "the runs in the _ENV_rescore.json"
@@ -113,17 +131,19 @@ def write_table(algo: str, mode: str, rescored: bool = False) -> Path:
         f"# {TRIALS} trials x {SEEDS_PER_TRIAL} training seeds per mission (scripts/tune_edition2.py); each entry\n"
         f"# {chosen}; {where} beside it.\n"
     )
+    if world != "nominal":
+        header += f"# Every trial was trained and scored in the {world} world (--world).\n"
     write_atomic(path, header + yaml.safe_dump(best, sort_keys=False, width=1000))
     return path
 
 
-def status_lines() -> list[str]:
+def status_lines(world: str = "nominal") -> list[str]:
     """One line per search: done with its budget and best validation return (and its rescore), or still to run."""
     lines = []
     for algo, mode, env_id, _ in searches():
-        record = record_path(algo, mode, env_id)
+        record = record_path(algo, mode, env_id, world)
         if not record.exists():
-            partial = partial_record(OUT_DIR / f"{stem(algo, mode)}.yml", env_id)
+            partial = partial_record(out_dir(world) / f"{stem(algo, mode)}.yml", env_id)
             kept = len(json.loads(partial.read_text())["trials"]) if partial.exists() else 0
             state = f"interrupted, {kept} of {TRIALS} trials kept (a rerun resumes)" if kept else "to run"
             lines.append(f"{stem(algo, mode)} on {env_id}: {state}")
@@ -161,25 +181,30 @@ def main(argv=None) -> None:
     parser.add_argument("--rescore", action="store_true",
                         help=f"re-score the top {RESCORE_TOP} trials of each finished search at the benchmark's run "
                              "length (on this machine), instead of searching")  # fmt: skip
+    parser.add_argument("--world", choices=WORLDS, default="nominal",
+                        help="the world every trial trains and is scored in (default nominal; records and tables of "
+                             "another world go to tuned-rl/WORLD/)")  # fmt: skip
     parser.add_argument("--status", action="store_true", help="print what is done and stop")
     args = parser.parse_args(argv)
-    OUT_DIR.mkdir(parents=True, exist_ok=True)
+    folder = out_dir(args.world)
+    folder.mkdir(parents=True, exist_ok=True)
     echo = lambda line: print(line, flush=True)  # noqa: E731
     for algo, mode, env_id, options in [] if args.status else searches():
         wanted = all(want in (None, got) for want, got in ((args.only, algo), (args.mode, mode), (args.env, env_id)))
-        record = record_path(algo, mode, env_id)
+        record = record_path(algo, mode, env_id, args.world)
         if not wanted or record.exists() != args.rescore:
             continue
         if args.rescore:
             rescore(record, load_hyperparams(algo, env_id), top=RESCORE_TOP, timesteps=BENCHMARK_STEPS[algo],
                     workers=args.max_concurrent, echo=echo)  # fmt: skip
-            write_table(algo, mode, rescored=True)
+            write_table(algo, mode, rescored=True, world=args.world)
             continue
         print(f"{stem(algo, mode)} on {env_id}: {TRIALS} trials x {SEEDS_PER_TRIAL} seeds of {RUN_STEPS[algo]:,} "
-              f"steps {options or ''}", flush=True)  # fmt: skip
-        tune_rl(algo, env_id, TRIALS, timesteps=RUN_STEPS[algo], out=OUT_DIR / f"{stem(algo, mode)}.yml",
+              f"steps in the {args.world} world {options or ''}", flush=True)  # fmt: skip
+        tune_rl(algo, env_id, TRIALS, timesteps=RUN_STEPS[algo], out=folder / f"{stem(algo, mode)}.yml",
                 action_mode=mode, duration=options.get("duration"), seeds_per_trial=SEEDS_PER_TRIAL,
+                disturbances=None if args.world == "nominal" else args.world,
                 max_concurrent=args.max_concurrent, address=args.address,
                 num_cpus=None if args.address else args.max_concurrent, echo=echo)  # fmt: skip
-        write_table(algo, mode)
-    print("\n".join(status_lines()))
+        write_table(algo, mode, world=args.world)
+    print("\n".join(status_lines(args.world)))

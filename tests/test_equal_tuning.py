@@ -40,6 +40,8 @@ def test_the_first_editions_agents_are_flown_once_then_read_from_the_cache(tmp_p
     eq.first_edition_episodes("AUVHeave-v0", {**EVALUATE, "episodes": 4}, {"duration": 4.0}, cache)  # other options
     assert len(calls) == 20 and options[-1] == {"duration": 4.0} and options[0] == {}
     assert json.loads(cache.read_text())["env_options"] == {"duration": 4.0}
+    eq.first_edition_episodes("AUVHeave-v0", EVALUATE, {}, tmp_path / "residual.json", mode="residual")
+    assert calls[-1].endswith("agents/ppo/residual/AUVHeave-v0/seed4")
 
 
 def test_failure_modes_say_which_tolerance_the_episodes_miss():
@@ -84,18 +86,30 @@ def test_paired_comparison_of_the_two_groups():
     assert (new_g["success_window_rate"], old_g["success_window_rate"]) == (1.0, 0.0)
     text = eq.table([row], "AUVHeave-v0")
     assert text.count("\n") == 3 and "| nominal | equal-tuned | 10 |" in text and "| 100% [100, 100] |" in text
+    residual = {"entries": [{**summary["entries"][0], "policy": "ppo-residual"}]}  # residual mode reads its own entries
+    (row,) = eq.compare({"equal-tuned": summary, "equal-tuned, rescored": residual}, first, "AUVHeave-v0", "residual")
+    assert list(row["groups"]) == ["equal-tuned, rescored", "first-edition"]
+    assert eq.table([row], "AUVHeave-v0", "residual").startswith("| AUVHeave-v0, world | residual PPO tuning |")
 
 
 def test_the_published_comparison_is_what_the_study_computes_and_what_the_page_shows():
     """docs/results/edition2/equal-tuning/comparison.json recomputes from the sweep's summary and the first
     edition's cached episodes (the bootstrap is seeded: exactly), and docs/edition2.md shows its table."""
-    comparison = json.loads((eq.RESULTS / "comparison.json").read_text())
     summaries = {label: summary for label, (_, summary) in eq.published_groups().items()}
     page = (eq.REPO_ROOT / "docs" / "edition2.md").read_text()
-    for env_id, rows in comparison.items():
-        first = json.loads((eq.RESULTS / f"first_edition_{env_id}.json").read_text())["worlds"]
-        assert json.loads(json.dumps(eq.compare(summaries, first, env_id))) == rows
-        assert eq.table(rows, env_id) in page
+    for mode in published_modes():
+        comparison = json.loads((eq.RESULTS / f"comparison{eq.suffix(mode)}.json").read_text())
+        for env_id, rows in comparison.items():
+            first = json.loads((eq.RESULTS / f"first_edition{eq.suffix(mode)}_{env_id}.json").read_text())["worlds"]
+            assert json.loads(json.dumps(eq.compare(summaries, first, env_id, mode))) == rows
+            assert eq.table(rows, env_id, mode) in page
+
+
+def published_modes() -> list[str]:
+    """The action modes whose comparison is published: direct always; residual once its group is."""
+    modes = [mode for mode in eq.MODES if (eq.RESULTS / f"comparison{eq.suffix(mode)}.json").exists()]
+    assert modes[0] == "direct"
+    return modes
 
 
 def test_the_published_failure_modes_are_what_the_shipped_agents_and_the_cache_give():
@@ -103,10 +117,12 @@ def test_the_published_failure_modes_are_what_the_shipped_agents_and_the_cache_g
     edition's cached episodes, and docs/edition2.md shows its table."""
     from baselines.harness.evaluation import success_criterion
 
-    failures = json.loads((eq.RESULTS / "failure_modes.json").read_text())
     page = (eq.REPO_ROOT / "docs" / "edition2.md").read_text()
     published = eq.published_groups()
-    for env_id, rows in failures.items():
-        first = json.loads((eq.RESULTS / f"first_edition_{env_id}.json").read_text())["worlds"]
-        assert eq.failure_modes(eq.window_groups(published, env_id, first), success_criterion(env_id)) == rows
-        assert eq.failure_table(rows, env_id, success_criterion(env_id)) in page
+    for mode in published_modes():
+        failures = json.loads((eq.RESULTS / f"failure_modes{eq.suffix(mode)}.json").read_text())
+        for env_id, rows in failures.items():
+            first = json.loads((eq.RESULTS / f"first_edition{eq.suffix(mode)}_{env_id}.json").read_text())["worlds"]
+            criterion = success_criterion(env_id)
+            assert eq.failure_modes(eq.window_groups(published, env_id, first, mode), criterion) == rows
+            assert eq.failure_table(rows, env_id, criterion, mode) in page

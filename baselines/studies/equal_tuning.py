@@ -7,6 +7,9 @@ first edition's PPO agents on the same mission (``agents/ppo/direct/ENV/seed*``,
 seed on AUVSurge-v0) are flown here on the sweeps' evaluation (the same seeds, worlds and function as
 their jobs, so the same episodes), and the groups compared on paired episodes: mean return and success
 with 95 % two-stage bootstrap CIs, and each equal-tuned group's P(> first edition) (docs/statistics.md).
+Residual PPO (:data:`MODES`) is compared the same way, with the first edition's residual agents
+(``agents/ppo/residual/ENV/seed*``), on every mission where a published group trains it; its files
+carry ``_residual`` in their names.
 
     python scripts/publish_edition2.py equal-tuning   # first: the sweeps' published summaries
     python scripts/equal_tuning.py                    # then: the comparison (docs/results/edition2/equal-tuning/)
@@ -37,7 +40,9 @@ RESULTS = REPO_ROOT / "docs" / "results" / "edition2" / SWEEP
 GROUPS = {"equal-tuned": SWEEP, "equal-tuned, rescored": "equal-tuning-rescored"}
 """The equal-budget PPO groups set beside the first edition's: label -> sweep (sweeps/edition2/NAME.yml).
 "rescored" takes the entry its search's rescore chose at 1M steps (:mod:`.tune_edition2`, ``--rescore``)."""
-FIRST_EDITION_AGENTS = "agents/ppo/direct/{env}/seed{seed}"
+MODES = {"direct": "ppo", "residual": "ppo-residual"}
+"""PPO's action modes compared, and each one's policy name in a sweep's summary."""
+FIRST_EDITION_AGENTS = "agents/ppo/{mode}/{env}/seed{seed}"
 FIRST_EDITION_SEEDS = range(5)
 WINDOW_ERRORS = ("window_position_error", "window_attitude_error")
 """Each episode's largest position (m) and attitude (rad) errors over the success window."""
@@ -45,17 +50,18 @@ KEPT = ("return", "success_window", *WINDOW_ERRORS)
 """The per-episode values kept of the first edition's agents."""
 
 
-def first_edition_episodes(env_id: str, evaluate: dict, env_options: dict, cache: Path, echo=print) -> dict:
-    """Per world, the first edition's PPO agents' per-episode :data:`KEPT` values (runs, E), flown with the
-    sweep's ``env_options`` for the env (the attitude mission's 60 s episode): read from ``cache`` where it
-    holds them for this evaluation, else flown and written there."""
+def first_edition_episodes(env_id: str, evaluate: dict, env_options: dict, cache: Path, echo=print,
+                           mode: str = "direct") -> dict:  # fmt: skip
+    """Per world, the first edition's PPO agents' (of action ``mode``) per-episode :data:`KEPT` values (runs,
+    E), flown with the sweep's ``env_options`` for the env (the attitude mission's 60 s episode): read from
+    ``cache`` where it holds them for this evaluation, else flown and written there."""
     if cache.exists():
         record = json.loads(cache.read_text())
         same = (record["env"], record["evaluate"], record.get("env_options", {})) == (env_id, evaluate, env_options)
         if same and all(set(KEPT) <= set(episodes) for episodes in record["worlds"].values()):
             return record["worlds"]
     worlds = {world: {key: [] for key in KEPT} for world in evaluate["worlds"]}
-    agents = [FIRST_EDITION_AGENTS.format(env=env_id, seed=seed) for seed in FIRST_EDITION_SEEDS]
+    agents = [FIRST_EDITION_AGENTS.format(mode=mode, env=env_id, seed=seed) for seed in FIRST_EDITION_SEEDS]
     for agent in agents:
         echo(f"  evaluating {agent} on {evaluate['episodes']} seeds from {evaluate['seed']}, {evaluate['worlds']}")
         for world, result in _evaluate_worlds(f"ppo:{REPO_ROOT / agent}", env_id, evaluate, env_options).items():
@@ -77,16 +83,18 @@ def published_groups() -> dict:
     return out
 
 
-def compare(summaries: dict, first: dict, env_id: str) -> list[dict]:
+def compare(summaries: dict, first: dict, env_id: str, mode: str = "direct") -> list[dict]:
     """Per evaluation world: each group's mean return and success rate with their CIs, and each equal-tuned
-    group's P(> first edition), from the PPO entries of ``summaries`` (label -> a sweep's summary; a
-    summary without ``env_id`` is left out) and the first edition's episodes."""
+    group's P(> first edition), from the entries of ``summaries`` of PPO in action ``mode`` (label -> a
+    sweep's summary; a summary without it on ``env_id`` is left out) and the first edition's episodes."""
     rows = []
     for world, old in first.items():
         old_r = np.asarray(old["return"])
         groups, p, ci = {}, {}, {}
         for label, summary in summaries.items():
-            found = [e for e in summary["entries"] if (e["env"], e["world"], e["policy"]) == (env_id, world, "ppo")]
+            found = [
+                e for e in summary["entries"] if (e["env"], e["world"], e["policy"]) == (env_id, world, MODES[mode])
+            ]
             if found:
                 (entry,) = found
                 groups[label] = entry["two_stage"]  # the summary's own estimates for the sweep's group
@@ -96,12 +104,17 @@ def compare(summaries: dict, first: dict, env_id: str) -> list[dict]:
     return rows
 
 
-def equal_tuned_window_errors(sweep, env_id: str, name: str) -> dict:
-    """Per world, the :data:`WINDOW_ERRORS` (runs, E) of the PPO runs on ``env_id`` of the sweep ``name``,
-    from the evaluation each shipped agent carries (``agents/edition2/NAME/JOB/evaluation.json``)."""
+def trains(job, env_id: str, mode: str) -> bool:
+    """Whether sweep job ``job`` trains PPO in action ``mode`` on ``env_id``."""
+    return job.kind == "train" and (job.config["algo"], job.config["mode"], job.config["env"]) == ("ppo", mode, env_id)
+
+
+def equal_tuned_window_errors(sweep, env_id: str, name: str, mode: str = "direct") -> dict:
+    """Per world, the :data:`WINDOW_ERRORS` (runs, E) of the PPO runs in action ``mode`` on ``env_id`` of the
+    sweep ``name``, from the evaluation each shipped agent carries (``agents/edition2/NAME/JOB/evaluation.json``)."""
     worlds: dict = {}
     for job in sweep.jobs:
-        if job.kind != "train" or (job.config["algo"], job.config["env"]) != ("ppo", env_id):
+        if not trains(job, env_id, mode):
             continue
         evaluation = json.loads((REPO_ROOT / "agents" / "edition2" / name / job.path / "evaluation.json").read_text())
         for world, result in evaluation["worlds"].items():
@@ -110,11 +123,13 @@ def equal_tuned_window_errors(sweep, env_id: str, name: str) -> dict:
     return worlds
 
 
-def window_groups(published: dict, env_id: str, first: dict) -> dict:
-    """Per group label, per world, the window errors of its agents on ``env_id`` (the groups whose sweep
-    trains there, in :data:`GROUPS` order), then the first edition's (``first``): what :func:`failure_modes` reads."""
-    groups = {label: equal_tuned_window_errors(sweep, env_id, GROUPS[label]) for label, (sweep, _) in published.items()
-              if any(job.config["env"] == env_id for job in sweep.jobs)}  # fmt: skip
+def window_groups(published: dict, env_id: str, first: dict, mode: str = "direct") -> dict:
+    """Per group label, per world, the window errors of its agents in action ``mode`` on ``env_id`` (the
+    groups whose sweep trains them, in :data:`GROUPS` order), then the first edition's (``first``): what
+    :func:`failure_modes` reads."""
+    groups = {label: equal_tuned_window_errors(sweep, env_id, GROUPS[label], mode)
+              for label, (sweep, _) in published.items()
+              if any(trains(job, env_id, mode) for job in sweep.jobs)}  # fmt: skip
     return {**groups, "first-edition": first}
 
 
@@ -137,9 +152,14 @@ def failure_modes(groups: dict, criterion) -> list[dict]:
     return rows
 
 
-def failure_table(rows: list[dict], env_id: str, criterion) -> str:
+def tuning_column(mode: str) -> str:
+    """The tables' column of the groups: "PPO tuning", or "residual PPO tuning"."""
+    return "PPO tuning" if mode == "direct" else f"{mode} PPO tuning"
+
+
+def failure_table(rows: list[dict], env_id: str, criterion, mode: str = "direct") -> str:
     """:func:`failure_modes` as a markdown table."""
-    lines = [f"| {env_id}, world | PPO tuning | episodes | median window position error (m) | median window "
+    lines = [f"| {env_id}, world | {tuning_column(mode)} | episodes | median window position error (m) | median window "
              f"attitude error (rad) | within {criterion.position} m | within {criterion.attitude} rad | both |",
              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for i, r in enumerate(rows):
@@ -150,9 +170,10 @@ def failure_table(rows: list[dict], env_id: str, criterion) -> str:
     return "\n".join(lines)
 
 
-def table(rows: list[dict], env_id: str) -> str:
+def table(rows: list[dict], env_id: str, mode: str = "direct") -> str:
     """The comparison as a markdown table."""
-    header = f"| {env_id}, world | PPO tuning | runs | mean return [95% CI] | success [95% CI] | P(> first edition) |"
+    header = (f"| {env_id}, world | {tuning_column(mode)} | runs | mean return [95% CI] | success [95% CI] | "
+              "P(> first edition) |")  # fmt: skip
     lines = [header, "|---|---|---|---|---|---|"]
     for row in rows:
         for i, (name, g) in enumerate(row["groups"].items()):
@@ -180,16 +201,24 @@ def main(argv=None) -> None:
     for label, (sweep, _) in published.items():
         if dict(sweep.jobs[0].config["evaluate"]) != evaluate:
             raise SystemExit(f"{GROUPS[label]}: evaluated on other episodes than {SWEEP}; the groups must be paired")
-    jobs = [(label, job) for label, (sweep, _) in published.items() for job in sweep.jobs]
+    jobs = [job for sweep, _ in published.values() for job in sweep.jobs if job.kind == "train"]
     summaries = {label: summary for label, (_, summary) in published.items()}
-    out, failures = {}, {}
-    for env_id in sorted({job.config["env"] for _, job in jobs}):
-        options = next(job.config["env_options"] for _, job in jobs if job.config["env"] == env_id)
-        first = first_edition_episodes(env_id, evaluate, options, RESULTS / f"first_edition_{env_id}.json")
-        out[env_id] = compare(summaries, first, env_id)
-        print(table(out[env_id], env_id))
-        criterion = success_criterion(env_id)
-        failures[env_id] = failure_modes(window_groups(published, env_id, first), criterion)
-        print(failure_table(failures[env_id], env_id, criterion))
-    write_json_atomic(RESULTS / "comparison.json", out)
-    write_json_atomic(RESULTS / "failure_modes.json", failures)
+    for mode in MODES:
+        out, failures = {}, {}
+        for env_id in sorted({job.config["env"] for job in jobs if job.config["mode"] == mode}):
+            options = next(job.config["env_options"] for job in jobs if job.config["env"] == env_id)
+            cache = RESULTS / f"first_edition{suffix(mode)}_{env_id}.json"
+            first = first_edition_episodes(env_id, evaluate, options, cache, mode=mode)
+            out[env_id] = compare(summaries, first, env_id, mode)
+            print(table(out[env_id], env_id, mode))
+            criterion = success_criterion(env_id)
+            failures[env_id] = failure_modes(window_groups(published, env_id, first, mode), criterion)
+            print(failure_table(failures[env_id], env_id, criterion, mode))
+        if out:
+            write_json_atomic(RESULTS / f"comparison{suffix(mode)}.json", out)
+            write_json_atomic(RESULTS / f"failure_modes{suffix(mode)}.json", failures)
+
+
+def suffix(mode: str) -> str:
+    """The part of a results file's name that says its action mode: none for direct, ``_residual``."""
+    return "" if mode == "direct" else f"_{mode}"

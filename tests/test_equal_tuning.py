@@ -103,6 +103,10 @@ def test_the_published_comparison_is_what_the_study_computes_and_what_the_page_s
             first = json.loads((eq.RESULTS / f"first_edition{eq.suffix(mode)}_{env_id}.json").read_text())["worlds"]
             assert json.loads(json.dumps(eq.compare(summaries, first, env_id, mode))) == rows
             assert eq.table(rows, env_id, mode) in page
+    for mode in published_modes()[1:]:  # a mode beside direct PPO is also paired with the other sweeps' policies
+        for env_id, rows in json.loads((eq.RESULTS / f"against{eq.suffix(mode)}.json").read_text()).items():
+            assert json.loads(json.dumps(eq.against_all(summaries, env_id, mode))) == rows
+            assert eq.against_table(rows, env_id, mode) in page
 
 
 def published_modes() -> list[str]:
@@ -126,3 +130,39 @@ def test_the_published_failure_modes_are_what_the_shipped_agents_and_the_cache_g
             criterion = success_criterion(env_id)
             assert eq.failure_modes(eq.window_groups(published, env_id, first, mode), criterion) == rows
             assert eq.failure_table(rows, env_id, criterion, mode) in page
+
+
+def test_residual_ppo_is_paired_with_every_policy_of_the_other_sweeps_on_the_same_episodes():
+    """against_all: every other policy of every summary on the same env and world (the same episodes), its
+    own group left out of the rivals; a residual better on every episode has P near 1 against each."""
+    from baselines.harness.aggregates import two_stage_estimates
+
+    rng = np.random.default_rng(1)
+    law = rng.normal(100.0, 5.0, size=50)
+
+    def entry(policy, returns, env="AUVHeave-v0"):
+        returns = np.atleast_2d(returns)
+        return {"env": env, "world": "ocean", "policy": policy, "episode_returns": returns.tolist(),
+                "two_stage": two_stage_estimates(returns, np.ones_like(returns))}  # fmt: skip
+
+    residual = law + 5.0 + rng.normal(0.0, 0.5, size=(10, 50))
+    summaries = {
+        "equal-tuned, rescored": {"entries": [entry("ppo", law - 1.0 + rng.normal(0, 1, (10, 50))),
+                                              entry("geometric-tuned", law - 2.0),
+                                              entry("geometric-tuned", law, env="AUVSurvey-v0")]},
+        "equal-tuned residual, rescored": {"entries": [entry("ppo-residual", residual), entry("geometric-tuned", law),
+                                                       entry("geometric-tuned", law - 2.0)]},  # flown alike: once
+    }  # fmt: skip
+    (row,) = eq.against_all(summaries, "AUVHeave-v0", "residual")
+    assert row["group"] == "equal-tuned residual, rescored" and row["two_stage"]["runs"] == 10
+    rivals = [(r["group"], r["policy"]) for r in row["against"]]
+    assert rivals == [("equal-tuned, rescored", "ppo"), ("equal-tuned, rescored", "geometric-tuned"),
+                      ("equal-tuned residual, rescored", "geometric-tuned")]  # fmt: skip
+    assert all(r["p_improvement"] > 0.95 for r in row["against"])
+    text = eq.against_table([row], "AUVHeave-v0", "residual")
+    assert (
+        text.count("\n") == 4
+        and "| ppo | equal-tuning-rescored |" in text
+        and "| geometric-tuned | equal-tuning-residual |" in text
+    )
+    assert eq.against_all(summaries, "AUVSurge-v0", "residual") == []

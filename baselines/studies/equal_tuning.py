@@ -9,7 +9,9 @@ their jobs, so the same episodes), and the groups compared on paired episodes: m
 with 95 % two-stage bootstrap CIs, and each equal-tuned group's P(> first edition) (docs/statistics.md).
 Residual PPO (:data:`MODES`) is compared the same way, with the first edition's residual agents
 (``agents/ppo/residual/ENV/seed*``), on every mission where a published group trains it; its files
-carry ``_residual`` in their names.
+carry ``_residual`` in their names. Its sweep (``equal-tuning-residual``) flies it on the shipped law,
+the one its search trained on, so ``against_residual.json`` also pairs it with every policy of the other
+groups' sweeps (the controllers tuned at 32 x 3, NMPC, direct PPO) on the same episodes.
 
     python scripts/publish_edition2.py equal-tuning   # first: the sweeps' published summaries
     python scripts/equal_tuning.py                    # then: the comparison (docs/results/edition2/equal-tuning/)
@@ -37,9 +39,11 @@ from . import REPO_ROOT
 SWEEP = "equal-tuning"
 SPEC = REPO_ROOT / "sweeps" / "edition2" / f"{SWEEP}.yml"
 RESULTS = REPO_ROOT / "docs" / "results" / "edition2" / SWEEP
-GROUPS = {"equal-tuned": SWEEP, "equal-tuned, rescored": "equal-tuning-rescored"}
+GROUPS = {"equal-tuned": SWEEP, "equal-tuned, rescored": "equal-tuning-rescored",
+          "equal-tuned residual, rescored": "equal-tuning-residual"}  # fmt: skip
 """The equal-budget PPO groups set beside the first edition's: label -> sweep (sweeps/edition2/NAME.yml).
-"rescored" takes the entry its search's rescore chose at 1M steps (:mod:`.tune_edition2`, ``--rescore``)."""
+"rescored" takes the entry its search's rescore chose at 1M steps (:mod:`.tune_edition2`, ``--rescore``);
+the residual's sweep flies it on the law its search trained on (the shipped gains)."""
 MODES = {"direct": "ppo", "residual": "ppo-residual"}
 """PPO's action modes compared, and each one's policy name in a sweep's summary."""
 FIRST_EDITION_AGENTS = "agents/ppo/{mode}/{env}/seed{seed}"
@@ -102,6 +106,53 @@ def compare(summaries: dict, first: dict, env_id: str, mode: str = "direct") -> 
         groups["first-edition"] = two_stage_estimates(old_r, np.asarray(old["success_window"], float))
         rows.append({"world": world, "groups": groups, "p_improvement": p, "ci95_p_improvement": ci})
     return rows
+
+
+def against_all(summaries: dict, env_id: str, mode: str) -> list[dict]:
+    """Per evaluation world, PPO in action ``mode`` (its equal-tuned group: the last of ``summaries``, label ->
+    summary, that holds it on ``env_id``) paired with every other policy any of ``summaries`` flew on the same
+    episodes there: each one's group, mean return and success, and P(PPO in ``mode`` > it) with its CI.
+    Sweeps evaluated on the same seeds and worlds share episodes (the disturbance realisation is the seed's),
+    so policies of different sweeps pair as those of one sweep do; a policy two sweeps flew alike (a
+    controller on the same gains: the same returns) is listed once, under the first."""
+    name = MODES[mode]
+    mine = lambda e: (e["env"], e["policy"]) == (env_id, name)  # noqa: E731
+    holders = [label for label, summary in summaries.items() if any(map(mine, summary["entries"]))]
+    if not holders:
+        return []
+    label = holders[-1]
+    rows = []
+    for entry in filter(mine, summaries[label]["entries"]):
+        x, against, seen = np.asarray(entry["episode_returns"]), [], set()
+        for other_label, summary in summaries.items():
+            for other in summary["entries"]:
+                same_task = (other["env"], other["world"]) == (env_id, entry["world"])
+                flown = (other["policy"], json.dumps(other["episode_returns"]))
+                if same_task and (other_label, other["policy"]) != (label, name) and flown not in seen:
+                    seen.add(flown)
+                    p, ci = paired_probability_of_improvement(x, np.asarray(other["episode_returns"]))
+                    against.append({"policy": other["policy"], "group": other_label, "two_stage": other["two_stage"],
+                                    "p_improvement": p, "ci95_p_improvement": ci})  # fmt: skip
+        rows.append({"world": entry["world"], "group": label, "two_stage": entry["two_stage"], "against": against})
+    return rows
+
+
+def _mean_and_success(estimates: dict) -> str:
+    return f"{estimates['mean_return']:.1f} ({100 * estimates['success_window_rate']:.0f} %)"
+
+
+def against_table(rows: list[dict], env_id: str, mode: str) -> str:
+    """:func:`against_all` as a markdown table."""
+    lines = [f"| {env_id}, world | {mode} PPO, equal-tuned | against | its sweep | its mean return (success) | "
+             f"P({mode} PPO > it) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for row in rows:
+        for i, other in enumerate(row["against"]):
+            low, high = other["ci95_p_improvement"]
+            head = f"| {row['world']} | {_mean_and_success(row['two_stage'])}" if i == 0 else "| |"
+            p = f"{other['p_improvement']:.2f} [{low:.2f}, {high:.2f}]"
+            its = _mean_and_success(other["two_stage"])
+            lines.append(f"{head} | {other['policy']} | {GROUPS[other['group']]} | {its} | {p} |")
+    return "\n".join(lines)
 
 
 def trains(job, env_id: str, mode: str) -> bool:
@@ -217,6 +268,11 @@ def main(argv=None) -> None:
         if out:
             write_json_atomic(RESULTS / f"comparison{suffix(mode)}.json", out)
             write_json_atomic(RESULTS / f"failure_modes{suffix(mode)}.json", failures)
+        if out and mode != "direct":  # direct PPO meets every other policy in its own sweep's tables
+            against = {env_id: against_all(summaries, env_id, mode) for env_id in out}
+            for env_id, rows in against.items():
+                print(against_table(rows, env_id, mode))
+            write_json_atomic(RESULTS / f"against{suffix(mode)}.json", against)
 
 
 def suffix(mode: str) -> str:

@@ -170,6 +170,24 @@ def _check_test_episodes(seeds: list[int], name: str) -> None:
         raise ValueError(f"{name}: on the test split they are test episodes in [0, {TEST_SET_SIZE}), got {outside}")
 
 
+def start_episodes(env: str, seeds, env_kwargs=None, initial_error="random", split=None):
+    """The batched core of :func:`run_episodes`, each vehicle reset as that episode starts (its seed's
+    draws: initial error, reference, disturbances); what a study reads of an evaluation's episodes without
+    flying them (``core.dist.reports``: e.g. which thruster fails)."""
+    seeds = [int(seed) for seed in seeds]
+    core = make_core(env, len(seeds), **(env_kwargs or {}))
+    # A ValueError for an unknown split, or a split on an env without one:
+    episode = {} if split is None else core.parse_reset_options({"split": split})
+    if split == "test":
+        _check_test_episodes(seeds, "seeds")
+    for i, seed in enumerate(seeds):
+        core.rngs[i], _ = seeding.np_random(seed)
+        if split == "test":  # the core gives vehicle i test episode (test_episode + i): this one plays `seed`
+            episode["test_episode"] = (seed - i) % TEST_SET_SIZE
+        core.reset_one(i, initial_error, **episode)
+    return core
+
+
 def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random", record=False,
                  split=None) -> dict:  # fmt: skip
     """Run one episode per seed (batched) and return per-episode metric arrays, with ``seed`` and ``steps``
@@ -182,17 +200,8 @@ def run_episodes(policy, env: str, seeds, env_kwargs=None, initial_error="random
     An episode ends at its termination or truncation (AUVTrack: its reference's end), else after the
     mission's steps."""
     seeds = [int(seed) for seed in seeds]
-    core = make_core(env, len(seeds), **(env_kwargs or {}))
+    core = start_episodes(env, seeds, env_kwargs, initial_error, split)
     n_steps = core.mission_steps
-    # A ValueError for an unknown split, or a split on an env without one:
-    episode = {} if split is None else core.parse_reset_options({"split": split})
-    if split == "test":
-        _check_test_episodes(seeds, "seeds")
-    for i, seed in enumerate(seeds):
-        core.rngs[i], _ = seeding.np_random(seed)
-        if split == "test":  # the core gives vehicle i test episode (test_episode + i): this one plays `seed`
-            episode["test_episode"] = (seed - i) % TEST_SET_SIZE
-        core.reset_one(i, initial_error, **episode)
     n, dt = len(seeds), core.control_dt
     alive = np.ones(n, dtype=bool)
     totals = {k: np.zeros(n) for k in ("return", "sq_pos", "sq_att", "energy", "steps", "peak_f", "peak_t")}

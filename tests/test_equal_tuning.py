@@ -103,15 +103,16 @@ def test_the_published_comparison_is_what_the_study_computes_and_what_the_page_s
             first = json.loads((eq.RESULTS / f"first_edition{eq.suffix(mode)}_{env_id}.json").read_text())["worlds"]
             assert json.loads(json.dumps(eq.compare(summaries, first, env_id, mode))) == rows
             assert eq.table(rows, env_id, mode) in page
-    for mode in published_modes()[1:]:  # a mode beside direct PPO is also paired with the other sweeps' policies
-        for env_id, rows in json.loads((eq.RESULTS / f"against{eq.suffix(mode)}.json").read_text()).items():
+    for mode in eq.ACTION_MODES[1:]:  # a mode beside direct PPO is also paired with the other sweeps' policies
+        against = eq.RESULTS / f"against{eq.suffix(mode)}.json"
+        for env_id, rows in (json.loads(against.read_text()) if against.exists() else {}).items():
             assert json.loads(json.dumps(eq.against_all(summaries, env_id, mode))) == rows
             assert eq.against_table(rows, env_id, mode) in page
 
 
 def published_modes() -> list[str]:
     """The action modes whose comparison is published: direct always; residual once its group is."""
-    modes = [mode for mode in eq.MODES if (eq.RESULTS / f"comparison{eq.suffix(mode)}.json").exists()]
+    modes = [mode for mode in eq.ACTION_MODES if (eq.RESULTS / f"comparison{eq.suffix(mode)}.json").exists()]
     assert modes[0] == "direct"
     return modes
 
@@ -142,27 +143,30 @@ def test_residual_ppo_is_paired_with_every_policy_of_the_other_sweeps_on_the_sam
 
     def entry(policy, returns, env="AUVHeave-v0"):
         returns = np.atleast_2d(returns)
+        estimates = two_stage_estimates(returns, np.ones_like(returns))
         return {"env": env, "world": "ocean", "policy": policy, "episode_returns": returns.tolist(),
-                "two_stage": two_stage_estimates(returns, np.ones_like(returns))}  # fmt: skip
+                "eval_seeds": list(range(1000, 1050)), "two_stage": estimates}  # fmt: skip
 
     residual = law + 5.0 + rng.normal(0.0, 0.5, size=(10, 50))
+    equal_tuned = [entry("ppo", law - 1.0 + rng.normal(0, 1, (10, 50))), entry("geometric-tuned", law - 2.0),
+                   entry("geometric-tuned", law, env="AUVSurvey-v0")]  # fmt: skip
+    own = [entry("ppo-residual", residual), entry("geometric-tuned", law),
+           entry("geometric-tuned", law - 2.0)]  # the last flown alike in both sweeps: listed once  # fmt: skip
     summaries = {
-        "equal-tuned, rescored": {"entries": [entry("ppo", law - 1.0 + rng.normal(0, 1, (10, 50))),
-                                              entry("geometric-tuned", law - 2.0),
-                                              entry("geometric-tuned", law, env="AUVSurvey-v0")]},
-        "equal-tuned residual, rescored": {"entries": [entry("ppo-residual", residual), entry("geometric-tuned", law),
-                                                       entry("geometric-tuned", law - 2.0)]},  # flown alike: once
-    }  # fmt: skip
+        "equal-tuned, rescored": {"spec": "sweeps/edition2/equal-tuning-rescored.yml", "entries": equal_tuned},
+        "equal-tuned residual, rescored": {"spec": "sweeps/edition2/thrusters.yml", "entries": own},  # no tuned_gains
+    }
     (row,) = eq.against_all(summaries, "AUVHeave-v0", "residual")
     assert row["group"] == "equal-tuned residual, rescored" and row["two_stage"]["runs"] == 10
     rivals = [(r["group"], r["policy"]) for r in row["against"]]
     assert rivals == [("equal-tuned, rescored", "ppo"), ("equal-tuned, rescored", "geometric-tuned"),
                       ("equal-tuned residual, rescored", "geometric-tuned")]  # fmt: skip
     assert all(r["p_improvement"] > 0.95 for r in row["against"])
+    assert [r["gains"] for r in row["against"]][1:] == ["sweeps/edition2/tuned_gains.json", eq.SHIPPED_GAINS]
     text = eq.against_table([row], "AUVHeave-v0", "residual")
-    assert (
-        text.count("\n") == 4
-        and "| ppo | equal-tuning-rescored |" in text
-        and "| geometric-tuned | equal-tuning-residual |" in text
-    )
+    assert text.count("\n") == 4 and "| ppo | equal-tuning-rescored | - |" in text
+    assert "| geometric-tuned | equal-tuning-residual | auv_gym/tuned_gains.json |" in text
+    summaries["equal-tuned, rescored"]["entries"][0]["eval_seeds"] = list(range(50))
+    with pytest.raises(ValueError, match="ppo on AUVHeave-v0 was evaluated on other seeds"):
+        eq.against_all(summaries, "AUVHeave-v0", "residual")
     assert eq.against_all(summaries, "AUVSurge-v0", "residual") == []

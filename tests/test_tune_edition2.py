@@ -7,7 +7,7 @@ import json
 import pytest
 import yaml
 
-from baselines.harness.tune_rl import first_update
+from baselines.harness.tune_rl import first_update, trials_record
 from baselines.studies import REPO_ROOT
 from baselines.studies import tune_edition2 as plan
 
@@ -107,9 +107,9 @@ def test_another_tuning_world_trains_there_and_keeps_its_records_apart(out_dir, 
     def fake_tune_rl(algo, env_id, trials, *, action_mode, disturbances, out, **kwargs):
         worlds.append((env_id, disturbances, out.parent.name))
         out.parent.mkdir(parents=True, exist_ok=True)
-        plan.record_path(algo, action_mode, env_id, "ocean-train").write_text(json.dumps(
-            {"best": {"learning_rate": 2e-4}, "best_val_return": 90.0,
-             "budget": {"training_runs": 96, "env_steps": 28_800_000, "wall_time_s": 60.0}}))  # fmt: skip
+        budget = {"training_runs": 96, "env_steps": 28_800_000, "wall_time_s": 60.0}
+        record = {"best": {"learning_rate": 2e-4}, "best_val_return": 90.0, "budget": budget}
+        trials_record(out, env_id).write_text(json.dumps(record))  # where the real search writes it: beside out
 
     monkeypatch.setattr(plan, "tune_rl", fake_tune_rl)
     _record("ppo", "direct", "AUVHeave-v0", 1e-4)  # the nominal world's search: not this world's
@@ -123,5 +123,19 @@ def test_another_tuning_world_trains_there_and_keeps_its_records_apart(out_dir, 
     worlds.clear()
     plan.main(["--only", "ppo", "--mode", "direct", "--env", "AUVSurge-v0"])  # the default world: no disturbances
     assert worlds == [("AUVSurge-v0", None, out_dir.name)]
+    assert "trained and scored in" not in (out_dir / "ppo.yml").read_text()  # the nominal table's header as before
+    rescored = []
+
+    def fake_rescore(record, base, *, top, timesteps, workers, echo):
+        rescored.append(record)
+        done = {"settings": {"timesteps": timesteps}, "chosen_rank": 1, "best": {"learning_rate": 7e-4},
+                "best_score": 95.0, "runs": [], "budget": {"wall_time_s": 60.0}}  # fmt: skip
+        plan.rescore_record(record).write_text(json.dumps(done))
+
+    monkeypatch.setattr(plan, "rescore", fake_rescore)
+    plan.main(["--rescore", "--world", "ocean-train", "--only", "ppo", "--mode", "direct"])
+    assert rescored == [plan.record_path("ppo", "direct", "AUVHeave-v0", "ocean-train")]  # that world's search only
+    table = yaml.safe_load((out_dir / "ocean-train" / "ppo-rescored.yml").read_text())
+    assert table["AUVHeave-v0"] == {"learning_rate": 7e-4} and not (out_dir / "ppo-rescored.yml").exists()
     with pytest.raises(ValueError, match="--world: unknown tuning world 'ocean'"):
         plan.out_dir("ocean")

@@ -7,11 +7,13 @@ first edition's PPO agents on the same mission (``agents/ppo/direct/ENV/seed*``,
 seed on AUVSurge-v0) are flown here on the sweeps' evaluation (the same seeds, worlds and function as
 their jobs, so the same episodes), and the groups compared on paired episodes: mean return and success
 with 95 % two-stage bootstrap CIs, and each equal-tuned group's P(> first edition) (docs/statistics.md).
-Residual PPO (:data:`MODES`) is compared the same way, with the first edition's residual agents
+Residual PPO (:data:`ACTION_MODES`) is compared the same way, with the first edition's residual agents
 (``agents/ppo/residual/ENV/seed*``), on every mission where a published group trains it; its files
-carry ``_residual`` in their names. Its sweep (``equal-tuning-residual``) flies it on the shipped law,
-the one its search trained on, so ``against_residual.json`` also pairs it with every policy of the other
-groups' sweeps (the controllers tuned at 32 x 3, NMPC, direct PPO) on the same episodes.
+carry ``_residual`` in their names (a mission with no first-edition residual agents, attitude, has no
+such comparison). Its sweep (``equal-tuning-residual``) names no tuned-gains table, so that its base law is
+the shipped one its search trained on; ``against_residual.json`` pairs it with every policy of every
+published group's sweep (the controllers tuned at 32 x 3, NMPC, direct PPO, and the shipped laws of its
+own sweep) on the same episodes, each rival with the gains table it flew.
 
     python scripts/publish_edition2.py equal-tuning   # first: the sweeps' published summaries
     python scripts/equal_tuning.py                    # then: the comparison (docs/results/edition2/equal-tuning/)
@@ -28,8 +30,9 @@ import json
 from pathlib import Path
 
 import numpy as np
+import yaml
 
-from ..harness.aggregates import paired_probability_of_improvement, two_stage_estimates
+from ..harness.aggregates import paired_probability_of_improvement, policy_label, two_stage_estimates
 from ..harness.evaluation import success_criterion
 from ..harness.sweep import _evaluate_worlds
 from ..harness.sweep_spec import load_sweep
@@ -44,8 +47,10 @@ GROUPS = {"equal-tuned": SWEEP, "equal-tuned, rescored": "equal-tuning-rescored"
 """The equal-budget PPO groups set beside the first edition's: label -> sweep (sweeps/edition2/NAME.yml).
 "rescored" takes the entry its search's rescore chose at 1M steps (:mod:`.tune_edition2`, ``--rescore``);
 the residual's sweep flies it on the law its search trained on (the shipped gains)."""
-MODES = {"direct": "ppo", "residual": "ppo-residual"}
-"""PPO's action modes compared, and each one's policy name in a sweep's summary."""
+ACTION_MODES = ("direct", "residual")
+"""PPO's action modes compared (a group's policy name in a summary: :func:`ppo_label`)."""
+SHIPPED_GAINS = "auv_gym/tuned_gains.json"
+"""The tuned-gains table a sweep without ``tuned_gains`` flies its tuned controllers and base laws on."""
 FIRST_EDITION_AGENTS = "agents/ppo/{mode}/{env}/seed{seed}"
 FIRST_EDITION_SEEDS = range(5)
 WINDOW_ERRORS = ("window_position_error", "window_attitude_error")
@@ -54,18 +59,33 @@ KEPT = ("return", "success_window", *WINDOW_ERRORS)
 """The per-episode values kept of the first edition's agents."""
 
 
+def ppo_label(mode: str) -> str:
+    """The summary's policy name of PPO trained in the nominal world in action ``mode``."""
+    return policy_label("ppo", mode, "nominal")
+
+
+def first_edition_agents(env_id: str, mode: str) -> list[str]:
+    """The first edition's PPO agents of action ``mode`` on ``env_id`` (repository paths; [] where it trained none)."""
+    agents = _first_edition_paths(env_id, mode)
+    return agents if all((REPO_ROOT / agent).is_dir() for agent in agents) else []
+
+
+def _first_edition_paths(env_id: str, mode: str) -> list[str]:
+    return [FIRST_EDITION_AGENTS.format(mode=mode, env=env_id, seed=seed) for seed in FIRST_EDITION_SEEDS]
+
+
 def first_edition_episodes(env_id: str, evaluate: dict, env_options: dict, cache: Path, echo=print,
                            mode: str = "direct") -> dict:  # fmt: skip
     """Per world, the first edition's PPO agents' (of action ``mode``) per-episode :data:`KEPT` values (runs,
     E), flown with the sweep's ``env_options`` for the env (the attitude mission's 60 s episode): read from
     ``cache`` where it holds them for this evaluation, else flown and written there."""
+    agents = _first_edition_paths(env_id, mode)
     if cache.exists():
         record = json.loads(cache.read_text())
         same = (record["env"], record["evaluate"], record.get("env_options", {})) == (env_id, evaluate, env_options)
-        if same and all(set(KEPT) <= set(episodes) for episodes in record["worlds"].values()):
+        if same and record["agents"] == agents and all(set(KEPT) <= set(e) for e in record["worlds"].values()):
             return record["worlds"]
     worlds = {world: {key: [] for key in KEPT} for world in evaluate["worlds"]}
-    agents = [FIRST_EDITION_AGENTS.format(mode=mode, env=env_id, seed=seed) for seed in FIRST_EDITION_SEEDS]
     for agent in agents:
         echo(f"  evaluating {agent} on {evaluate['episodes']} seeds from {evaluate['seed']}, {evaluate['worlds']}")
         for world, result in _evaluate_worlds(f"ppo:{REPO_ROOT / agent}", env_id, evaluate, env_options).items():
@@ -97,7 +117,7 @@ def compare(summaries: dict, first: dict, env_id: str, mode: str = "direct") -> 
         groups, p, ci = {}, {}, {}
         for label, summary in summaries.items():
             found = [
-                e for e in summary["entries"] if (e["env"], e["world"], e["policy"]) == (env_id, world, MODES[mode])
+                e for e in summary["entries"] if (e["env"], e["world"], e["policy"]) == (env_id, world, ppo_label(mode))
             ]
             if found:
                 (entry,) = found
@@ -113,9 +133,10 @@ def against_all(summaries: dict, env_id: str, mode: str) -> list[dict]:
     summary, that holds it on ``env_id``) paired with every other policy any of ``summaries`` flew on the same
     episodes there: each one's group, mean return and success, and P(PPO in ``mode`` > it) with its CI.
     Sweeps evaluated on the same seeds and worlds share episodes (the disturbance realisation is the seed's),
-    so policies of different sweeps pair as those of one sweep do; a policy two sweeps flew alike (a
-    controller on the same gains: the same returns) is listed once, under the first."""
-    name = MODES[mode]
+    so policies of different sweeps pair as those of one sweep do (checked: a ValueError names a rival
+    evaluated on other seeds); a policy two sweeps flew alike (a controller on the same gains: the same
+    returns) is listed once, under the first."""
+    name = ppo_label(mode)
     mine = lambda e: (e["env"], e["policy"]) == (env_id, name)  # noqa: E731
     holders = [label for label, summary in summaries.items() if any(map(mine, summary["entries"]))]
     if not holders:
@@ -130,11 +151,23 @@ def against_all(summaries: dict, env_id: str, mode: str) -> list[dict]:
                 flown = (other["policy"], json.dumps(other["episode_returns"]))
                 if same_task and (other_label, other["policy"]) != (label, name) and flown not in seen:
                     seen.add(flown)
+                    if other["eval_seeds"] != entry["eval_seeds"]:
+                        raise ValueError(f"{other_label}: {other['policy']} on {env_id} was evaluated on other seeds "
+                                         f"than {label}'s {name}; the episodes do not pair")  # fmt: skip
                     p, ci = paired_probability_of_improvement(x, np.asarray(other["episode_returns"]))
-                    against.append({"policy": other["policy"], "group": other_label, "two_stage": other["two_stage"],
-                                    "p_improvement": p, "ci95_p_improvement": ci})  # fmt: skip
+                    against.append({"policy": other["policy"], "group": other_label, "gains": gains_of(summary),
+                                    "two_stage": other["two_stage"], "p_improvement": p,
+                                    "ci95_p_improvement": ci})  # fmt: skip
         rows.append({"world": entry["world"], "group": label, "two_stage": entry["two_stage"], "against": against})
     return rows
+
+
+def gains_of(summary: dict) -> str:
+    """The tuned-gains table a published sweep's tuned controllers (and residual base law) flew: the spec's
+    ``tuned_gains`` (relative to the repository), or :data:`SHIPPED_GAINS`."""
+    spec = REPO_ROOT / summary["spec"]
+    table = yaml.safe_load(spec.read_text()).get("tuned_gains")
+    return SHIPPED_GAINS if table is None else str((spec.parent / table).relative_to(REPO_ROOT))
 
 
 def _mean_and_success(estimates: dict) -> str:
@@ -143,21 +176,29 @@ def _mean_and_success(estimates: dict) -> str:
 
 def against_table(rows: list[dict], env_id: str, mode: str) -> str:
     """:func:`against_all` as a markdown table."""
-    lines = [f"| {env_id}, world | {mode} PPO, equal-tuned | against | its sweep | its mean return (success) | "
-             f"P({mode} PPO > it) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [f"| {env_id}, world | {mode} PPO, equal-tuned | against | its sweep | its gains | "
+             f"its mean return (success) | P({mode} PPO > it) |", "|---|---|---|---|---|---|---|"]  # fmt: skip
     for row in rows:
+        head = f"| {row['world']} | {_mean_and_success(row['two_stage'])}"
+        if not row["against"]:
+            lines.append(f"{head} | (none) | | | | |")
         for i, other in enumerate(row["against"]):
             low, high = other["ci95_p_improvement"]
-            head = f"| {row['world']} | {_mean_and_success(row['two_stage'])}" if i == 0 else "| |"
             p = f"{other['p_improvement']:.2f} [{low:.2f}, {high:.2f}]"
+            gains = other["gains"] if "ppo" not in other["policy"] else "-"
             its = _mean_and_success(other["two_stage"])
-            lines.append(f"{head} | {other['policy']} | {GROUPS[other['group']]} | {its} | {p} |")
+            lines.append(
+                f"{head if i == 0 else '| |'} | {other['policy']} | {GROUPS[other['group']]} | {gains} | {its} | {p} |"
+            )
     return "\n".join(lines)
 
 
-def trains(job, env_id: str, mode: str) -> bool:
-    """Whether sweep job ``job`` trains PPO in action ``mode`` on ``env_id``."""
-    return job.kind == "train" and (job.config["algo"], job.config["mode"], job.config["env"]) == ("ppo", mode, env_id)
+def trains(job, env_id: str | None, mode: str) -> bool:
+    """Whether sweep job ``job`` trains PPO in action ``mode`` in the nominal world on ``env_id`` (None: any env)."""
+    if job.kind != "train":
+        return False
+    c = job.config
+    return (c["algo"], c["mode"], c["world"]) == ("ppo", mode, "nominal") and env_id in (None, c["env"])
 
 
 def equal_tuned_window_errors(sweep, env_id: str, name: str, mode: str = "direct") -> dict:
@@ -252,12 +293,13 @@ def main(argv=None) -> None:
     for label, (sweep, _) in published.items():
         if dict(sweep.jobs[0].config["evaluate"]) != evaluate:
             raise SystemExit(f"{GROUPS[label]}: evaluated on other episodes than {SWEEP}; the groups must be paired")
-    jobs = [job for sweep, _ in published.values() for job in sweep.jobs if job.kind == "train"]
+    jobs = [job for sweep, _ in published.values() for job in sweep.jobs]
     summaries = {label: summary for label, (_, summary) in published.items()}
-    for mode in MODES:
+    for mode in ACTION_MODES:
         out, failures = {}, {}
-        for env_id in sorted({job.config["env"] for job in jobs if job.config["mode"] == mode}):
-            options = next(job.config["env_options"] for job in jobs if job.config["env"] == env_id)
+        envs = sorted({job.config["env"] for job in jobs if trains(job, None, mode)})
+        for env_id in (env_id for env_id in envs if first_edition_agents(env_id, mode)):
+            options = next(job.config["env_options"] for job in jobs if trains(job, env_id, mode))
             cache = RESULTS / f"first_edition{suffix(mode)}_{env_id}.json"
             first = first_edition_episodes(env_id, evaluate, options, cache, mode=mode)
             out[env_id] = compare(summaries, first, env_id, mode)
@@ -268,8 +310,8 @@ def main(argv=None) -> None:
         if out:
             write_json_atomic(RESULTS / f"comparison{suffix(mode)}.json", out)
             write_json_atomic(RESULTS / f"failure_modes{suffix(mode)}.json", failures)
-        if out and mode != "direct":  # direct PPO meets every other policy in its own sweep's tables
-            against = {env_id: against_all(summaries, env_id, mode) for env_id in out}
+        if envs and mode != "direct":  # direct PPO meets every other policy in its own sweep's tables
+            against = {env_id: against_all(summaries, env_id, mode) for env_id in envs}
             for env_id, rows in against.items():
                 print(against_table(rows, env_id, mode))
             write_json_atomic(RESULTS / f"against{suffix(mode)}.json", against)

@@ -26,7 +26,7 @@ finished trials (``_trials.partial.json``, docs/tuning.md, "Resumable part-way")
 ``--world ocean-train`` runs the same plan with every trial trained and scored in the controllers' second
 tuning world (``auv-gym tune --disturbances ocean-train``, docs/tuning.md, "The tuning world decides more
 than the sampler"), its records and tables in ``tuned-rl/ocean-train/``, so that both sides of the
-comparison can be tuned where they will be tested.
+comparison can be tuned in the training counterpart of the world they are tested in (the ocean).
 
     python scripts/tune_edition2.py --world ocean-train --only ppo --env AUVHeave-v0 --max-concurrent 2
 """
@@ -187,7 +187,8 @@ def main(argv=None) -> None:
     parser.add_argument("--status", action="store_true", help="print what is done and stop")
     args = parser.parse_args(argv)
     folder = out_dir(args.world)
-    folder.mkdir(parents=True, exist_ok=True)
+    if not args.status:
+        folder.mkdir(parents=True, exist_ok=True)
     echo = lambda line: print(line, flush=True)  # noqa: E731
     for algo, mode, env_id, options in [] if args.status else searches():
         wanted = all(want in (None, got) for want, got in ((args.only, algo), (args.mode, mode), (args.env, env_id)))
@@ -207,4 +208,5 @@ def main(argv=None) -> None:
                 max_concurrent=args.max_concurrent, address=args.address,
                 num_cpus=None if args.address else args.max_concurrent, echo=echo)  # fmt: skip
         write_table(algo, mode, world=args.world)
+    print(f"Searches tuned in the {args.world} world ({folder}):")
     print("\n".join(status_lines(args.world)))

@@ -170,3 +170,55 @@ def test_residual_ppo_is_paired_with_every_policy_of_the_other_sweeps_on_the_sam
     with pytest.raises(ValueError, match="ppo on AUVHeave-v0 was evaluated on other seeds"):
         eq.against_all(summaries, "AUVHeave-v0", "residual")
     assert eq.against_all(summaries, "AUVSurge-v0", "residual") == []
+
+
+def test_main_writes_each_modes_files_and_leaves_out_missions_without_first_edition_agents(tmp_path, monkeypatch):
+    """The direct comparison keeps its file names; residual PPO gets its own (comparison, failure modes, and
+    the pairing with the other sweeps' policies); a mission with no first-edition residual agents (attitude)
+    is paired with the others but not compared with a first edition it does not have."""
+    from types import SimpleNamespace
+
+    from baselines.harness.aggregates import two_stage_estimates
+
+    rng = np.random.default_rng(2)
+    evaluate = {"episodes": 4, "seed": 1000, "worlds": ["nominal"]}
+
+    def job(env, mode):
+        config = {"env": env, "algo": "ppo", "mode": mode, "world": "nominal", "env_options": {}, "evaluate": evaluate}
+        return SimpleNamespace(kind="train", config=config, path=f"ppo/{mode}/{env}/nominal/seed0")
+
+    def entry(env, policy):
+        returns = rng.normal(100.0, 1.0, size=(2, 4))
+        estimates = two_stage_estimates(returns, np.ones((2, 4)))
+        return {"env": env, "world": "nominal", "policy": policy, "episode_returns": returns.tolist(),
+                "eval_seeds": [1000, 1001, 1002, 1003], "two_stage": estimates}  # fmt: skip
+
+    published = {
+        "equal-tuned": (SimpleNamespace(jobs=[job("AUVHeave-v0", "direct")]),
+                        {"spec": "sweeps/edition2/equal-tuning.yml", "entries": [entry("AUVHeave-v0", "ppo")]}),
+        "equal-tuned residual, rescored": (
+            SimpleNamespace(jobs=[job("AUVHeave-v0", "residual"), job("AUVAttitude-v0", "residual")]),
+            {"spec": "sweeps/edition2/thrusters.yml",
+             "entries": [entry("AUVHeave-v0", "ppo-residual"), entry("AUVAttitude-v0", "ppo-residual")]}),
+    }  # fmt: skip
+    flown = []
+
+    def fake_first(env_id, evaluate, options, cache, mode="direct"):
+        flown.append((env_id, mode, cache.name))
+        return {"nominal": {"return": rng.normal(90.0, 1.0, size=(5, 4)).tolist(), "success_window": [[True] * 4] * 5}}
+
+    window = {"window_position_error": [[0.01] * 4], "window_attitude_error": [[0.01] * 4]}
+    monkeypatch.setattr(eq, "RESULTS", tmp_path)
+    monkeypatch.setattr(eq, "published_groups", lambda: published)
+    monkeypatch.setattr(eq, "first_edition_episodes", fake_first)
+    monkeypatch.setattr(eq, "window_groups", lambda published, env_id, first, mode: {"g": {"nominal": window}})
+    eq.main([])
+    assert flown == [("AUVHeave-v0", "direct", "first_edition_AUVHeave-v0.json"),
+                     ("AUVHeave-v0", "residual", "first_edition_residual_AUVHeave-v0.json")]  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "against_residual.json", "comparison.json", "comparison_residual.json", "failure_modes.json",
+        "failure_modes_residual.json"]  # fmt: skip
+    against = json.loads((tmp_path / "against_residual.json").read_text())
+    assert set(against) == {"AUVAttitude-v0", "AUVHeave-v0"} and against["AUVAttitude-v0"][0]["against"] == []
+    assert [r["policy"] for r in against["AUVHeave-v0"][0]["against"]] == ["ppo"]
+    assert list(json.loads((tmp_path / "comparison_residual.json").read_text())) == ["AUVHeave-v0"]

@@ -34,6 +34,7 @@ import yaml
 
 from ..harness.aggregates import paired_probability_of_improvement, policy_label, two_stage_estimates
 from ..harness.evaluation import success_criterion
+from ..harness.specs import BUILTIN_TUNED_TABLE
 from ..harness.sweep import _evaluate_worlds
 from ..harness.sweep_spec import load_sweep
 from ..io import write_json_atomic
@@ -51,6 +52,8 @@ ACTION_MODES = ("direct", "residual")
 """PPO's action modes compared (a group's policy name in a summary: :func:`ppo_label`)."""
 SHIPPED_GAINS = "auv_gym/tuned_gains.json"
 """The tuned-gains table a sweep without ``tuned_gains`` flies its tuned controllers and base laws on."""
+UNTUNED_GAINS = {"geometric": "the thesis'", "nmpc-tuned": "baselines/policies/nmpc_tuned.json"}
+"""What the controllers that read no tuned-gains table fly on (the table's gains column; the rest: -)."""
 FIRST_EDITION_AGENTS = "agents/ppo/{mode}/{env}/seed{seed}"
 FIRST_EDITION_SEEDS = range(5)
 WINDOW_ERRORS = ("window_position_error", "window_attitude_error")
@@ -185,7 +188,9 @@ def against_table(rows: list[dict], env_id: str, mode: str) -> str:
         for i, other in enumerate(row["against"]):
             low, high = other["ci95_p_improvement"]
             p = f"{other['p_improvement']:.2f} [{low:.2f}, {high:.2f}]"
-            gains = other["gains"] if "ppo" not in other["policy"] else "-"
+            gains = (
+                other["gains"] if other["policy"] in BUILTIN_TUNED_TABLE else UNTUNED_GAINS.get(other["policy"], "-")
+            )
             its = _mean_and_success(other["two_stage"])
             lines.append(
                 f"{head if i == 0 else '| |'} | {other['policy']} | {GROUPS[other['group']]} | {gains} | {its} | {p} |"

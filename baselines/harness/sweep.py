@@ -40,7 +40,18 @@ from auv_gym.validation import positive_int
 from ..io import write_atomic, write_json_atomic
 from .aggregates import aggregate, iqm_ci, results_tables
 from .ray_runtime import RAY_TEMP_DIR, check_address, init_ray, limit_threads
-from .sweep_spec import MARKER, Job, SpecError, Sweep, config_hash, job_inputs, job_status, load_sweep, trained_inputs
+from .sweep_spec import (
+    MARKER,
+    Job,
+    SpecError,
+    Sweep,
+    config_hash,
+    evaluation_seeds_of,
+    job_inputs,
+    job_status,
+    load_sweep,
+    trained_inputs,
+)
 from .worlds import disturbance_options
 
 # The driver's own names, and those of its rooms that users import from here (``sweep.load_sweep``...).
@@ -69,7 +80,7 @@ __all__ = [
 def _evaluate_worlds(spec: str, env: str, evaluate: dict, env_options: dict) -> dict:
     from .specs import evaluate_spec
 
-    seeds = list(range(evaluate["seed"], evaluate["seed"] + evaluate["episodes"]))
+    seeds = evaluation_seeds_of(evaluate)
     out = {}
     for world in evaluate["worlds"]:
         extra = {**env_options, **disturbance_options(world)}

@@ -113,6 +113,11 @@ def _mission_of(env_id: str, vehicle: str | None = None):
     return make_core(env_id, **({} if vehicle is None else {"vehicle": vehicle})).mission
 
 
+def evaluation_seeds_of(evaluate: dict) -> list[int]:
+    """The evaluation seeds of a job's ``evaluate`` block: ``seed .. seed + episodes - 1``."""
+    return list(range(evaluate["seed"], evaluate["seed"] + evaluate["episodes"]))
+
+
 def job_inputs(config: dict, tuned_gains: dict | None = None) -> dict:
     """The tuned gains a job's result depends on, as they are now (the shipped ``auv_gym/tuned_gains.json``,
     or the spec's ``tuned_gains`` table): a tuned controller's own entry for the env's mission (None: none

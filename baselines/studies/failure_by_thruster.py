@@ -20,7 +20,7 @@ import numpy as np
 
 from ..harness.evaluation import start_episodes
 from ..harness.specs import resolve
-from ..harness.sweep_spec import load_sweep
+from ..harness.sweep_spec import evaluation_seeds_of, load_sweep
 from ..harness.worlds import disturbance_options
 from ..io import write_json_atomic
 from . import REPO_ROOT
@@ -47,10 +47,14 @@ def failures(env_id: str, seeds, modes, env_options=None) -> list[dict]:
     """Per evaluation seed, the failed thruster, its group and the failure's onset (s), as the sweep's
     evaluation drew them (with the sweep's ``env_options``): the controllers' options (through the
     allocator) and each learned action mode's of ``modes`` give the same draws (a ValueError names the mode
-    that does not), so one draw serves every policy."""
+    that does not), so one draw serves every policy. Options alike are drawn once (the controllers' are
+    the ``thrusters`` mode's)."""
     controller = dict(resolve("pid+alloc", env_id, 0.05, None, {}).options)
-    drawn = {}
+    drawn, seen = {}, []
     for name, options in {"controllers": controller, **{m: {"action_mode": m} for m in modes}}.items():
+        if options in seen:
+            continue
+        seen.append(options)
         options = {**(env_options or {}), **options, **disturbance_options(WORLD)}
         core = start_episodes(env_id, seeds, options)
         groups = thruster_groups(core)
@@ -94,7 +98,7 @@ def sweep_envs() -> dict:
         c = job.config
         if WORLD not in c["evaluate"]["worlds"]:
             continue
-        seeds = list(range(c["evaluate"]["seed"], c["evaluate"]["seed"] + c["evaluate"]["episodes"]))
+        seeds = evaluation_seeds_of(c["evaluate"])
         _, modes, options = envs.setdefault(c["env"], (seeds, set(), dict(c.get("env_options") or {})))
         if job.kind == "train":
             modes.add(c["mode"])
